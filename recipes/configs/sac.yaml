@@ -1,0 +1,41 @@
+# SAC oracle: learns from the environment's TRUE reward (the paper's upper bound).
+# Every key here is read by recipes/sac.py; tests/recipes/test_configs.py checks that.
+env_id: dmc:cartpole-swingup
+seed: 0
+# paper: the paper's SAC tables exactly (GPU). cpu: scaled down for 2 CPU cores; the
+# preset's note, printed at start and stored in config.yaml, says how.
+scale: cpu
+# Which of the paper's SAC tables to follow: preference | scalar | human.
+experiment: preference
+# Overrides of single SACConfig fields, e.g. sac.batch_size=128 (unknown names fail).
+sac: {}
+# Env steps of the run; null takes the preset's total_steps.
+total_steps: null
+# Uniform random actions before learning starts (PEBBLE's SAC: 5000).
+random_steps: 5000
+# Env steps per collector batch; each batch is followed by frames_per_batch x
+# updates_per_step gradient steps, so the update-to-data ratio stays as the preset says.
+frames_per_batch: 1
+eval_every: 10000
+eval_episodes: 10
+# Record the first evaluation episode of each evaluation as an mp4 (and to wandb).
+video: false
+video_size: 128
+checkpoint_every: 10000
+# Replay capacity; null keeps every transition of the run.
+buffer_capacity: null
+log_every: 1000
+# torch threads; null leaves torch's default.
+threads: null
+# Resume from run_dir/checkpoint if it exists (true), or refuse to overwrite a run (false).
+resume: true
+run_dir: runs/sac/${slug:${env_id}}/seed${seed}
+wandb:
+  mode: offline   # offline | online | disabled
+  project: sdp_torchrl
+
+hydra:
+  run:
+    dir: ${run_dir}
+  job:
+    chdir: false

@@ -1,0 +1,68 @@
+"""Typed SAC configuration."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Every SAC hyperparameter the paper's tables list, plus the run length.
+
+    Defaults are the paper's shared values (``tab:SAC_hyperparams_same``); the task- and
+    experiment-specific ones come from :func:`sdp_torchrl.agents.sac_preset`.
+
+    Attributes:
+        hidden_sizes: width of each hidden layer of the actor and of each critic.
+        batch_size: transitions per gradient step.
+        actor_lr: actor learning rate.
+        critic_lr: critic learning rate.
+        alpha_lr: temperature learning rate.
+        actor_betas: Adam betas of the actor.
+        critic_betas: Adam betas of the critics.
+        alpha_betas: Adam betas of the temperature.
+        init_temperature: initial entropy temperature alpha.
+        gamma: discount.
+        tau: target smoothing coefficient (Polyak weight of the online critic).
+        actor_update_freq: actor and temperature step every this many critic steps.
+        target_update_freq: the target critics move every this many critic steps.
+        updates_per_step: gradient steps per env step.
+        log_std_bounds: bounds of the actor's log standard deviation (BPref's [-5, 2]).
+        total_steps: env steps of the run.
+        scale: ``"paper"`` or ``"cpu"``.
+        note: how this preset departs from the paper (empty for ``paper`` presets).
+    """
+
+    hidden_sizes: tuple[int, ...] = (1024, 1024)
+    batch_size: int = 1024
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-4
+    alpha_lr: float = 1e-4
+    actor_betas: tuple[float, float] = (0.9, 0.999)
+    critic_betas: tuple[float, float] = (0.9, 0.999)
+    alpha_betas: tuple[float, float] = (0.9, 0.999)
+    init_temperature: float = 0.1
+    gamma: float = 0.99
+    tau: float = 0.005
+    actor_update_freq: int = 1
+    target_update_freq: int = 2
+    updates_per_step: int = 1
+    log_std_bounds: tuple[float, float] = (-5.0, 2.0)
+    total_steps: int = 1_000_000
+    scale: str = "paper"
+    note: str = ""
+
+    def override(self, **changes: Any) -> SACConfig:
+        """Returns a copy with some fields changed; unknown names raise a clear error.
+
+        Lists (from YAML) are turned into tuples for the tuple-typed fields.
+        """
+        known = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ValueError(
+                f"Unknown SAC config field(s) {unknown}. Known fields: {sorted(known)}"
+            )
+        fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
+        return replace(self, **fixed)

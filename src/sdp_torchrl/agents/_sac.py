@@ -1,0 +1,191 @@
+"""SAC actor, critics, loss and optimisers built from a :class:`SACConfig`."""
+
+from __future__ import annotations
+
+import contextlib
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.data import TensorSpec
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.objectives import SACLoss, SoftUpdate
+
+from sdp_torchrl.agents._config import SACConfig
+
+
+class BoundedNormalParams(nn.Module):
+    """Splits a network output into ``loc`` and ``scale`` with a bounded log-std.
+
+    The log-std is squashed by tanh into ``[low, high]``, as in the SAC used by BPref/PEBBLE
+    (log-std bounds [-5, 2]); TorchRL's softplus mapping has no upper bound.
+    """
+
+    def __init__(self, low: float, high: float) -> None:
+        super().__init__()
+        self.low, self.high = low, high
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        loc, log_std = x.chunk(2, dim=-1)
+        log_std = self.low + 0.5 * (self.high - self.low) * (torch.tanh(log_std) + 1.0)
+        return loc, log_std.exp()
+
+
+def make_actor(cfg: SACConfig, obs_dim: int, action_spec: TensorSpec) -> ProbabilisticActor:
+    """A tanh-Gaussian actor reading ``"observation"`` and writing ``"action"``."""
+    act_dim = action_spec.shape[-1]
+    net = nn.Sequential(
+        MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(cfg.hidden_sizes),
+            activation_class=nn.ReLU),
+        BoundedNormalParams(*cfg.log_std_bounds),
+    )
+    module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
+    return ProbabilisticActor(
+        module,
+        in_keys=["loc", "scale"],
+        spec=action_spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high,
+                             "tanh_loc": False},
+        return_log_prob=False,
+    )
+
+
+def make_qvalue(cfg: SACConfig, obs_dim: int, act_dim: int) -> ValueOperator:
+    """A Q(s, a) critic reading ``("observation", "action")``."""
+    net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(cfg.hidden_sizes),
+              activation_class=nn.ReLU)
+    return ValueOperator(net, in_keys=["observation", "action"])
+
+
+class SACAgent:
+    """SAC (Haarnoja et al., 2018) as the paper and PEBBLE run it, on TorchRL's ``SACLoss``.
+
+    Holds the actor, two critics with their targets, the learnable temperature and one Adam
+    per group. :meth:`update` takes one gradient step; the critic targets move every
+    ``cfg.target_update_freq`` steps and the actor every ``cfg.actor_update_freq`` steps.
+
+    Args:
+        cfg: hyperparameters.
+        obs_dim: size of the flat ``"observation"``.
+        action_spec: the env's action spec (bounds of the tanh squashing).
+        reward_key: the reward entry the critic's target reads, under ``"next"``:
+            ``"reward"`` for the oracle, ``"learned_reward"`` for feedback runs.
+        autocast_bf16: run the forward passes under bfloat16 autocast (about 1.3x on CPUs
+            with AVX-512 BF16; off by default).
+
+    Examples:
+        >>> from sdp_torchrl import make_env
+        >>> from sdp_torchrl.agents import SACAgent, sac_preset
+        >>> env = make_env("dmc:cartpole-swingup")
+        >>> agent = SACAgent(sac_preset("dmc:cartpole-swingup", scale="cpu"), 5, env.action_spec)
+        >>> batch = env.rollout(8, agent.actor)
+        >>> sorted(agent.update(batch.reshape(-1)).keys())[:2]
+        ['alpha', 'entropy']
+    """
+
+    def __init__(
+        self,
+        cfg: SACConfig,
+        obs_dim: int,
+        action_spec: TensorSpec,
+        *,
+        reward_key: str = "reward",
+        autocast_bf16: bool = False,
+    ) -> None:
+        self.cfg = cfg
+        self.obs_dim = obs_dim
+        self.action_spec = action_spec
+        self.autocast_bf16 = autocast_bf16
+        self.actor = make_actor(cfg, obs_dim, action_spec)
+        self.qvalue = make_qvalue(cfg, obs_dim, action_spec.shape[-1])
+        # Initialise lazy shapes and check the modules once on a fake input.
+        with torch.no_grad():
+            fake = TensorDict({"observation": torch.zeros(1, obs_dim)}, [1])
+            self.actor(fake)
+            self.qvalue(fake)
+        self.loss = SACLoss(
+            self.actor,
+            self.qvalue,
+            num_qvalue_nets=2,
+            loss_function="l2",
+            alpha_init=cfg.init_temperature,
+            action_spec=action_spec,
+            delay_qvalue=True,
+        )
+        self.loss.make_value_estimator(gamma=cfg.gamma)
+        self.reward_key = reward_key
+        self.loss.set_keys(reward=reward_key)
+        self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
+        self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True),
+                                            lr=cfg.actor_lr, betas=cfg.actor_betas)
+        self.critic_optim = torch.optim.Adam(self.loss.qvalue_network_params.values(True, True),
+                                             lr=cfg.critic_lr, betas=cfg.critic_betas)
+        self.alpha_optim = torch.optim.Adam([self.loss.log_alpha], lr=cfg.alpha_lr,
+                                            betas=cfg.alpha_betas)
+        self.num_updates = 0
+
+    def _autocast(self):
+        if self.autocast_bf16:
+            return torch.autocast("cpu", dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
+    def update(self, batch: TensorDictBase) -> TensorDictBase:
+        """One SAC gradient step on ``batch``; returns detached metrics.
+
+        SACLoss detaches what each loss must not move (the actor loss sees frozen critics,
+        the temperature loss a frozen log-prob), so one backward on the sum feeds all three
+        optimisers without cross-talk.
+        """
+        with self._autocast():
+            out = self.loss(batch)
+        step_actor = self.num_updates % self.cfg.actor_update_freq == 0
+        loss = out["loss_qvalue"]
+        if step_actor:
+            loss = loss + out["loss_actor"] + out["loss_alpha"]
+        self.actor_optim.zero_grad(set_to_none=True)
+        self.critic_optim.zero_grad(set_to_none=True)
+        self.alpha_optim.zero_grad(set_to_none=True)
+        loss.backward()
+        self.critic_optim.step()
+        if step_actor:
+            self.actor_optim.step()
+            self.alpha_optim.step()
+        self.num_updates += 1
+        if self.num_updates % self.cfg.target_update_freq == 0:
+            self.target_updater.step()
+        return out.detach()
+
+    def reset_critic(self) -> None:
+        """Re-initialises both critics and their targets (PEBBLE's critic reset)."""
+        params = self.loss.qvalue_network_params
+        fresh = make_qvalue(self.cfg, self.obs_dim, self.action_spec.shape[-1])
+        with torch.no_grad():
+            fresh(TensorDict({"observation": torch.zeros(1, self.obs_dim),
+                              "action": torch.zeros(1, self.action_spec.shape[-1])}, [1]))
+            for i in range(params.batch_size[0]):
+                member = make_qvalue(self.cfg, self.obs_dim, self.action_spec.shape[-1])
+                member(TensorDict({"observation": torch.zeros(1, self.obs_dim),
+                                   "action": torch.zeros(1, self.action_spec.shape[-1])}, [1]))
+                new = TensorDict.from_module(member)
+                params[i].update_(new)
+            self.loss.target_qvalue_network_params.update_(params)
+        self.critic_optim.state.clear()
+
+    def state_dict(self) -> dict:
+        """Everything needed to resume: networks, temperature, optimisers, update count."""
+        return {
+            "loss": self.loss.state_dict(),
+            "actor_optim": self.actor_optim.state_dict(),
+            "critic_optim": self.critic_optim.state_dict(),
+            "alpha_optim": self.alpha_optim.state_dict(),
+            "num_updates": self.num_updates,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.actor_optim.load_state_dict(state["actor_optim"])
+        self.critic_optim.load_state_dict(state["critic_optim"])
+        self.alpha_optim.load_state_dict(state["alpha_optim"])
+        self.num_updates = state["num_updates"]

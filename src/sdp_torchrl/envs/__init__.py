@@ -1,0 +1,16 @@
+"""Env ids -> TorchRL envs, with each task's evaluation metric and ``r_min``."""
+
+from sdp_torchrl.envs._make import make_env, observation_keys, render_frame
+from sdp_torchrl.envs._tasks import SUITES, TASKS, SuiteSpec, TaskSpec, UnknownEnvError, get_task
+
+__all__ = [
+    "SUITES",
+    "TASKS",
+    "SuiteSpec",
+    "TaskSpec",
+    "UnknownEnvError",
+    "get_task",
+    "make_env",
+    "observation_keys",
+    "render_frame",
+]

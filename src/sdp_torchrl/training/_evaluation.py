@@ -1,0 +1,60 @@
+"""Deterministic evaluation with the true reward or the success rate."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from sdp_torchrl.envs import render_frame
+
+
+@torch.no_grad()
+def evaluate(
+    env: EnvBase,
+    policy: TensorDictModuleBase,
+    num_episodes: int,
+    *,
+    record_video: bool = False,
+    video_size: int = 128,
+) -> tuple[dict[str, float], np.ndarray | None]:
+    """Runs ``num_episodes`` episodes with the deterministic (mean) action.
+
+    Reports the paper's metric for the env's suite: the mean undiscounted *true* return for
+    DMControl, and for Meta-World the success rate in % (an episode counts as a success if
+    ``success`` is set at any step, as in PEBBLE's evaluation). The return is reported for
+    both suites. Never the learned reward: the reference code logged the predicted return
+    here by mistake.
+
+    Args:
+        env: an env from :func:`sdp_torchrl.make_env`.
+        policy: the actor.
+        num_episodes: episodes to average over (paper: 10).
+        record_video: also return the frames of the first episode.
+        video_size: frame side in pixels for the video.
+
+    Returns:
+        ``(metrics, frames)``: ``metrics`` holds ``eval/return`` (and for Meta-World
+        ``eval/success_rate``) plus ``eval/score``, the paper's metric; ``frames`` is a
+        ``(T, H, W, 3)`` uint8 array or None.
+    """
+    task = env.task
+    returns, successes, frames = [], [], []
+    for episode in range(num_episodes):
+        record = record_video and episode == 0
+        callback = (lambda e, _td: frames.append(render_frame(e, video_size))) if record else None
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            traj = env.rollout(task.episode_length, policy, callback=callback,
+                               break_when_any_done=True, auto_cast_to_device=False)
+        returns.append(float(traj["next", "reward"].sum()))
+        if ("next", "success") in traj.keys(True):
+            successes.append(bool(traj["next", "success"].any()))
+    metrics = {"eval/return": float(np.mean(returns))}
+    if task.metric == "success_rate":
+        metrics["eval/success_rate"] = 100.0 * float(np.mean(successes))
+        metrics["eval/score"] = metrics["eval/success_rate"]
+    else:
+        metrics["eval/score"] = metrics["eval/return"]
+    return metrics, (np.stack(frames) if frames else None)
