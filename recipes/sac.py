@@ -46,7 +46,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     """Trains and evaluates SAC on the true reward; returns a summary of the run."""
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
-    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**cfg.sac)
+    overrides = {k: v for k, v in OmegaConf.to_container(cfg.sac).items() if v is not None}
+    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**overrides)
     total_steps = int(cfg.total_steps or sac_cfg.total_steps)
     run_dir = Path(cfg.run_dir)
     ckpt_dir = run_dir / "checkpoint"
@@ -73,7 +74,12 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, render_size=cfg.video_size)
     obs_dim = env.observation_spec["observation"].shape[-1]
     agent = SACAgent(sac_cfg, obs_dim, env.action_spec, reward_key="reward")
-    buffer = make_replay_buffer(int(cfg.buffer_capacity or total_steps), sac_cfg.batch_size,
+    capacity = int(cfg.buffer_capacity or total_steps)
+    if state is not None and state["buffer_capacity"] != capacity:
+        # The stored buffer can only be loaded into storage of its own size.
+        print(f"[sac] keeping the checkpoint's buffer capacity {state['buffer_capacity']}")
+        capacity = state["buffer_capacity"]
+    buffer = make_replay_buffer(capacity, sac_cfg.batch_size,
                                 scratch_dir=run_dir / "buffer_storage")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project,
                        resume_id=state["wandb_id"] if state else None)
@@ -105,7 +111,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         tmp.rename(ckpt_dir / "buffer")
         save_checkpoint(ckpt_dir / "state.pt", {
             "agent": agent.state_dict(), "rng": rng_state(), "done_steps": step,
-            "wandb_id": logger.wandb_id,
+            "wandb_id": logger.wandb_id, "buffer_capacity": capacity,
         })
 
     last_eval: dict[str, float] = {}
@@ -136,7 +142,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         if done_steps // cfg.eval_every > prev_steps // cfg.eval_every or done_steps >= total_steps:
             with timeit("eval"):
                 last_eval, frames = evaluate(eval_env, agent.actor, cfg.eval_episodes,
-                                             record_video=cfg.video, video_size=cfg.video_size)
+                                             record_video=cfg.video, video_size=cfg.video_size,
+                                             video_frames=cfg.video_frames)
             logger.log(last_eval, done_steps)
             if frames is not None:
                 logger.log_video("eval/video", frames, done_steps)

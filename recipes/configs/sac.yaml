@@ -7,8 +7,24 @@ seed: 0
 scale: cpu
 # Which of the paper's SAC tables to follow: preference | scalar | human.
 experiment: preference
-# Overrides of single SACConfig fields, e.g. sac.batch_size=128 (unknown names fail).
-sac: {}
+# Overrides of single SACConfig fields (sdp_torchrl.agents.SACConfig documents each);
+# null keeps the preset's value. E.g. sac.batch_size=128 sac.hidden_sizes=[64,64].
+sac:
+  hidden_sizes: null
+  batch_size: null
+  actor_lr: null
+  critic_lr: null
+  alpha_lr: null
+  actor_betas: null
+  critic_betas: null
+  alpha_betas: null
+  init_temperature: null
+  gamma: null
+  tau: null
+  actor_update_freq: null
+  target_update_freq: null
+  updates_per_step: null
+  log_std_bounds: null
 # Env steps of the run; null takes the preset's total_steps.
 total_steps: null
 # Uniform random actions before learning starts (PEBBLE's SAC: 5000).
@@ -21,6 +37,8 @@ eval_episodes: 10
 # Record the first evaluation episode of each evaluation as an mp4 (and to wandb).
 video: false
 video_size: 128
+# Frames per video; null records the whole episode (software EGL: ~20-60 ms a frame).
+video_frames: null
 checkpoint_every: 10000
 # Replay capacity; null keeps every transition of the run.
 buffer_capacity: null

@@ -160,16 +160,15 @@ class SACAgent:
     def reset_critic(self) -> None:
         """Re-initialises both critics and their targets (PEBBLE's critic reset)."""
         params = self.loss.qvalue_network_params
-        fresh = make_qvalue(self.cfg, self.obs_dim, self.action_spec.shape[-1])
+        act_dim = self.action_spec.shape[-1]
+        fake = TensorDict({"observation": torch.zeros(1, self.obs_dim),
+                           "action": torch.zeros(1, act_dim)}, [1])
         with torch.no_grad():
-            fresh(TensorDict({"observation": torch.zeros(1, self.obs_dim),
-                              "action": torch.zeros(1, self.action_spec.shape[-1])}, [1]))
+            # One fresh network per critic, so the critics stay independent draws.
             for i in range(params.batch_size[0]):
-                member = make_qvalue(self.cfg, self.obs_dim, self.action_spec.shape[-1])
-                member(TensorDict({"observation": torch.zeros(1, self.obs_dim),
-                                   "action": torch.zeros(1, self.action_spec.shape[-1])}, [1]))
-                new = TensorDict.from_module(member)
-                params[i].update_(new)
+                member = make_qvalue(self.cfg, self.obs_dim, act_dim)
+                member(fake)
+                params[i].update_(TensorDict.from_module(member))
             self.loss.target_qvalue_network_params.update_(params)
         self.critic_optim.state.clear()
 

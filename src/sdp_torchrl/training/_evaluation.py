@@ -19,6 +19,7 @@ def evaluate(
     *,
     record_video: bool = False,
     video_size: int = 128,
+    video_frames: int | None = None,
 ) -> tuple[dict[str, float], np.ndarray | None]:
     """Runs ``num_episodes`` episodes with the deterministic (mean) action.
 
@@ -34,6 +35,8 @@ def evaluate(
         num_episodes: episodes to average over (paper: 10).
         record_video: also return the frames of the first episode.
         video_size: frame side in pixels for the video.
+        video_frames: record at most this many frames (None: the whole episode). Software
+            EGL rendering costs tens of milliseconds a frame on a CPU.
 
     Returns:
         ``(metrics, frames)``: ``metrics`` holds ``eval/return`` (and for Meta-World
@@ -44,7 +47,12 @@ def evaluate(
     returns, successes, frames = [], [], []
     for episode in range(num_episodes):
         record = record_video and episode == 0
-        callback = (lambda e, _td: frames.append(render_frame(e, video_size))) if record else None
+        limit = video_frames if video_frames is not None else task.episode_length
+
+        def callback(e, _td, record=record, limit=limit):
+            if record and len(frames) < limit:
+                frames.append(render_frame(e, video_size))
+
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             traj = env.rollout(task.episode_length, policy, callback=callback,
                                break_when_any_done=True, auto_cast_to_device=False)

@@ -1,0 +1,162 @@
+"""RewardEnsemble: vectorised members, shapes, per-phase activations, r_min checks, io."""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import pytest
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDict
+
+from sdp_torchrl.rewards import RewardEnsemble
+
+OBS, ACT, M = 5, 2, 3
+
+
+def _loop_reference(model: RewardEnsemble, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+    """Each member separately, with explicit matmuls on its slice of the stacked weights."""
+    x = torch.cat([obs, act], -1)
+    hidden = {"leaky_relu": lambda v: F.leaky_relu(v, 0.01), "relu": F.relu,
+              "tanh": torch.tanh}[model.activation]
+    out_act = {"tanh": torch.tanh, "leaky_relu": lambda v: F.leaky_relu(v, 0.01),
+               "identity": lambda v: v, "sigmoid": torch.sigmoid}[model.output_activation]
+    outs = []
+    for m in range(model.num_members):
+        h = x
+        for i, layer in enumerate(model.layers):
+            h = h @ layer.weight[m] + layer.bias[m, 0]
+            h = out_act(h) if i == len(model.layers) - 1 else hidden(h)
+        outs.append(h[..., 0])
+    return torch.stack(outs, -1)
+
+
+@pytest.fixture
+def model() -> RewardEnsemble:
+    torch.manual_seed(0)
+    return RewardEnsemble(OBS, ACT, num_members=M, hidden_sizes=(16, 16))
+
+
+@pytest.mark.parametrize("batch", [(7,), (4, 6)])
+def test_vectorised_equals_member_loop(model, batch):
+    obs, act = torch.randn(*batch, OBS), torch.randn(*batch, ACT)
+    got = model.member_rewards(obs, act)
+    assert got.shape == (*batch, M)
+    torch.testing.assert_close(got, _loop_reference(model, obs, act))
+
+
+@pytest.mark.parametrize("batch", [(7,), (4, 6)])
+def test_forward_writes_mean_std_members(model, batch):
+    td = TensorDict(observation=torch.randn(*batch, OBS), action=torch.randn(*batch, ACT),
+                    batch_size=batch)
+    out = model(td)
+    members = _loop_reference(model, td["observation"], td["action"])
+    assert out["learned_reward"].shape == (*batch, 1)
+    assert out["learned_reward_std"].shape == (*batch, 1)
+    torch.testing.assert_close(out["learned_reward_members"], members)
+    torch.testing.assert_close(out["learned_reward"], members.mean(-1, keepdim=True))
+    # Population std (unbiased=False), by hand.
+    var = ((members - members.mean(-1, keepdim=True)) ** 2).mean(-1, keepdim=True)
+    torch.testing.assert_close(out["learned_reward_std"], var.sqrt())
+
+
+def test_members_differ_at_init(model):
+    w = model.layers[0].weight
+    assert not torch.allclose(w[0], w[1])
+    bound = 1 / math.sqrt(OBS + ACT)
+    assert w.abs().max() <= bound and w.abs().max() > 0.5 * bound
+
+
+def test_custom_keys_and_fewer_out_keys():
+    model = RewardEnsemble(OBS, ACT, hidden_sizes=(8,), in_keys=["obs", ("agent", "act")],
+                           out_keys=[("next", "r_hat")])
+    td = TensorDict(obs=torch.randn(3, OBS), agent=TensorDict(act=torch.randn(3, ACT),
+                                                             batch_size=[3]), batch_size=[3])
+    out = model(td)
+    assert out["next", "r_hat"].shape == (3, 1)
+    assert "learned_reward_std" not in out.keys()
+
+
+def test_wrong_inputs_raise(model):
+    with pytest.raises(ValueError, match="expected observation"):
+        model.member_rewards(torch.randn(2, OBS + 1), torch.randn(2, ACT))
+    with pytest.raises(KeyError, match="action"):
+        model(TensorDict(observation=torch.randn(2, OBS), batch_size=[2]))
+
+
+def test_activation_swap_keeps_weights_and_logs(model, caplog):
+    obs, act = torch.randn(10, OBS), torch.randn(10, ACT)
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    tanh_out = model.member_rewards(obs, act)
+    assert tanh_out.abs().max() < 1
+    with caplog.at_level(logging.INFO, logger="sdp_torchrl.rewards"):
+        model.set_output_activation("identity", reason="feedback phase")
+    pre = model.member_rewards(obs, act)
+    # Same weights: tanh output is tanh of the identity output.
+    torch.testing.assert_close(tanh_out, torch.tanh(pre))
+    model.set_output_activation("leaky_relu", reason="test")
+    torch.testing.assert_close(model.member_rewards(obs, act), F.leaky_relu(pre, 0.01))
+    for k, v in model.state_dict().items():
+        assert torch.equal(v, before[k])
+    assert model.output_activation == "leaky_relu"
+    assert model.activation_history == [("init", "tanh"), ("feedback phase", "identity"),
+                                        ("test", "leaky_relu")]
+    msgs = [r.getMessage() for r in caplog.records if r.name == "sdp_torchrl.rewards"]
+    assert any("tanh -> identity" in m and "feedback phase" in m for m in msgs)
+    assert all(r.levelno == logging.INFO for r in caplog.records)
+
+
+def test_unknown_activation_raises(model):
+    with pytest.raises(ValueError, match="Unknown output activation"):
+        model.set_output_activation("softmax")
+    assert model.output_activation == "tanh"
+
+
+def test_output_range(model):
+    assert model.output_range() == (-1.0, 1.0)
+    assert model.output_range("sigmoid") == (0.0, 1.0)
+    assert model.output_range("leaky_relu") == (-math.inf, math.inf)
+    assert model.output_range("identity") == (-math.inf, math.inf)
+
+
+def test_check_r_min(model):
+    model.check_r_min(0.0)  # the paper's setting: fine with tanh
+    model.check_r_min(-0.99)
+    with pytest.raises(ValueError, match=r"r_min=-1 is outside the open range \(-1, 1\) of the tanh"):
+        model.check_r_min(-1.0)
+    with pytest.raises(ValueError, match="outside"):
+        model.check_r_min(1.5)
+    with pytest.raises(ValueError, match="sigmoid"):
+        model.check_r_min(0.0, name="sigmoid")
+    model.set_output_activation("leaky_relu")
+    model.check_r_min(-1.0)
+    with pytest.raises(ValueError):
+        model.check_r_min(math.nan)
+
+
+def test_zero_init_gives_zero_output(model):
+    obs, act = torch.randn(4, 3, OBS), torch.randn(4, 3, ACT)
+    assert model.member_rewards(obs, act).abs().sum() > 0
+    model.zero_init_()
+    assert torch.equal(model.member_rewards(obs, act), torch.zeros(4, 3, M))
+    assert all(torch.count_nonzero(p) == 0 for p in model.parameters())
+
+
+def test_save_load_round_trip(model, tmp_path):
+    model.set_output_activation("leaky_relu", reason="feedback")
+    path = tmp_path / "rm.pt"
+    model.save(path)
+    loaded = RewardEnsemble.load(path)
+    assert loaded.output_activation == "leaky_relu"
+    assert loaded.activation_history == [("init", "tanh"), ("feedback", "leaky_relu")]
+    assert loaded.hidden_sizes == (16, 16) and loaded.num_members == M
+    obs, act = torch.randn(6, OBS), torch.randn(6, ACT)
+    torch.testing.assert_close(loaded.member_rewards(obs, act), model.member_rewards(obs, act))
+
+
+def test_single_member_std_is_zero():
+    model = RewardEnsemble(OBS, ACT, num_members=1, hidden_sizes=(4,))
+    td = model(TensorDict(observation=torch.randn(3, OBS), action=torch.randn(3, ACT),
+                          batch_size=[3]))
+    assert torch.equal(td["learned_reward_std"], torch.zeros(3, 1))
