@@ -28,11 +28,11 @@ from tqdm.auto import tqdm
 
 from sdp_torchrl import make_env
 from sdp_torchrl.agents import SACAgent, sac_preset
+from sdp_torchrl.data import make_agent_buffer
 from sdp_torchrl.training import (
     RunLogger,
     evaluate,
     load_checkpoint,
-    make_replay_buffer,
     rng_state,
     save_checkpoint,
     set_rng_state,
@@ -79,7 +79,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         # The stored buffer can only be loaded into storage of its own size.
         print(f"[sac] keeping the checkpoint's buffer capacity {state['buffer_capacity']}")
         capacity = state["buffer_capacity"]
-    buffer = make_replay_buffer(capacity, sac_cfg.batch_size,
+    buffer = make_agent_buffer(capacity, sac_cfg.batch_size,
                                 scratch_dir=run_dir / "buffer_storage")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project,
                        resume_id=state["wandb_id"] if state else None)

@@ -1,4 +1,13 @@
-"""Prior data for SDP: sub-optimal transitions, their on-disk format and pseudo-labels."""
+"""Prior data for SDP: sub-optimal transitions, their on-disk format and pseudo-labels, and
+the agent's replay buffer that starts with them."""
+
+from sdp_torchrl.data._buffers import (
+    MEMMAP_ABOVE,
+    PRIOR_KEY,
+    AgentReplayBuffer,
+    KeepPrefixWriter,
+    make_agent_buffer,
+)
 
 from sdp_torchrl.data._suboptimal import (
     LEARNED_REWARD_KEY,
@@ -16,6 +25,11 @@ from sdp_torchrl.data._suboptimal import (
 )
 
 __all__ = [
+    "MEMMAP_ABOVE",
+    "PRIOR_KEY",
+    "AgentReplayBuffer",
+    "KeepPrefixWriter",
+    "make_agent_buffer",
     "LEARNED_REWARD_KEY",
     "REQUIRED_KEYS",
     "TRAJ_KEY",

@@ -1,6 +1,5 @@
 """Pieces every training recipe shares: logging, evaluation, checkpoints, buffers."""
 
-from sdp_torchrl.training._buffers import make_replay_buffer
 from sdp_torchrl.training._checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from sdp_torchrl.training._evaluation import evaluate
 from sdp_torchrl.training._logging import WANDB_MODES, RunLogger, read_metrics
@@ -10,7 +9,6 @@ __all__ = [
     "RunLogger",
     "evaluate",
     "load_checkpoint",
-    "make_replay_buffer",
     "read_metrics",
     "rng_state",
     "save_checkpoint",

@@ -1,0 +1,142 @@
+"""The agent's replay buffer, optionally prefilled with pseudo-labelled prior data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import RandomSampler
+from torchrl.data.replay_buffers.writers import RoundRobinWriter
+
+from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset
+
+PRIOR_KEY = "is_prior"
+# Above this many transitions the storage is memory-mapped on disk rather than held in RAM,
+# so a 1M-transition buffer of a large robot (quadruped: 78-d observations) fits in 24 GiB
+# beside everything else.
+MEMMAP_ABOVE = 200_000
+
+WrapPolicy = Literal["overwrite", "keep"]
+
+
+class KeepPrefixWriter(RoundRobinWriter):
+    """Round-robin writes that never overwrite the first ``protected`` slots.
+
+    After the prior data fills slots ``[0, protected)``, online data cycles through
+    ``[protected, capacity)``.
+    """
+
+    def __init__(self, protected: int) -> None:
+        super().__init__()
+        self.protected = protected
+
+    def extend(self, data) -> torch.Tensor:
+        if self._cursor < self.protected:  # the prefill itself: plain writes
+            return super().extend(data)
+        n = len(data)
+        capacity = self._storage._max_size_along_dim0(batched_data=data)
+        span = capacity - self.protected
+        pos = torch.arange(self._cursor, self._cursor + n) - self.protected
+        index = self.protected + pos % span
+        self._cursor = int(self.protected + (pos[-1] + 1) % span)
+        self._write_count += n
+        self._storage.set(index, data)
+        self._mark_update_entities(index)
+        return index
+
+    def add(self, data) -> torch.Tensor:
+        return self.extend(data.unsqueeze(0))[0]
+
+
+class AgentReplayBuffer(TensorDictReplayBuffer):
+    """SAC's replay buffer with a marker column for prior (sub-optimal) data.
+
+    Every row carries ``is_prior`` (``[1]`` bool): rows from :meth:`prefill` are marked True,
+    rows from :meth:`extend` False. Prior trajectories get negative ids in
+    ``("collector", "traj_ids")`` (``-(id + 1)``), so they never collide with the collector's
+    ids and segment samplers never join prior and online data.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.num_prior = 0
+
+    def prefill(self, dataset: SuboptimalDataset | TensorDictBase) -> torch.Tensor:
+        """Writes the prior data first, marked and with its own trajectory ids."""
+        if len(self) > 0:
+            raise RuntimeError("prefill must come before any other data is added.")
+        data = dataset.data if isinstance(dataset, SuboptimalDataset) else dataset
+        data = data.clone()  # never write into a dataset's memory-mapped files
+        data.set(PRIOR_KEY, torch.ones(*data.batch_size, 1, dtype=torch.bool))
+        if TRAJ_KEY in data.keys(True):
+            data.set(TRAJ_KEY, -(data.get(TRAJ_KEY) + 1))
+        index = super().extend(data)
+        self.num_prior = len(data)
+        return index
+
+    def extend(self, data: TensorDictBase, *args, **kwargs) -> torch.Tensor:
+        """Adds online transitions (marked ``is_prior=False``)."""
+        if PRIOR_KEY not in data.keys():
+            data = data.clone(False)
+            data.set(PRIOR_KEY, torch.zeros(*data.batch_size, 1, dtype=torch.bool))
+        if len(self) > 0:
+            stored = set(self.storage._storage.keys(True, True))
+            missing = sorted(str(k) for k in stored - set(data.keys(True, True)))
+            if missing:
+                raise ValueError(
+                    f"New transitions lack {missing}, which the buffer's rows hold. Online "
+                    "data must carry the same fields as the prior data: add a LearnedReward "
+                    "transform to the env (or exclude those fields from the prior data).")
+        return super().extend(data, *args, **kwargs)
+
+
+def make_agent_buffer(
+    capacity: int,
+    batch_size: int,
+    *,
+    prefill: SuboptimalDataset | TensorDictBase | None = None,
+    on_wrap: WrapPolicy = "overwrite",
+    scratch_dir: str | Path | None = None,
+    memmap: bool | None = None,
+    transform=None,
+) -> AgentReplayBuffer:
+    """The agent's uniform replay buffer, optionally started with prior data (SDP phase 2).
+
+    Args:
+        capacity: total transitions kept, prior data included.
+        batch_size: transitions per ``sample()``.
+        prefill: pseudo-labelled prior data to start the buffer with (``D_agent <- D_sub``).
+        on_wrap: what happens to the prior data once the buffer is full. ``"overwrite"``
+            (default, what the reference code's FIFO buffer does): the prior data is the
+            oldest and goes first. ``"keep"``: the prior rows are never overwritten; online
+            data cycles through the remaining ``capacity - len(prefill)`` slots. The paper's
+            runs never wrap (capacity = training steps), so both match it there.
+        scratch_dir: where memory-mapped storage lives (a temporary folder if None).
+        memmap: force memory-mapped (True) or in-RAM (False) storage; by default memmap is
+            used above ``MEMMAP_ABOVE`` transitions.
+        transform: an optional buffer transform, e.g. :class:`~sdp_torchrl.rewards.LearnedReward`
+            to label each sampled batch lazily.
+
+    Examples:
+        >>> buffer = make_agent_buffer(1000, 32)
+        >>> buffer.num_prior
+        0
+    """
+    num_prior = 0 if prefill is None else len(prefill)
+    if num_prior >= capacity and on_wrap == "keep":
+        raise ValueError(f"capacity {capacity} leaves no room for online data after "
+                         f"{num_prior} prior transitions; raise the capacity.")
+    use_memmap = capacity > MEMMAP_ABOVE if memmap is None else memmap
+    if use_memmap:
+        storage = LazyMemmapStorage(capacity, scratch_dir=None if scratch_dir is None else str(scratch_dir))
+    else:
+        storage = LazyTensorStorage(capacity)
+    writer = KeepPrefixWriter(num_prior) if on_wrap == "keep" else RoundRobinWriter()
+    buffer = AgentReplayBuffer(storage=storage, sampler=RandomSampler(), writer=writer,
+                               batch_size=batch_size, transform=transform)
+    if prefill is not None:
+        buffer.prefill(prefill)
+    return buffer

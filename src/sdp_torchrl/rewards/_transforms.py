@@ -1,0 +1,190 @@
+"""Learned-reward relabelling: a TorchRL transform, and an in-place rewrite of a buffer."""
+
+from __future__ import annotations
+
+import contextlib
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Composite, ReplayBuffer, Unbounded
+from torchrl.envs import Transform
+
+from sdp_torchrl.rewards._model import RewardEnsemble
+
+LEARNED_REWARD = "learned_reward"
+LEARNED_REWARD_STD = "learned_reward_std"
+
+
+def _autocast(bf16: bool):
+    return torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
+
+
+@torch.no_grad()
+def predict_reward(
+    reward_model: RewardEnsemble,
+    observation: torch.Tensor,
+    action: torch.Tensor,
+    *,
+    bf16: bool = False,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The ensemble-mean reward and the std across members, each ``[*batch, 1]`` float32."""
+    # On an env path the action may still be float64 (DoubleToFloat converts it back for
+    # the simulator before later transforms' _step sees it); a no-op for float32 inputs.
+    observation, action = observation.float(), action.float()
+    with _autocast(bf16):
+        members = reward_model.member_rewards(observation, action).float()
+    return members.mean(-1, keepdim=True), members.std(-1, keepdim=True, unbiased=False)
+
+
+class LearnedReward(Transform):
+    """Writes r̂(s_t, a_t) at ``("next", out_key)``, beside the true ``("next", "reward")``.
+
+    The learned reward of a transition lives under ``"next"`` like the true one, so SAC reads
+    it through ``SACLoss.set_keys(reward="learned_reward")`` and the true reward stays for
+    evaluation and scripted teachers. The ensemble std goes to ``("next", std_key)`` for
+    RUNE's exploration bonus.
+
+    - On an env, it labels each step as it happens: the action is needed, so it acts in
+      ``_step``, which sees the root (s_t, a_t) and the next tensordict.
+    - On a replay buffer (``TensorDictReplayBuffer(transform=LearnedReward(model))``), it
+      labels every sampled batch with the current model (``forward``), so no relabelling
+      pass is ever needed; :func:`relabel_buffer_` is the eager alternative.
+
+    Args:
+        reward_model: the reward ensemble; its ``in_keys`` name the observation and action.
+        out_key: the entry under ``"next"`` for the ensemble-mean reward.
+        std_key: the entry under ``"next"`` for the ensemble std (None: not written).
+        bf16: run the model under bfloat16 autocast (CPU inference speed-up).
+
+    Examples:
+        >>> from sdp_torchrl import make_env
+        >>> from sdp_torchrl.rewards import RewardEnsemble
+        >>> env = make_env("dmc:pendulum-swingup")
+        >>> model = RewardEnsemble(3, 1)
+        >>> env.append_transform(LearnedReward(model))  # doctest: +ELLIPSIS
+        TransformedEnv(...)
+        >>> env.rollout(4)["next", "learned_reward"].shape
+        torch.Size([4, 1])
+    """
+
+    def __init__(
+        self,
+        reward_model: RewardEnsemble,
+        *,
+        out_key: str = LEARNED_REWARD,
+        std_key: str | None = LEARNED_REWARD_STD,
+        bf16: bool = False,
+    ) -> None:
+        in_keys = list(reward_model.in_keys)
+        # Env-level names: on an env, the next tensordict is what _step writes into.
+        out_keys = [out_key] + ([std_key] if std_key else [])
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.reward_model = reward_model
+        self.out_key, self.std_key, self.bf16 = out_key, std_key, bf16
+
+    def _label(self, source: TensorDictBase, dest: TensorDictBase) -> None:
+        mean, std = predict_reward(self.reward_model, *(source.get(k) for k in self.in_keys),
+                                   bf16=self.bf16)
+        dest.set(self.out_key, mean)
+        if self.std_key:
+            dest.set(self.std_key, std)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        self._label(tensordict, next_tensordict)
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        # No transition yet at reset; write zeros so the entry exists in every step's data,
+        # as RewardSum does for the episode return.
+        zero = torch.zeros(*tensordict_reset.batch_size, 1)
+        tensordict_reset.set(self.out_key, zero)
+        if self.std_key:
+            tensordict_reset.set(self.std_key, zero.clone())
+        return tensordict_reset
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._label(tensordict, tensordict.get("next"))
+        return tensordict
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        shape = (*observation_spec.shape, 1)
+        observation_spec[self.out_key] = Unbounded(shape=shape, dtype=torch.float32)
+        if self.std_key:
+            observation_spec[self.std_key] = Unbounded(shape=shape, dtype=torch.float32)
+        return observation_spec
+
+
+def _storage_td(buffer: ReplayBuffer) -> TensorDictBase:
+    storage = buffer.storage
+    data = getattr(storage, "_storage", None)
+    if not isinstance(data, TensorDictBase):
+        raise TypeError(
+            "relabel_buffer_ needs a TensorDict-backed storage (LazyTensorStorage or "
+            f"LazyMemmapStorage); got {type(storage).__name__}.")
+    return data
+
+
+@torch.no_grad()
+def relabel_buffer_(
+    buffer: ReplayBuffer,
+    reward_model: RewardEnsemble,
+    *,
+    chunk_size: int = 65_536,
+    out_key: str = LEARNED_REWARD,
+    std_key: str | None = LEARNED_REWARD_STD,
+    freeze_prior: bool = False,
+    prior_key: str = "is_prior",
+    prior_value: float | None = None,
+    bf16: bool = False,
+) -> int:
+    """Rewrites the learned reward (and its std) of every stored transition in place.
+
+    PEBBLE relabels the whole buffer after every reward update, because the reward model is
+    non-stationary. The prior (sub-optimal) data is relabelled too, per the paper's
+    relabelling appendix; ``freeze_prior=True`` keeps it at its pseudo-label instead, for
+    that ablation (the reference code's "skip prior data" branch was a no-op; this one is
+    tested). Work is done on the raw storage in chunks of ``chunk_size`` rows, one
+    vectorised ensemble call per chunk, so no transform runs and nothing is copied per item.
+
+    Args:
+        buffer: a replay buffer whose storage holds ``observation``, ``action`` and
+            ``("next", out_key)``.
+        reward_model: the current reward ensemble.
+        chunk_size: rows per model call; large chunks run near the matmul peak.
+        out_key: learned-reward entry under ``"next"``.
+        std_key: ensemble-std entry under ``"next"`` (None: not written).
+        freeze_prior: leave rows with ``prior_key`` set untouched.
+        prior_key: the marker column of prior rows.
+        prior_value: with ``freeze_prior``, the value the prior rows keep (their r_min
+            pseudo-label); None keeps whatever they hold, and their std is set to 0.
+        bf16: bfloat16 autocast for the model (about 3x faster on AVX-512 BF16 CPUs; the
+            error against float32 is measured in ``benchmarks/relabel.py``).
+
+    Returns:
+        The number of rows rewritten.
+    """
+    data = _storage_td(buffer)
+    n = len(buffer.storage)
+    obs_key, act_key = reward_model.in_keys
+    nxt = data.get("next")
+    reward = nxt.get(out_key)
+    std = nxt.get(std_key) if std_key and std_key in nxt.keys() else None
+    if freeze_prior and prior_key not in data.keys():
+        raise KeyError(f"freeze_prior=True needs the marker column {prior_key!r} in the buffer.")
+    rewritten = 0
+    for start in range(0, n, chunk_size):
+        stop = min(start + chunk_size, n)
+        mean, dev = predict_reward(reward_model, data.get(obs_key)[start:stop],
+                                   data.get(act_key)[start:stop], bf16=bf16)
+        if freeze_prior:
+            prior = data.get(prior_key)[start:stop].reshape(mean.shape).bool()
+            keep = reward[start:stop] if prior_value is None else torch.full_like(mean, prior_value)
+            mean = torch.where(prior, keep, mean)
+            dev = torch.where(prior, torch.zeros_like(dev), dev)
+            rewritten += int((~prior).sum())
+        else:
+            rewritten += stop - start
+        reward[start:stop] = mean
+        if std is not None:
+            std[start:stop] = dev
+    return rewritten

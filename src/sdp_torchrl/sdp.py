@@ -1,0 +1,285 @@
+"""The two phases of SDP (the paper's Algorithm 1).
+
+1. **Reward model pre-training**: regress r̂ on the sub-optimal transitions, all
+   pseudo-labelled ``r_min`` (:func:`pretrain_reward_model`).
+2. **Agent update**: start the agent's buffer with the same data, relabel it with the
+   pre-trained model, and let the agent interact and update briefly, so that the first
+   queries cover new behaviour (:func:`agent_update_phase`). Its transitions go to the
+   agent buffer and to the reward model's query pool at every step; the prior data never
+   enters the query pool.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import sys
+import time
+from typing import Any, Literal, Protocol
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.collectors import Collector
+from torchrl.envs import EnvBase
+from tqdm.auto import tqdm
+
+from sdp_torchrl.agents import SACAgent
+from sdp_torchrl.data import AgentReplayBuffer, SuboptimalDataset
+from sdp_torchrl.data._suboptimal import TRAJ_KEY
+from sdp_torchrl.rewards import PretrainMSELoss, RewardEnsemble, relabel_buffer_
+
+log = logging.getLogger("sdp_torchrl.sdp")
+
+PretrainForm = Literal["per_transition", "segment_sum"]
+
+
+def _progress(**kwargs) -> tqdm:
+    return tqdm(dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 30.0, **kwargs)
+
+
+def _segment_starts(traj_ids: torch.Tensor, length: int) -> torch.Tensor:
+    """Start indices ``i`` such that rows ``i .. i+length-1`` lie in one trajectory."""
+    n = traj_ids.shape[0]
+    if n < length:
+        return torch.empty(0, dtype=torch.long)
+    starts = torch.arange(n - length + 1)
+    return starts[traj_ids[starts] == traj_ids[starts + length - 1]]
+
+
+@torch.no_grad()
+def _mean_prediction(model: RewardEnsemble, obs: torch.Tensor, act: torch.Tensor,
+                     chunk: int = 65_536) -> tuple[float, float]:
+    """Mean prediction and MSE to 0-centred target, over all rows, in large chunks."""
+    total, sq, n = 0.0, 0.0, obs.shape[0]
+    for start in range(0, n, chunk):
+        pred = model.member_rewards(obs[start:start + chunk], act[start:start + chunk])
+        total += float(pred.sum())
+        sq += float(pred.pow(2).sum())
+    count = n * model.num_members
+    return total / count, sq / count
+
+
+def pretrain_reward_model(
+    reward_model: RewardEnsemble,
+    dataset: SuboptimalDataset | TensorDictBase,
+    r_min: float,
+    *,
+    form: PretrainForm = "per_transition",
+    activation: str | None = "tanh",
+    lr: float = 3e-4,
+    batch_size: int = 128,
+    max_epochs: int = 50,
+    target_mse: float = 1e-3,
+    segment_length: int = 50,
+    seed: int = 0,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """SDP phase 1: regression of r̂ on the pseudo-labelled sub-optimal data.
+
+    Adam with lr 3e-4 and batch 128 (``tab:reward_model_hyperparameters``). One epoch is
+    one pass over the data in a fresh random order.
+
+    **Convergence rule**: after each epoch the mean squared error of every member on the
+    *whole* dataset is measured; training stops at the first epoch where it is below
+    ``target_mse`` (default 1e-3, a root-mean-square error of about 0.03 per transition),
+    or after ``max_epochs``. The authors' code instead stops its segment-sum loss below
+    0.03 and retrains on the growing buffer every 128 steps (its cost grows quadratically
+    with the data); training once on the collected data is the paper's Algorithm 1.
+
+    Args:
+        reward_model: the ensemble to pre-train (in place).
+        dataset: sub-optimal transitions (``observation``, ``action``; with
+            ``("collector", "traj_ids")`` for the segment form).
+        r_min: the pseudo-label, the task's minimum per-step reward (0 in the paper).
+        form: ``"per_transition"`` (default; the paper's Section 4 read as single
+            transitions) or ``"segment_sum"`` (segments of ``segment_length`` regressed on
+            ``segment_length * r_min``, as the authors' code does); see
+            :class:`~sdp_torchrl.rewards.PretrainMSELoss`.
+        activation: the output activation for pre-training (the table prescribes tanh);
+            the swap is logged. None keeps the model's current one.
+        lr: Adam learning rate.
+        batch_size: transitions (or segments) per step.
+        max_epochs: upper bound on passes over the data.
+        target_mse: the stopping threshold of the convergence rule.
+        segment_length: segment length of the ``segment_sum`` form.
+        seed: seeds the shuffling.
+        progress: show a progress bar.
+
+    Returns:
+        Metrics: ``reward_model/pretrain_loss`` (last epoch's training loss),
+        ``reward_model/pretrain_mse`` (full-data MSE), ``reward_model/pretrain_pred_mean``,
+        ``reward_model/pretrain_epochs``, ``reward_model/pretrain_converged`` and
+        ``time/pretrain``.
+
+    Raises:
+        ValueError: if ``r_min`` lies outside the range of the pre-training activation.
+    """
+    start_time = time.time()
+    if activation is not None and activation != reward_model.output_activation:
+        reward_model.set_output_activation(activation, reason="SDP pre-training")
+    reward_model.check_r_min(r_min)
+    data = dataset.data if isinstance(dataset, SuboptimalDataset) else dataset
+    obs_key, act_key = reward_model.in_keys
+    # Pre-training reads only (s, a): the labels are the constant r_min, never the stored
+    # true reward. Load the two inputs once (out of a memmap, if that is where they live).
+    obs = data.get(obs_key).float().clone()
+    act = data.get(act_key).float().clone()
+    for name, value in (("observation", obs), ("action", act)):
+        if not torch.isfinite(value).all():
+            raise ValueError(f"The sub-optimal data's {name} holds NaN or inf; "
+                             "clean the dataset before pre-training.")
+    loss_fn = PretrainMSELoss(reward_model, r_min, form=form)
+    optim = torch.optim.Adam(reward_model.parameters(), lr=lr)
+    gen = torch.Generator().manual_seed(seed)
+
+    if form == "segment_sum":
+        traj = data.get(TRAJ_KEY) if TRAJ_KEY in data.keys(True) else torch.zeros(len(obs), dtype=torch.long)
+        starts = _segment_starts(traj.reshape(-1), segment_length)
+        if len(starts) == 0:
+            raise ValueError(f"No trajectory of the data is {segment_length} steps long; "
+                             "lower segment_length or use form='per_transition'.")
+        offsets = torch.arange(segment_length)
+        per_epoch = max(1, len(obs) // segment_length)
+    else:
+        per_epoch = len(obs)
+
+    metrics: dict[str, Any] = {}
+    steps_per_epoch = math.ceil(per_epoch / batch_size)
+    bar = _progress(total=max_epochs, desc="SDP pre-training", unit="epoch", disable=not progress)
+    converged, epoch, loss_value = False, 0, float("nan")
+    for epoch in range(1, max_epochs + 1):
+        if form == "segment_sum":
+            chosen = starts[torch.randint(len(starts), (per_epoch,), generator=gen)]
+            order = chosen[:, None] + offsets  # [S, T] row indices
+        else:
+            order = torch.randperm(len(obs), generator=gen)
+        running = 0.0
+        for step in range(steps_per_epoch):
+            idx = order[step * batch_size:(step + 1) * batch_size]
+            td = TensorDict({obs_key: obs[idx], act_key: act[idx]}, batch_size=idx.shape)
+            loss = loss_fn(td)["loss_reward"]
+            optim.zero_grad(set_to_none=True)
+            loss.backward()
+            optim.step()
+            running += loss.item()
+        loss_value = running / steps_per_epoch
+        pred_mean, pred_sq = _mean_prediction(reward_model, obs, act)
+        # MSE to r_min over all rows and members: E[(p - r)^2] = E[p^2] - 2 r E[p] + r^2.
+        mse = pred_sq - 2 * r_min * pred_mean + r_min ** 2
+        bar.update(1)
+        bar.set_postfix(mse=f"{mse:.2e}", mean=f"{pred_mean:.3f}")
+        if mse < target_mse:
+            converged = True
+            break
+    bar.close()
+    metrics.update({
+        "reward_model/pretrain_loss": loss_value,
+        "reward_model/pretrain_mse": mse,
+        "reward_model/pretrain_pred_mean": pred_mean,
+        "reward_model/pretrain_epochs": epoch,
+        "reward_model/pretrain_converged": float(converged),
+        "time/pretrain": time.time() - start_time,
+    })
+    log.info("SDP pre-training: %d epochs, MSE %.2e, mean prediction %.4f (r_min %g)%s",
+             epoch, mse, pred_mean, r_min, "" if converged else " (not converged)")
+    return metrics
+
+
+def start_feedback_phase(reward_model: RewardEnsemble, activation: str) -> None:
+    """Switches the output activation for the feedback phase, keeping the weights.
+
+    The paper's table prescribes tanh for pre-training and, for most tasks, leaky ReLU
+    afterwards. The reference code made this swap silently through a config default; here
+    it is a call, logged by :meth:`RewardEnsemble.set_output_activation`.
+    """
+    if activation != reward_model.output_activation:
+        reward_model.set_output_activation(activation, reason="feedback phase")
+
+
+class TransitionSink(Protocol):
+    """Anything that receives collected transitions, e.g. the reward model's query pool."""
+
+    def extend(self, data: TensorDictBase) -> Any: ...
+
+
+def agent_update_phase(
+    agent: SACAgent,
+    env: EnvBase,
+    buffer: AgentReplayBuffer,
+    reward_model: RewardEnsemble,
+    *,
+    num_steps: int,
+    query_pool: TransitionSink | None = None,
+    reset_critic: bool = True,
+    reset_updates: int = 100,
+    relabel: bool = True,
+    freeze_prior: bool = False,
+    frames_per_batch: int = 1,
+    chunk_size: int = 65_536,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
+
+    Steps, as in Algorithm 1 and the authors' code:
+
+    1. relabel every stored transition (the prior data included) with the pre-trained
+       model: their learned reward becomes r̂(s, a), close to ``r_min``;
+    2. optionally reset the critic and take ``reset_updates`` gradient steps (the reference
+       does both at this point);
+    3. for ``num_steps`` env steps (by default the feedback frequency, as the paper's
+       training details say): act, store ``(s, a, r̂, s')`` in the agent buffer and
+       ``(s, a)`` in the query pool, and take one SAC update per step.
+
+    Args:
+        agent: the SAC agent; its critic must read ``learned_reward``.
+        env: the training env, with a :class:`~sdp_torchrl.rewards.LearnedReward` transform
+            so online transitions carry r̂ like the prior data.
+        buffer: the agent buffer, already prefilled with the pseudo-labelled prior data.
+        reward_model: the pre-trained ensemble.
+        num_steps: env steps of the phase.
+        query_pool: receives every collected batch (the reward model's ``D_RM``).
+        reset_critic: reset the critics before the phase.
+        reset_updates: gradient steps right after the reset.
+        relabel: relabel the buffer with the pre-trained model first.
+        freeze_prior: keep the prior rows at their pseudo-label when relabelling (ablation).
+        frames_per_batch: env steps per collector batch; updates follow each batch.
+        chunk_size: rows per model call when relabelling.
+        progress: show a progress bar.
+
+    Returns:
+        Metrics: ``time/agent_update``, ``train/agent_update_steps`` and the last SAC
+        update's losses under ``train/``.
+    """
+    if agent.reward_key != "learned_reward":
+        raise ValueError(
+            f"The agent's critic reads {agent.reward_key!r}; a feedback run must train on the "
+            "learned reward: build SACAgent(..., reward_key='learned_reward').")
+    start_time = time.time()
+    if relabel:
+        relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior)
+    metrics: dict[str, Any] = {}
+    if reset_critic:
+        agent.reset_critic()
+        for _ in range(reset_updates):
+            out = agent.update(buffer.sample())
+    collector = Collector(env, agent.actor, frames_per_batch=frames_per_batch,
+                          total_frames=num_steps)
+    bar = _progress(total=num_steps, desc="SDP agent update", unit="step", disable=not progress)
+    done = 0
+    out = None
+    for batch in collector:
+        batch = batch.reshape(-1).exclude("loc", "scale")
+        buffer.extend(batch)
+        if query_pool is not None:
+            query_pool.extend(batch)
+        for _ in range(batch.numel() * agent.cfg.updates_per_step):
+            out = agent.update(buffer.sample())
+        done += batch.numel()
+        bar.update(batch.numel())
+    bar.close()
+    collector.shutdown(close_env=False)
+    if out is not None:
+        metrics.update({f"train/{k}": float(v) for k, v in out.items()})
+    metrics["train/agent_update_steps"] = done
+    metrics["time/agent_update"] = time.time() - start_time
+    return metrics
