@@ -47,16 +47,26 @@ def _segment_starts(traj_ids: torch.Tensor, length: int) -> torch.Tensor:
 
 
 @torch.no_grad()
-def _mean_prediction(model: RewardEnsemble, obs: torch.Tensor, act: torch.Tensor,
-                     chunk: int = 65_536) -> tuple[float, float]:
-    """Mean prediction and MSE to 0-centred target, over all rows, in large chunks."""
-    total, sq, n = 0.0, 0.0, obs.shape[0]
-    for start in range(0, n, chunk):
-        pred = model.member_rewards(obs[start:start + chunk], act[start:start + chunk])
-        total += float(pred.sum())
-        sq += float(pred.pow(2).sum())
-    count = n * model.num_members
-    return total / count, sq / count
+def _predictions(model: RewardEnsemble, obs: torch.Tensor, act: torch.Tensor,
+                 chunk: int = 65_536) -> torch.Tensor:
+    """Per-member predictions ``[N, M]`` for every row, in large chunks."""
+    return torch.cat([model.member_rewards(obs[i:i + chunk], act[i:i + chunk])
+                      for i in range(0, obs.shape[0], chunk)])
+
+
+def _full_data_mse(pred: torch.Tensor, r_min: float, starts: torch.Tensor | None,
+                   length: int) -> float:
+    """The convergence measure: the loss's own form on every row (or segment) at once.
+
+    Per transition: mean of (r̂ - r_min)². Segment sum: mean of ((Σ r̂ - T r_min) / T)², over
+    every valid segment start, from one cumulative sum (per-step scale, so one threshold
+    serves both forms).
+    """
+    if starts is None:
+        return float((pred - r_min).pow(2).mean())
+    csum = torch.cat([torch.zeros(1, pred.shape[1]), pred.double().cumsum(0)])
+    sums = csum[starts + length] - csum[starts]
+    return float(((sums - length * r_min) / length).pow(2).mean())
 
 
 def pretrain_reward_model(
@@ -79,10 +89,12 @@ def pretrain_reward_model(
     Adam with lr 3e-4 and batch 128 (``tab:reward_model_hyperparameters``). One epoch is
     one pass over the data in a fresh random order.
 
-    **Convergence rule**: after each epoch the mean squared error of every member on the
-    *whole* dataset is measured; training stops at the first epoch where it is below
-    ``target_mse`` (default 1e-3, a root-mean-square error of about 0.03 per transition),
-    or after ``max_epochs``. The authors' code instead stops its segment-sum loss below
+    **Convergence rule**: after each epoch the loss's own error is measured for every member
+    on the *whole* dataset (per transition: mean of (r̂ - r_min)²; segment sum: mean of
+    ((Σ r̂ - T·r_min) / T)² over every segment); training stops at the first epoch where it
+    is below ``target_mse`` (default 1e-3, a root-mean-square error of about 0.03 per
+    step), or after ``max_epochs``. An epoch draws as many samples (transitions, or
+    segments) as the data has transitions. The authors' code instead stops its segment-sum loss below
     0.03 and retrains on the growing buffer every 128 steps (its cost grows quadratically
     with the data); training once on the collected data is the paper's Algorithm 1.
 
@@ -139,9 +151,10 @@ def pretrain_reward_model(
             raise ValueError(f"No trajectory of the data is {segment_length} steps long; "
                              "lower segment_length or use form='per_transition'.")
         offsets = torch.arange(segment_length)
-        per_epoch = max(1, len(obs) // segment_length)
     else:
-        per_epoch = len(obs)
+        starts = None
+    # One epoch draws as many samples (transitions or segments) as there are transitions.
+    per_epoch = len(obs)
 
     metrics: dict[str, Any] = {}
     steps_per_epoch = math.ceil(per_epoch / batch_size)
@@ -163,9 +176,9 @@ def pretrain_reward_model(
             optim.step()
             running += loss.item()
         loss_value = running / steps_per_epoch
-        pred_mean, pred_sq = _mean_prediction(reward_model, obs, act)
-        # MSE to r_min over all rows and members: E[(p - r)^2] = E[p^2] - 2 r E[p] + r^2.
-        mse = pred_sq - 2 * r_min * pred_mean + r_min ** 2
+        pred = _predictions(reward_model, obs, act)
+        pred_mean = float(pred.mean())
+        mse = _full_data_mse(pred, r_min, starts, segment_length)
         bar.update(1)
         bar.set_postfix(mse=f"{mse:.2e}", mean=f"{pred_mean:.3f}")
         if mse < target_mse:

@@ -1,0 +1,82 @@
+import pytest
+import torch
+from tensordict import TensorDict
+
+from sdp_torchrl.data import PRIOR_KEY, make_agent_buffer
+from sdp_torchrl.data._suboptimal import TRAJ_KEY
+
+
+def _rows(n, start=0, traj=0):
+    return TensorDict({
+        "observation": torch.arange(start, start + n, dtype=torch.float32)[:, None],
+        "action": torch.zeros(n, 1),
+        ("next", "learned_reward"): torch.zeros(n, 1),
+        TRAJ_KEY: torch.full((n,), traj, dtype=torch.long),
+    }, [n])
+
+
+def test_prefill_marks_prior_rows_and_gives_them_their_own_trajectory_ids():
+    buffer = make_agent_buffer(100, 8, prefill=_rows(10, traj=0))
+    buffer.extend(_rows(5, start=50, traj=0))
+    store = buffer.storage._storage
+    assert buffer.num_prior == 10
+    assert store[PRIOR_KEY][:10].all() and not store[PRIOR_KEY][10:15].any()
+    prior_ids, online_ids = store[TRAJ_KEY][:10], store[TRAJ_KEY][10:15]
+    assert (prior_ids < 0).all() and (online_ids >= 0).all()
+    assert set(prior_ids.tolist()).isdisjoint(online_ids.tolist())
+
+
+def test_prefill_does_not_write_into_the_source():
+    source = _rows(10)
+    buffer = make_agent_buffer(100, 8, prefill=source)
+    buffer.storage._storage["observation"][:10] += 1
+    assert source["observation"][0].item() == 0.0
+    assert source[TRAJ_KEY][0].item() == 0
+
+
+def test_overwrite_policy_drops_the_prior_data_first():
+    buffer = make_agent_buffer(12, 4, prefill=_rows(4, start=100))
+    for i in range(3):
+        buffer.extend(_rows(3, start=10 * i))
+    # 4 + 9 rows in 12 slots: the oldest prior row is gone.
+    assert buffer.storage._storage[PRIOR_KEY].sum() == 3
+    buffer.extend(_rows(3, start=90))
+    assert buffer.storage._storage[PRIOR_KEY].sum() == 0
+
+
+def test_keep_policy_never_overwrites_the_prior_data():
+    buffer = make_agent_buffer(10, 4, prefill=_rows(4, start=100), on_wrap="keep")
+    for i in range(7):
+        buffer.extend(_rows(3, start=10 * i))
+    obs = buffer.storage._storage["observation"].flatten().tolist()
+    assert obs[:4] == [100, 101, 102, 103]
+    # The online slots hold the 6 most recent online transitions.
+    assert sorted(obs[4:]) == [50, 51, 52, 60, 61, 62]
+
+
+def test_keep_policy_needs_room_for_online_data():
+    with pytest.raises(ValueError, match="no room"):
+        make_agent_buffer(4, 2, prefill=_rows(4), on_wrap="keep")
+
+
+def test_online_rows_missing_a_prior_field_get_a_clear_error():
+    buffer = make_agent_buffer(20, 4, prefill=_rows(4))
+    bad = _rows(2).exclude(("next", "learned_reward"))
+    with pytest.raises(ValueError, match="LearnedReward"):
+        buffer.extend(bad)
+
+
+def test_prefill_only_first():
+    buffer = make_agent_buffer(20, 4)
+    buffer.extend(_rows(2))
+    with pytest.raises(RuntimeError, match="before"):
+        buffer.prefill(_rows(2))
+
+
+def test_large_capacity_uses_memmap_storage(tmp_path):
+    from torchrl.data import LazyMemmapStorage
+
+    buffer = make_agent_buffer(1_000_000, 4, scratch_dir=tmp_path)
+    assert isinstance(buffer.storage, LazyMemmapStorage)
+    buffer.extend(_rows(10))
+    assert len(buffer) == 10

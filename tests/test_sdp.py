@@ -1,0 +1,95 @@
+import logging
+
+import pytest
+import torch
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+
+from sdp_torchrl import make_env
+from sdp_torchrl.agents import SACAgent, SACConfig
+from sdp_torchrl.data import PRIOR_KEY, collect_suboptimal, make_agent_buffer, pseudo_label
+from sdp_torchrl.rewards import LearnedReward, RewardEnsemble
+from sdp_torchrl.sdp import agent_update_phase, pretrain_reward_model, start_feedback_phase
+
+
+@pytest.fixture(scope="module")
+def dataset():
+    env = make_env("dmc:cartpole-swingup", seed=0)
+    return pseudo_label(collect_suboptimal(env, 1200, seed=0, progress=False), 0.0)
+
+
+@pytest.mark.parametrize("form", ["per_transition", "segment_sum"])
+def test_pretraining_brings_predictions_to_r_min(dataset, form):
+    torch.manual_seed(0)
+    model = RewardEnsemble(5, 1, output_activation="leaky_relu")
+    # Start far from r_min so the test cannot pass by initialisation alone.
+    with torch.no_grad():
+        model.layers[-1].bias.fill_(0.5)
+    metrics = pretrain_reward_model(model, dataset, 0.0, form=form, max_epochs=30,
+                                    progress=False)
+    assert model.output_activation == "tanh"
+    with torch.no_grad():
+        pred = model.member_rewards(dataset.data["observation"], dataset.data["action"])
+    assert abs(float(pred.mean())) < 0.05
+    assert metrics["reward_model/pretrain_converged"] == 1.0
+    assert abs(metrics["reward_model/pretrain_pred_mean"] - float(pred.mean())) < 1e-4
+    # Not the zero-weight solution (the appendix's zero-weight study differs from SDP).
+    assert all(p.abs().sum() > 0 for p in model.parameters())
+
+
+def test_pretraining_with_a_nonzero_r_min(dataset):
+    model = RewardEnsemble(5, 1)
+    pretrain_reward_model(model, dataset, -0.5, max_epochs=60, progress=False)
+    with torch.no_grad():
+        pred = model.member_rewards(dataset.data["observation"], dataset.data["action"])
+    assert abs(float(pred.mean()) + 0.5) < 0.05
+
+
+def test_r_min_outside_the_activation_range_fails(dataset):
+    model = RewardEnsemble(5, 1)
+    with pytest.raises(ValueError, match="tanh"):
+        pretrain_reward_model(model, dataset, -1.0, progress=False)
+
+
+def test_activation_swap_for_the_feedback_phase_is_logged(caplog):
+    model = RewardEnsemble(5, 1, output_activation="tanh")
+    weights = [p.clone() for p in model.parameters()]
+    with caplog.at_level(logging.INFO, logger="sdp_torchrl.rewards"):
+        start_feedback_phase(model, "leaky_relu")
+    assert model.output_activation == "leaky_relu"
+    assert "tanh -> leaky_relu" in caplog.text
+    assert all(torch.equal(a, b) for a, b in zip(weights, model.parameters()))
+
+
+def test_agent_update_phase(dataset):
+    torch.manual_seed(0)
+    env = make_env("dmc:cartpole-swingup", seed=1)
+    model = RewardEnsemble(5, 1, hidden_sizes=(32, 32))
+    pretrain_reward_model(model, dataset, 0.0, progress=False)
+    env.append_transform(LearnedReward(model))
+    agent = SACAgent(SACConfig(hidden_sizes=(32, 32), batch_size=32), 5, env.action_spec,
+                     reward_key="learned_reward")
+    buffer = make_agent_buffer(5000, 32, prefill=dataset)
+    pool = ReplayBuffer(storage=LazyTensorStorage(1000))
+    updates_before = agent.num_updates
+    metrics = agent_update_phase(agent, env, buffer, model, num_steps=60, query_pool=pool,
+                                 reset_updates=5, progress=False)
+    assert metrics["train/agent_update_steps"] == 60
+    assert agent.num_updates == updates_before + 5 + 60
+    assert len(buffer) == len(dataset) + 60
+    store = buffer.storage._storage
+    # The prior data was relabelled with the pre-trained model (no longer exactly r_min).
+    assert not (store["next", "learned_reward"][: len(dataset)] == 0.0).all()
+    # Online rows carry r̂ from the env transform and are not marked prior.
+    assert not store[PRIOR_KEY][len(dataset): len(buffer)].any()
+    # The query pool got only the agent's own transitions.
+    assert len(pool) == 60
+    assert (pool[:]["collector", "traj_ids"] >= 0).all()
+
+
+def test_agent_update_phase_refuses_an_oracle_agent(dataset):
+    env = make_env("dmc:cartpole-swingup", seed=1)
+    model = RewardEnsemble(5, 1)
+    agent = SACAgent(SACConfig(hidden_sizes=(16,), batch_size=8), 5, env.action_spec)
+    buffer = make_agent_buffer(5000, 8, prefill=dataset)
+    with pytest.raises(ValueError, match="learned_reward"):
+        agent_update_phase(agent, env, buffer, model, num_steps=4, progress=False)
