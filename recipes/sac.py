@@ -115,6 +115,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         })
 
     last_eval: dict[str, float] = {}
+    side_time = 0.0  # evaluation and checkpoint time, excluded from the training throughput
+    start_steps = done_steps
     updates_per_batch = cfg.frames_per_batch * sac_cfg.updates_per_step
     start = time.time()
     bar = tqdm(total=total_steps, initial=done_steps, desc=f"sac {cfg.env_id}", unit="step",
@@ -140,6 +142,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             metrics.update({f"time/{k}": v for k, v in timeit.todict(percall=False).items()})
             logger.log(metrics, done_steps)
         if done_steps // cfg.eval_every > prev_steps // cfg.eval_every or done_steps >= total_steps:
+            side_start = time.time()
             with timeit("eval"):
                 last_eval, frames = evaluate(eval_env, agent.actor, cfg.eval_episodes,
                                              record_video=cfg.video, video_size=cfg.video_size,
@@ -148,14 +151,21 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             if frames is not None:
                 logger.log_video("eval/video", frames, done_steps)
             bar.set_postfix(score=f"{last_eval['eval/score']:.1f}")
+            side_time += time.time() - side_start
         if done_steps // cfg.checkpoint_every > prev_steps // cfg.checkpoint_every:
+            side_start = time.time()
             with timeit("checkpoint"):
                 checkpoint(done_steps)
+            side_time += time.time() - side_start
+    loop_time = time.time() - start
     bar.close()
     collector.shutdown()
     checkpoint(done_steps)
     summary = {"env_id": cfg.env_id, "seed": cfg.seed, "steps": done_steps,
                "final_score": last_eval.get("eval/score"), "wall_time_s": time.time() - start,
+               # Env steps/s of this session's loop (updates included), without the time
+               # spent evaluating and checkpointing.
+               "train_env_steps_per_s": (done_steps - start_steps) / max(loop_time - side_time, 1e-9),
                "run_dir": str(run_dir)}
     summary_path.write_text(json.dumps(summary, indent=2))
     logger.close()
