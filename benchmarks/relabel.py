@@ -49,9 +49,11 @@ from sdp_torchrl.rewards import RewardEnsemble, relabel_buffer_  # noqa: E402
 
 OBS_DIM, ACTION_DIM = 24, 6  # walker
 REFERENCE_BATCH = 200  # rows per model call in the reference code's relabel loop
-RELABEL_CHUNKS = (16_384, 65_536, 262_144)
+# Small chunks too: with 128-wide layers, a chunk's [M, chunk, 128] activations stay in
+# cache up to a few thousand rows, and tiny runs showed small chunks much faster.
+RELABEL_CHUNKS = (1_024, 4_096, 16_384, 65_536, 262_144)
 DEFAULT_CHUNK = 65_536  # relabel_buffer_'s default
-ROOFLINE_CHUNKS = (8_192, 16_384, 65_536, 262_144)
+ROOFLINE_CHUNKS = (1_024, 4_096, 16_384, 65_536)
 TARGET_PCT = 85.0
 # Rows per extend when filling the buffer: a few big writes, as a long run's buffer holds.
 FILL_CHUNK = 250_000
@@ -315,14 +317,21 @@ def write_markdown(path: Path, data: dict) -> None:
         f"rows: max {s['bf16_max_abs_err']:.2e}, mean {s['bf16_mean_abs_err']:.2e} "
         f"(float32 rewards: mean |r| {s['f32_reward_abs_mean']:.3f}, std over rows "
         f"{s['f32_reward_std_over_rows']:.3f}; an untrained model, so errors are indicative).",
-        f"- Reference loop: {fmt_rate(s['loop_transitions_per_s'])}; `relabel_buffer_` is "
-        f"{s['f32_speedup_over_loop']:.1f}x faster (max label difference "
+        f"- Reference loop: {fmt_rate(s['loop_transitions_per_s'])}; `relabel_buffer_` runs at "
+        f"{s['f32_speedup_over_loop']:.2f}x its throughput (max label difference "
         f"{s['loop_max_abs_diff_vs_f32']:.1e}).",
+    ]
+    lines += [
+        "",
+        "Roofline: bare matmul chains (in-place activations, inputs pre-concatenated, nothing "
+        "read from or written to the buffer, no mean/std), best over variants and chunks. "
+        "`relabel_buffer_` also reads the storage, concatenates, takes the member mean and "
+        "std and writes both back; the reference loop writes the mean only.",
     ]
     if data.get("device"):
         d = data["device"]
         lines += ["", f"## {d['name']}", "", *table(d["results"]), "",
-                  f"`relabel_buffer_` is {d['speedup_over_loop']:.1f}x the reference loop on {d['device']}."]
+                  f"`relabel_buffer_` runs at {d['speedup_over_loop']:.2f}x the reference loop's throughput on {d['device']}."]
     if data.get("load_note"):
         lines += ["", data["load_note"]]
     path.write_text("\n".join(lines) + "\n")

@@ -14,8 +14,11 @@ No recipe code: the library's pieces are used directly. On ``dmc:cartpole-swingu
 
 Run it from the repository root, after ``make setup``::
 
-    .venv/bin/python examples/own_sac_loop.py                   # 20k steps: minutes on 2 cores
-    .venv/bin/python examples/own_sac_loop.py --tiny            # a smoke run of seconds
+    .venv/bin/python examples/own_sac_loop.py                   # 20k steps: ~10 min on 2 CPU cores
+    .venv/bin/python examples/own_sac_loop.py --tiny --threads 1   # a smoke run of seconds
+
+Options: ``--steps``, ``--feedback-every``, ``--queries``, ``--prior``, ``--pool``,
+``--reward-epochs``, ``--eval-episodes``, ``--seed``, ``--threads`` (``--help`` lists them).
 
 It prints one line for pre-training, one per preference round
 (``round 1 @ step 2000: 20 labels, BT loss 0.612, accuracy 0.70, relabelled 12000 rows``),
@@ -53,6 +56,7 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--reward-epochs", type=int, default=20, help="BT passes per round")
     p.add_argument("--eval-episodes", type=int, default=5, help="episodes of the final eval")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--tiny", action="store_true", help="very small sizes (a smoke test)")
     args = p.parse_args()
     if args.tiny:
@@ -81,6 +85,8 @@ def train_reward(model, loss_fn, optim, feedback: TensorDict, epochs: int) -> Te
 
 def main() -> None:
     args = parse_args()
+    if args.threads > 0:  # small nets: on a busy machine one thread beats two contending
+        torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     env = make_env(ENV_ID, seed=args.seed)
     eval_env = make_env(ENV_ID, seed=args.seed + 10_000)

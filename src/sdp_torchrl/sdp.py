@@ -230,6 +230,8 @@ def agent_update_phase(
     frames_per_batch: int = 1,
     chunk_size: int = 65_536,
     progress: bool = True,
+    postproc=None,
+    on_batch=None,
 ) -> dict[str, Any]:
     """SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
 
@@ -258,6 +260,9 @@ def agent_update_phase(
         frames_per_batch: env steps per collector batch; updates follow each batch.
         chunk_size: rows per model call when relabelling.
         progress: show a progress bar.
+        postproc: applied to each collected batch before it is stored (the Collector's
+            ``postproc``), e.g. to make trajectory ids unique across phases.
+        on_batch: called with each batch after the updates (evaluation, logging).
 
     Returns:
         Metrics: ``time/agent_update``, ``train/agent_update_steps`` and the last SAC
@@ -276,7 +281,7 @@ def agent_update_phase(
         for _ in range(reset_updates):
             out = agent.update(buffer.sample())
     collector = Collector(env, agent.actor, frames_per_batch=frames_per_batch,
-                          total_frames=num_steps)
+                          total_frames=num_steps, postproc=postproc)
     bar = _progress(total=num_steps, desc="SDP agent update", unit="step", disable=not progress)
     done = 0
     out = None
@@ -289,6 +294,8 @@ def agent_update_phase(
             out = agent.update(buffer.sample())
         done += batch.numel()
         bar.update(batch.numel())
+        if on_batch is not None:
+            on_batch(batch)
     bar.close()
     collector.shutdown(close_env=False)
     if out is not None:

@@ -13,6 +13,44 @@ def slug(text: str) -> str:
 
 
 def register_resolvers() -> None:
-    """Registers the OmegaConf resolvers the recipes' YAML uses (``${slug:...}``)."""
+    """Registers the OmegaConf resolvers the recipes' YAML uses (``${slug:...}``, ``${sdp_name:...}``)."""
     if not OmegaConf.has_resolver("slug"):
         OmegaConf.register_new_resolver("slug", slug)
+    if not OmegaConf.has_resolver("sdp_name"):
+        OmegaConf.register_new_resolver("sdp_name", sdp_name)
+
+
+def sdp_name(sdp: bool) -> str:
+    """``"sdp"`` or ``"base"``, for run folder names."""
+    return "sdp" if sdp else "base"
+
+
+def plot_curve(run_dir, title: str, key: str = "eval/score"):
+    """Plots a run's evaluation curve from its ``metrics.csv`` to ``run_dir/curve.png``."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sdp_torchrl.training import read_metrics
+
+    metrics = read_metrics(run_dir)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if key in metrics:
+        steps, values = metrics[key]
+        ax.plot(steps, values, marker="o")
+    if "feedback/labels" in metrics:
+        twin = ax.twinx()
+        steps, labels = metrics["feedback/labels"]
+        twin.step(steps, labels, where="post", color="gray", alpha=0.5)
+        twin.set_ylabel("labels used", color="gray")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(key)
+    ax.set_title(title)
+    fig.tight_layout()
+    path = Path(run_dir) / "curve.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -157,6 +157,12 @@ class SACAgent:
             self.target_updater.step()
         return out.detach()
 
+    def set_reward_key(self, key: str) -> None:
+        """Points the critic's target at another reward entry under ``"next"`` (PEBBLE's
+        exploration trains on ``"intrinsic_reward"``, then on ``"learned_reward"``)."""
+        self.reward_key = key
+        self.loss.set_keys(reward=key)
+
     def reset_critic(self) -> None:
         """Re-initialises both critics and their targets (PEBBLE's critic reset)."""
         params = self.loss.qvalue_network_params

@@ -28,6 +28,10 @@ _ACTIVATIONS: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {
     "identity": lambda x: x,
 }
 _HIDDEN_ACTIVATIONS = ("leaky_relu", "relu", "tanh")
+_INPLACE_HIDDEN: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {
+    "leaky_relu": lambda x: F.leaky_relu_(x, _LEAKY_SLOPE),
+    "relu": torch.relu_,
+}
 # Ranges are open intervals: tanh and sigmoid only approach their bounds.
 _OUTPUT_RANGES: dict[str, tuple[float, float]] = {
     "tanh": (-1.0, 1.0),
@@ -242,8 +246,10 @@ class RewardEnsemble(TensorDictModuleBase):
                 f"{tuple(action.shape)}.")
         batch = observation.shape[:-1]
         x = torch.cat([observation, action], dim=-1).reshape(-1, self.obs_dim + self.action_dim)
-        hidden = _ACTIVATIONS[self.activation]
+        hidden = _INPLACE_HIDDEN.get(self.activation, _ACTIVATIONS[self.activation])
         for layer in self.layers[:-1]:
+            # In place: the layer output is a fresh tensor, and autograd supports in-place
+            # leaky ReLU with a positive slope; it saves a full pass over memory per layer.
             x = hidden(layer(x))
         out = _ACTIVATIONS[self._output_activation](self.layers[-1](x))  # [M, N, 1]
         return out.squeeze(-1).transpose(0, 1).reshape(*batch, self.num_members)
