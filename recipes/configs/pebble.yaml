@@ -1,0 +1,68 @@
+# PEBBLE (preferences) or R-PEBBLE (scalar ratings), with or without SDP.
+# Every key is read by recipes/pebble.py; tests/recipes check that.
+env_id: dmc:cartpole-swingup
+seed: 0
+# preference: PEBBLE (Bradley-Terry on pairs) | scalar: R-PEBBLE (MSE on ratings)
+feedback: preference
+# SDP + the method: reward pre-training on r_min-labelled random data, then the agent update phase.
+sdp: true
+# paper: the paper's tables (GPU). cpu: compressed schedule and small SAC for 2 CPU cores
+# (the presets' notes, printed at start and stored in config.yaml, say how).
+scale: cpu
+# Which SAC table applies: preference | scalar | human.
+experiment: ${feedback}
+# Env steps of the run; null takes the SAC preset's.
+total_steps: null
+# Overrides of single FeedbackConfig fields (sdp_torchrl.loop.FeedbackConfig documents
+# each); null keeps the preset's value. E.g. fb.budget=100 fb.sampling=disagreement.
+fb:
+  budget: null
+  feedback_frequency: null
+  queries_per_session: null
+  segment_length: null
+  sampling: null
+  candidate_multiplier: null
+  random_steps: null
+  unsup_steps: null
+  unsup_as_suboptimal: null
+  reward_epochs: null
+  reward_stop_accuracy: null
+  reward_lr: null
+  reward_batch_size: null
+  num_members: null
+  hidden_sizes: null
+  pretrain_activation: null
+  feedback_activation: null
+  pretrain_form: null
+  pretrain_max_epochs: null
+  agent_update_steps: null
+  reset_updates: null
+  pool_episodes: null
+  teacher: null
+# Overrides of single SACConfig fields; null keeps the preset's value.
+sac:
+  hidden_sizes: null
+  batch_size: null
+  actor_lr: null
+  critic_lr: null
+  alpha_lr: null
+  init_temperature: null
+  tau: null
+  target_update_freq: null
+eval_every: 10000
+eval_episodes: 10
+# torch threads; null leaves torch's default.
+threads: null
+# Write a learning-curve plot (curve.png) at the end.
+plot: true
+progress: true
+run_dir: runs/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
+wandb:
+  mode: offline   # offline | online | disabled
+  project: sdp_torchrl
+
+hydra:
+  run:
+    dir: ${run_dir}
+  job:
+    chdir: false

@@ -1,0 +1,79 @@
+"""PEBBLE and R-PEBBLE, with or without SDP (the paper's Algorithm 1, then PEBBLE).
+
+Run::
+
+    python recipes/pebble.py env_id=dmc:cartpole-swingup sdp=true scale=cpu
+    python recipes/pebble.py env_id=dmc:walker-walk feedback=scalar sdp=false scale=paper
+
+Reads like the algorithm: random steps (the sub-optimal data), unsupervised exploration,
+SDP's reward pre-training and agent update phase, then feedback sessions (select queries,
+ask the teacher, persist, train the reward model, relabel the buffer) between SAC updates.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import hydra
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from sdp_torchrl.agents import sac_preset
+from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.training import RunLogger
+from sdp_torchrl.utils import plot_curve, register_resolvers
+
+register_resolvers()
+
+
+def _overrides(section: DictConfig) -> dict[str, Any]:
+    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
+
+
+def run(cfg: DictConfig) -> dict[str, Any]:
+    """Trains SAC from a scripted teacher's feedback; returns the run's summary."""
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    run_dir = Path(cfg.run_dir)
+    summary_path = run_dir / "summary.json"
+    if summary_path.exists():
+        print(f"Run in {run_dir} already finished; nothing to do.")
+        return json.loads(summary_path.read_text())
+    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**_overrides(cfg.sac))
+    fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale)
+    fb_cfg = fb_cfg.override(**_overrides(cfg.fb))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
+    resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
+    for note in (sac_cfg.note, fb_cfg.note):
+        if note:
+            print(f"[pebble] {note}")
+    logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
+    trainer = HumanInTheLoopTrainer(
+        cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, seed=cfg.seed,
+        total_steps=cfg.total_steps, eval_every=cfg.eval_every,
+        eval_episodes=cfg.eval_episodes, progress=cfg.progress)
+    summary = trainer.train()
+    summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "feedback": cfg.feedback,
+                    "sdp": cfg.sdp, "run_dir": str(run_dir)})
+    logger.close()
+    if cfg.plot:
+        title = f"{'SDP + ' if cfg.sdp else ''}{'PEBBLE' if cfg.feedback == 'preference' else 'R-PEBBLE'}, {cfg.env_id}"
+        summary["plot"] = str(plot_curve(run_dir, title))
+    summary_path.write_text(json.dumps(summary, indent=2))
+    print(f"[pebble] final eval score {summary['final_score']:.1f} after {summary['steps']} "
+          f"steps with {summary['labels']} labels; curve: {summary.get('plot')}")
+    return summary
+
+
+@hydra.main(config_path="configs", config_name="pebble", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()

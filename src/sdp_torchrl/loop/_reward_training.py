@@ -1,0 +1,68 @@
+"""Fitting the reward ensemble to the labels gathered so far."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.objectives import LossModule
+
+
+def fit_reward_model(
+    loss_fn: LossModule,
+    optimizer: torch.optim.Optimizer,
+    dataset: TensorDictBase,
+    *,
+    max_epochs: int,
+    batch_size: int = 128,
+    stop_accuracy: float | None = 0.97,
+    generator: torch.Generator | None = None,
+) -> dict[str, float]:
+    """Trains on every label so far, for up to ``max_epochs`` passes.
+
+    As in BPref: each epoch is a pass over the labelled set in a fresh random order;
+    training stops early once the epoch's accuracy exceeds ``stop_accuracy`` (preference
+    losses only; a rating loss has no accuracy and runs all epochs). All members see the
+    same batches (the ensemble is one vectorised call); BPref permutes per member.
+
+    Args:
+        loss_fn: :class:`~sdp_torchrl.rewards.BradleyTerryLoss` or
+            :class:`~sdp_torchrl.rewards.RatingMSELoss` (or one that extends them).
+        optimizer: Adam over the reward model's parameters, kept across sessions.
+        dataset: the labelled queries, batch ``[N]``.
+        max_epochs: upper bound on passes.
+        batch_size: queries per step.
+        stop_accuracy: early-stop threshold; None disables it.
+        generator: for the shuffling.
+
+    Returns:
+        ``reward_model/loss``, ``reward_model/accuracy`` (NaN for ratings) and
+        ``reward_model/epochs``.
+    """
+    n = dataset.batch_size[0]
+    if n == 0:
+        return {"reward_model/loss": float("nan"), "reward_model/accuracy": float("nan"),
+                "reward_model/epochs": 0}
+    steps = math.ceil(n / batch_size)
+    loss_value, accuracy, epoch = float("nan"), float("nan"), 0
+    for epoch in range(1, max_epochs + 1):
+        order = torch.randperm(n, generator=generator)
+        total, correct, counted = 0.0, 0.0, 0
+        for step in range(steps):
+            idx = order[step * batch_size:(step + 1) * batch_size]
+            out = loss_fn(dataset[idx])
+            loss = sum(v for k, v in out.items() if k.startswith("loss_"))
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(idx)
+            if "accuracy" in out.keys() and not torch.isnan(out["accuracy"]):
+                correct += float(out["accuracy"]) * len(idx)
+                counted += len(idx)
+        loss_value = total / n
+        accuracy = correct / counted if counted else float("nan")
+        if stop_accuracy is not None and counted and accuracy > stop_accuracy:
+            break
+    return {"reward_model/loss": loss_value, "reward_model/accuracy": accuracy,
+            "reward_model/epochs": epoch}

@@ -1,0 +1,366 @@
+"""The human-in-the-loop trainer: PEBBLE's loop, with SDP's phases and clean seams.
+
+Phase order (every env step of every phase counts on the training-step axis, for every
+method, so curves line up):
+
+1. ``random_steps`` uniform random actions. In SDP runs they *are* the sub-optimal data
+   (pseudo-labelled ``r_min``); baselines get the same transitions as seed steps, in the
+   agent buffer and in the query pool (the paper's fairness rule).
+2. ``unsup_steps`` of PEBBLE's state-entropy exploration (SAC on a k-NN intrinsic reward).
+   In SDP runs with ``unsup_as_suboptimal`` they join the sub-optimal data and stay out of
+   the query pool.
+3. SDP only: reward pre-training on the sub-optimal data, then the agent update phase
+   (``agent_update_steps``, default the feedback frequency) whose transitions enter the
+   query pool.
+4. Feedback sessions every ``feedback_frequency`` steps until the budget is spent: select
+   queries, ask the teacher, persist, train the reward model, relabel the whole buffer.
+   Baselines have their first session right after exploration, then PEBBLE's critic reset
+   and reset updates; SDP's agent update phase already reset the critic.
+
+Seams for the methods of later issues: ``make_reward_loss`` (SURF's augmented loss),
+``reward_bonus_key`` (RUNE), ``after_agent_update`` (MRN), and the ``Teacher`` protocol
+(human teachers).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.collectors import Collector
+from torchrl.envs.utils import RandomPolicy
+
+from sdp_torchrl.agents import SACAgent, SACConfig
+from sdp_torchrl.algos import StateEntropyBonus
+from sdp_torchrl.data import PRIOR_KEY, make_agent_buffer
+from sdp_torchrl.data._suboptimal import TRAJ_KEY
+from sdp_torchrl.envs import make_env
+from sdp_torchrl.feedback import (
+    FeedbackStore,
+    QueryPool,
+    ScriptedScalarTeacher,
+    Teacher,
+    make_teacher,
+    select_preference_queries,
+    select_scalar_queries,
+)
+from sdp_torchrl.loop._config import FeedbackConfig
+from sdp_torchrl.loop._reward_training import fit_reward_model
+from sdp_torchrl.rewards import (
+    BradleyTerryLoss,
+    LearnedReward,
+    RatingMSELoss,
+    RewardEnsemble,
+    relabel_buffer_,
+)
+from sdp_torchrl.sdp import _progress, agent_update_phase, pretrain_reward_model, start_feedback_phase
+from sdp_torchrl.training import RunLogger, evaluate
+
+
+class HumanInTheLoopTrainer:
+    """PEBBLE / R-PEBBLE, with or without SDP, on one env and one teacher.
+
+    Args:
+        env_id: the task.
+        sac_cfg: SAC hyperparameters (its ``total_steps`` is the run length unless
+            ``total_steps`` is given).
+        fb_cfg: the reward-model schedule.
+        run_dir: where metrics, the feedback store and checkpoints go.
+        logger: the run's logger.
+        seed: seeds envs, networks and the teacher.
+        teacher: a teacher object (e.g. a human teacher); by default the scripted preset
+            ``fb_cfg.teacher`` (preference) or the scalar oracle.
+        total_steps: env steps of the run.
+        eval_every: env steps between evaluations (paper: 10 000).
+        eval_episodes: episodes per evaluation (paper: 10).
+        progress: show progress bars.
+    """
+
+    def __init__(
+        self,
+        env_id: str,
+        sac_cfg: SACConfig,
+        fb_cfg: FeedbackConfig,
+        run_dir: str | Path,
+        logger: RunLogger,
+        *,
+        seed: int = 0,
+        teacher: Teacher | None = None,
+        total_steps: int | None = None,
+        eval_every: int = 10_000,
+        eval_episodes: int = 10,
+        progress: bool = True,
+    ) -> None:
+        torch.manual_seed(seed)
+        self.cfg, self.sac_cfg = fb_cfg, sac_cfg
+        self.run_dir = Path(run_dir)
+        self.logger = logger
+        self.total_steps = int(total_steps or sac_cfg.total_steps)
+        self.eval_every, self.eval_episodes = eval_every, eval_episodes
+        self.progress = progress
+        self.env = make_env(env_id, seed=seed)
+        self.eval_env = make_env(env_id, seed=seed + 10_000)
+        self.task = self.env.task
+        obs_dim = self.env.observation_spec["observation"].shape[-1]
+        act_dim = self.env.action_spec.shape[-1]
+        start_activation = fb_cfg.pretrain_activation if fb_cfg.sdp else fb_cfg.feedback_activation
+        self.reward_model = RewardEnsemble(obs_dim, act_dim, num_members=fb_cfg.num_members,
+                                           hidden_sizes=fb_cfg.hidden_sizes,
+                                           output_activation=start_activation)
+        # Every online transition carries r̂(s, a) from the step it was taken.
+        self.env.append_transform(LearnedReward(self.reward_model))
+        self.agent = SACAgent(sac_cfg, obs_dim, self.env.action_spec, reward_key="learned_reward")
+        self.buffer = make_agent_buffer(self.total_steps, sac_cfg.batch_size,
+                                        scratch_dir=self.run_dir / "buffer_storage")
+        self.pool = QueryPool(fb_cfg.pool_episodes * self.task.episode_length,
+                              segment_length=fb_cfg.segment_length, seed=seed)
+        self.store = FeedbackStore(self.run_dir / "feedback")
+        kind = fb_cfg.feedback
+        if teacher is None:
+            teacher = (make_teacher(fb_cfg.teacher, segment_length=fb_cfg.segment_length, seed=seed)
+                       if kind == "preference" else ScriptedScalarTeacher())
+        if teacher.kind != kind:
+            raise ValueError(f"A {teacher.kind} teacher cannot answer {kind} queries.")
+        self.teacher = teacher
+        self.reward_loss = self.make_reward_loss()
+        self.reward_optim = torch.optim.Adam(self.reward_model.parameters(), lr=fb_cfg.reward_lr)
+        self.bonus = StateEntropyBonus()
+        self.generator = torch.Generator().manual_seed(seed)
+        self.step = 0
+        self.sessions = 0
+        self._traj_offset = 0
+        self._last_feedback_step = 0
+        self.last_eval: dict[str, float] = {}
+        self.timings: dict[str, float] = {}
+
+    # ----------------------------------------------------------------- seams
+    def make_reward_loss(self):
+        """The reward-model loss: Bradley-Terry for preferences, MSE for ratings."""
+        if self.cfg.feedback == "preference":
+            return BradleyTerryLoss(self.reward_model)
+        return RatingMSELoss(self.reward_model)
+
+    # --------------------------------------------------------------- helpers
+    @property
+    def r_min(self) -> float:
+        return self.task.r_min
+
+    def _unique_traj_ids(self, batch: TensorDictBase) -> TensorDictBase:
+        """Each phase has its own collector, whose trajectory ids restart at 0; shift them
+        so ids stay unique over the run (segments never join two trajectories)."""
+        if TRAJ_KEY in batch.keys(True):
+            batch.set(TRAJ_KEY, batch.get(TRAJ_KEY) + self._traj_offset)
+        return batch
+
+    def _end_phase(self) -> None:
+        stored = self.buffer.storage._storage
+        if len(self.buffer):
+            ids = stored.get(TRAJ_KEY)[: len(self.buffer)]
+            self._traj_offset = int(ids.abs().max()) + 2
+
+    def _advance(self, batch: TensorDictBase) -> None:
+        """Counts env steps and runs the evaluation schedule."""
+        prev, self.step = self.step, self.step + batch.numel()
+        if self.step // self.eval_every > prev // self.eval_every:
+            self.evaluate()
+
+    def evaluate(self) -> dict[str, float]:
+        start = time.time()
+        self.last_eval, _ = evaluate(self.eval_env, self.agent.actor, self.eval_episodes)
+        self.timings["eval"] = self.timings.get("eval", 0.0) + time.time() - start
+        self.logger.log({**self.last_eval, "feedback/labels": self.store.num_labels()}, self.step)
+        return self.last_eval
+
+    def _collector(self, policy, steps: int, random: bool = False) -> Collector:
+        # Random steps need no update between env steps: collect them in large batches,
+        # sized to divide the count exactly (a Collector rounds up to whole batches).
+        batch = math.gcd(steps, 1000) if random else 1
+        return Collector(self.env, policy, frames_per_batch=batch, total_frames=steps,
+                         postproc=self._unique_traj_ids)
+
+    def _store(self, batch: TensorDictBase, *, prior: bool, to_pool: bool) -> None:
+        batch = batch.reshape(-1).exclude("loc", "scale")
+        batch.set(PRIOR_KEY, torch.full((*batch.batch_size, 1), prior, dtype=torch.bool))
+        self.buffer.extend(batch)
+        if to_pool:
+            self.pool.extend(batch)
+
+    # ----------------------------------------------------------------- phases
+    def collect_random(self) -> None:
+        """Phase 1: uniform random actions (the sub-optimal data / the seed steps)."""
+        start = time.time()
+        steps = min(self.cfg.random_steps, self.total_steps)
+        collector = self._collector(RandomPolicy(self.env.action_spec), steps, random=True)
+        bar = _progress(total=steps, desc="random steps", unit="step", disable=not self.progress)
+        prev = self.step
+        for batch in collector:
+            # SDP: these are D_sub, kept out of the query pool; baselines: fairness rule.
+            self._store(batch, prior=True, to_pool=not self.cfg.sdp)
+            self.step += batch.numel()
+            bar.update(batch.numel())
+        bar.close()
+        collector.shutdown(close_env=False)
+        self._end_phase()
+        self.timings["random"] = time.time() - start
+        # The actor does not change during this phase: one evaluation stands for every
+        # evaluation step the phase crossed.
+        crossed = self.step // self.eval_every - prev // self.eval_every
+        if crossed:
+            metrics, _ = evaluate(self.eval_env, self.agent.actor, self.eval_episodes)
+            self.last_eval = metrics
+            for k in range(prev // self.eval_every + 1, self.step // self.eval_every + 1):
+                self.logger.log({**metrics, "feedback/labels": 0}, k * self.eval_every)
+
+    def explore_unsupervised(self) -> None:
+        """Phase 2: PEBBLE's state-entropy exploration."""
+        steps = min(self.cfg.unsup_steps, self.total_steps - self.step)
+        if steps <= 0:
+            return
+        start = time.time()
+        as_prior = self.cfg.sdp and self.cfg.unsup_as_suboptimal
+        self.agent.set_reward_key("intrinsic_reward")
+        collector = self._collector(self.agent.actor, steps)
+        bar = _progress(total=steps, desc="unsupervised exploration", unit="step",
+                        disable=not self.progress)
+        for batch in collector:
+            self._store(batch, prior=as_prior, to_pool=not as_prior)
+            sample = self.buffer.sample()
+            stored_obs = self.buffer.storage._storage.get("observation")[: len(self.buffer)]
+            sample.set(("next", "intrinsic_reward"),
+                       self.bonus(sample.get(("next", "observation")), stored_obs))
+            self.agent.update(sample)
+            bar.update(batch.numel())
+            self._advance(batch)
+        bar.close()
+        collector.shutdown(close_env=False)
+        self.agent.set_reward_key("learned_reward")
+        self._end_phase()
+        self.timings["unsup"] = time.time() - start
+
+    def run_sdp_phases(self) -> dict[str, Any]:
+        """Phase 3: SDP's reward pre-training and agent update phase."""
+        n = len(self.buffer)
+        stored = self.buffer.storage._storage[:n]
+        prior = stored.get(PRIOR_KEY).reshape(-1)
+        suboptimal = stored[prior].select("observation", "action", TRAJ_KEY)
+        metrics = pretrain_reward_model(
+            self.reward_model, suboptimal, self.r_min, form=self.cfg.pretrain_form,
+            activation=self.cfg.pretrain_activation, max_epochs=self.cfg.pretrain_max_epochs,
+            progress=self.progress)
+        start_feedback_phase(self.reward_model, self.cfg.feedback_activation)
+        steps = min(self.cfg.agent_update_steps or self.cfg.feedback_frequency,
+                    self.total_steps - self.step)
+        metrics.update(agent_update_phase(
+            self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
+            query_pool=self.pool, reset_critic=True, reset_updates=self.cfg.reset_updates,
+            progress=self.progress, postproc=self._unique_traj_ids, on_batch=self._advance))
+        self._end_phase()
+        self.logger.log(metrics, self.step)
+        return metrics
+
+    def feedback_session(self) -> dict[str, float]:
+        """Phase 4, one session: select, ask, persist, train, relabel."""
+        cfg = self.cfg
+        remaining = cfg.budget - self.store.num_labels()
+        n = min(cfg.queries_per_session, remaining)
+        if n <= 0:
+            return {}
+        start = time.time()
+        returns = self.pool.episode_returns(last=10)
+        if returns:
+            self.teacher.observe_returns(float(np.mean(returns)), self.task.episode_length)
+        num_candidates = n * cfg.candidate_multiplier
+        if cfg.feedback == "preference":
+            candidates = self.pool.sample_pairs(num_candidates)
+            idx = select_preference_queries(candidates, self.reward_model, n, cfg.sampling,
+                                            generator=self.generator)
+        else:
+            segments = self.pool.sample_segments(num_candidates)
+            candidates = TensorDict({"segment": segments}, batch_size=segments.batch_size[:1])
+            idx = select_scalar_queries(candidates, self.reward_model, n, cfg.sampling,
+                                        generator=self.generator)
+        queries = candidates[idx]
+        self.sessions += 1
+        ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions,
+                                     kind=cfg.feedback)
+        asked = time.time()
+        answers = self.teacher.answer(queries)
+        self.store.record_batch(ids, answers, teacher=self.teacher.name,
+                                time_taken_s=time.time() - asked)
+        dataset = self.store.training_set(cfg.feedback)
+        metrics = fit_reward_model(
+            self.reward_loss, self.reward_optim, dataset, max_epochs=cfg.reward_epochs,
+            batch_size=cfg.reward_batch_size,
+            stop_accuracy=cfg.reward_stop_accuracy if cfg.feedback == "preference" else None,
+            generator=self.generator)
+        relabel_buffer_(self.buffer, self.reward_model)
+        metrics.update({
+            "feedback/labels": self.store.num_labels(),
+            "feedback/sessions": self.sessions,
+            "feedback/skipped": int((~answers.get("mask")).sum()),
+            "reward_model/true_corr": self.reward_correlation(),
+            "time/feedback_session": time.time() - start,
+        })
+        self._last_feedback_step = self.step
+        self.logger.log(metrics, self.step)
+        return metrics
+
+    @torch.no_grad()
+    def reward_correlation(self) -> float:
+        """Pearson correlation between learned and true reward over the online rows of the
+        buffer: a diagnostic no reference logs."""
+        stored = self.buffer.storage._storage[: len(self.buffer)]
+        online = ~stored.get(PRIOR_KEY).reshape(-1)
+        if online.sum() < 2:
+            return float("nan")
+        learned = stored.get(("next", "learned_reward"))[online].reshape(-1)
+        true = stored.get(("next", "reward"))[online].reshape(-1)
+        if learned.std() == 0 or true.std() == 0:
+            return float("nan")
+        return float(torch.corrcoef(torch.stack([learned, true]))[0, 1])
+
+    def train(self) -> dict[str, Any]:
+        """Runs every phase to ``total_steps``; returns a summary."""
+        start = time.time()
+        self.collect_random()
+        self.explore_unsupervised()
+        if self.cfg.sdp:
+            self.run_sdp_phases()
+            self.feedback_session()
+        else:
+            # PEBBLE: first session at the end of exploration, then critic reset.
+            self.feedback_session()
+            self.agent.reset_critic()
+            for _ in range(self.cfg.reset_updates):
+                self.agent.update(self.buffer.sample())
+        remaining = self.total_steps - self.step
+        if remaining > 0:
+            main_start = time.time()
+            collector = self._collector(self.agent.actor, remaining)
+            bar = _progress(total=remaining, desc="feedback phase", unit="step",
+                            disable=not self.progress)
+            for batch in collector:
+                self._store(batch, prior=False, to_pool=True)
+                self.agent.update(self.buffer.sample())
+                bar.update(batch.numel())
+                self._advance(batch)
+                if self.step - self._last_feedback_step >= self.cfg.feedback_frequency:
+                    self.feedback_session()
+                if self.last_eval:
+                    bar.set_postfix(score=f"{self.last_eval['eval/score']:.1f}",
+                                    labels=self.store.num_labels(), refresh=False)
+            bar.close()
+            collector.shutdown(close_env=False)
+            self.timings["feedback_phase"] = time.time() - main_start
+        if self.step % self.eval_every:
+            self.evaluate()
+        self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
+        return {"steps": self.step, "final_score": self.last_eval.get("eval/score"),
+                "labels": self.store.num_labels(), "sessions": self.sessions,
+                "wall_time_s": time.time() - start}
+

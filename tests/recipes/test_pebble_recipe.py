@@ -1,0 +1,98 @@
+import json
+import re
+
+import pytest
+import torch
+import yaml
+
+from sdp_torchrl.feedback import FeedbackStore
+from sdp_torchrl.training import read_metrics
+
+from .conftest import RECIPES, compose_config, load_recipe
+
+TINY = ["total_steps=1600", "fb.random_steps=600", "fb.unsup_steps=200",
+        "fb.agent_update_steps=200", "fb.feedback_frequency=200", "fb.queries_per_session=4",
+        "fb.budget=10", "fb.pretrain_max_epochs=2", "fb.reward_epochs=3",
+        "fb.hidden_sizes=[16,16]", "fb.reset_updates=5", "sac.hidden_sizes=[16,16]",
+        "sac.batch_size=16", "eval_every=800", "eval_episodes=1", "wandb.mode=disabled",
+        "progress=false", "plot=false"]
+
+
+@pytest.fixture(scope="module")
+def pebble():
+    return load_recipe("pebble")
+
+
+@pytest.mark.parametrize("variant", [
+    ["sdp=true", "feedback=preference"],
+    ["sdp=false", "feedback=preference", "fb.sampling=disagreement"],
+    ["sdp=true", "feedback=scalar", "fb.pretrain_form=segment_sum", "fb.segment_length=20"],
+    ["sdp=false", "feedback=scalar"],
+])
+def test_smoke_run_of_every_variant(pebble, tmp_path, variant):
+    cfg = compose_config("pebble", [*TINY, *variant, f"run_dir={tmp_path}"])
+    summary = pebble.run(cfg)
+    assert summary["steps"] == 1600
+    # Budget accounting: never exceeded; the scripted oracle skips nothing.
+    assert summary["labels"] == 10
+    store = FeedbackStore(tmp_path / "feedback")
+    kind = "preference" if "feedback=preference" in variant else "scalar"
+    assert store.num_labels() == 10 and len(store.training_set(kind)) == 10
+    metrics = read_metrics(tmp_path)
+    steps, _ = metrics["eval/score"]
+    assert list(steps) == [800, 1600]
+    assert "reward_model/true_corr" in metrics
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert saved["resolved_feedback"]["sdp"] == ("sdp=true" in variant)
+    assert json.loads((tmp_path / "summary.json").read_text())["labels"] == 10
+    # A finished run is skipped.
+    assert pebble.run(cfg)["steps"] == 1600
+
+
+def test_sdp_pseudo_labels_never_reach_the_store_or_the_budget(pebble, tmp_path):
+    cfg = compose_config("pebble", [*TINY, "sdp=true", "fb.budget=4", f"run_dir={tmp_path}"])
+    pebble.run(cfg)
+    store = FeedbackStore(tmp_path / "feedback")
+    # 600 + 200 pseudo-labelled transitions went into pre-training; only teacher labels here.
+    assert store.num_labels() == 4 and store.num_queries == 4
+    answers = store.answers()
+    assert {a["teacher"] for a in answers} == {"oracle"}
+    assert all(a["label"] in (0.0, 0.5, 1.0) for a in answers)
+
+
+def test_every_config_key_is_read_by_the_recipe_or_the_presets():
+    source = (RECIPES / "pebble.py").read_text()
+    config = yaml.safe_load((RECIPES / "configs" / "pebble.yaml").read_text())
+    from sdp_torchrl.agents import SACConfig
+    from sdp_torchrl.loop import FeedbackConfig
+
+    for key, value in config.items():
+        if key == "hydra":
+            continue
+        if key in ("fb", "sac"):
+            known = (FeedbackConfig if key == "fb" else SACConfig).__dataclass_fields__
+            assert set(value) <= set(known), f"{key} has keys no config field reads"
+            assert re.search(rf"cfg\.{key}\b", source)
+        elif isinstance(value, dict):
+            for sub in value:
+                assert re.search(rf"cfg\.{key}\.{sub}\b", source), f"{key}.{sub} is never read"
+        else:
+            assert re.search(rf"cfg\.{key}\b", source), f"{key} is never read"
+
+
+def test_true_reward_never_reaches_the_learner(pebble, tmp_path, monkeypatch):
+    """The agent's critic reads the learned reward in every phase after exploration."""
+    from sdp_torchrl.loop import HumanInTheLoopTrainer
+
+    keys = []
+    original = HumanInTheLoopTrainer.feedback_session
+
+    def spy(self):
+        keys.append(self.agent.reward_key)
+        return original(self)
+
+    monkeypatch.setattr(HumanInTheLoopTrainer, "feedback_session", spy)
+    cfg = compose_config("pebble", [*TINY, "sdp=false", f"run_dir={tmp_path}"])
+    pebble.run(cfg)
+    assert keys and set(keys) == {"learned_reward"}
+    assert torch.is_tensor(torch.zeros(1))
