@@ -15,10 +15,12 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q -e ".[dev]"
 	touch $@
 
-# The main job (until the SDP demo lands): a short SAC oracle run on cartpole-swingup.
+# The main job: SDP + PEBBLE on cartpole-swingup with the scripted oracle teacher, cpu preset,
+# the paper's 48-preference budget (schedule compressed: feedback every 4000 steps).
 demo: setup
-	$(PY) recipes/sac.py env_id=dmc:cartpole-swingup scale=cpu total_steps=20000 \
-		eval_every=5000 eval_episodes=5 run_dir=runs/demo/sac_cartpole_swingup
+	$(PY) recipes/pebble.py env_id=dmc:cartpole-swingup sdp=true feedback=preference scale=cpu \
+		total_steps=80000 fb.feedback_frequency=4000 eval_every=10000 eval_episodes=5 \
+		run_dir=runs/demo/sdp_pebble_cartpole_swingup
 
 test: setup
 	$(PY) -m pytest -q

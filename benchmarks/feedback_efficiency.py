@@ -1,0 +1,168 @@
+"""Feedback efficiency: X vs SDP + X at a fixed label budget, several seeds, cpu preset.
+
+    python benchmarks/feedback_efficiency.py --feedback preference --seeds 0 1 2 3 4 --jobs 2
+    python benchmarks/feedback_efficiency.py --feedback scalar --env-id dmc:walker-walk
+
+Each run is ``recipes/pebble.py`` in its own process (one torch thread). A finished run's
+curve goes to ``results/feedback_efficiency/<name>/<method>_seed<k>.json`` at once (and is
+committed with ``--commit``); re-running skips finished runs, so the benchmark can be
+stopped and resumed. The report (``results/feedback_efficiency/<name>.md`` and ``.png``)
+uses the library's own statistics (``sdp_torchrl.analysis``): final return and AUC as
+mean ± 1.96·std(ddof=0)/√n, and Welch's one-sided test (SDP + X > X), as the paper's tables;
+the two-sided p-value is given too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from sdp_torchrl.analysis import auc, ci95, final_score, welch_test  # noqa: E402
+from sdp_torchrl.training import read_metrics  # noqa: E402
+from sdp_torchrl.utils import slug  # noqa: E402
+
+# The demo's compressed cpu schedule: 50k random steps (the paper's sub-optimal data),
+# 2k exploration, feedback every 4k steps; 48 labels need 6 sessions, done by ~76k steps.
+CPU_SCHEDULE = ["scale=cpu", "total_steps=80000", "fb.feedback_frequency=4000",
+                "eval_every=10000", "eval_episodes=5"]
+
+
+def _name(args) -> str:
+    return f"{args.feedback}_{slug(args.env_id.split(':', 1)[1])}_budget{args.budget}"
+
+
+def _method(args, sdp: bool) -> str:
+    base = "pebble" if args.feedback == "preference" else "r-pebble"
+    return f"sdp+{base}" if sdp else base
+
+
+def _launch(args, results: Path) -> None:
+    pending = []
+    for seed in args.seeds:
+        for sdp in (False, True):
+            out = results / f"{_method(args, sdp)}_seed{seed}.json"
+            if out.exists():
+                continue
+            run_dir = args.runs / _name(args) / _method(args, sdp) / f"seed{seed}"
+            cmd = [sys.executable, str(ROOT / "recipes" / "pebble.py"), f"env_id={args.env_id}",
+                   f"seed={seed}", f"feedback={args.feedback}", f"sdp={str(sdp).lower()}",
+                   f"fb.budget={args.budget}", "threads=1", "progress=false",
+                   "wandb.mode=disabled", f"run_dir={run_dir}", *CPU_SCHEDULE, *args.overrides]
+            pending.append((out, run_dir, cmd))
+    running = []
+    while pending or running:
+        while pending and len(running) < args.jobs:
+            out, run_dir, cmd = pending.pop(0)
+            run_dir.mkdir(parents=True, exist_ok=True)
+            log = open(run_dir / "stdout.log", "a")
+            print(f"start: {shlex.join(cmd)}", flush=True)
+            running.append((out, run_dir, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)))
+        out, run_dir, proc = running.pop(0)
+        if proc.wait() != 0:
+            print(f"FAILED ({proc.returncode}): see {run_dir / 'stdout.log'}", flush=True)
+            continue
+        steps, scores = read_metrics(run_dir)["eval/score"]
+        summary = json.loads((run_dir / "summary.json").read_text())
+        out.write_text(json.dumps({"steps": steps.tolist(), "scores": scores.tolist(),
+                                   "final": final_score(scores), "auc": auc(scores),
+                                   "labels": summary["labels"],
+                                   "wall_time_s": summary["wall_time_s"]}, indent=2))
+        print(f"done: {out.name} final {final_score(scores):.1f}", flush=True)
+        if args.commit:
+            subprocess.run(["git", "-C", str(ROOT), "add", str(out)], check=False)
+            subprocess.run(["git", "-C", str(ROOT), "commit", "-q", "-m",
+                            f"benchmark result {out.parent.name}/{out.name}"], check=False)
+
+
+def _report(args, results: Path, command: str) -> None:
+    runs = {m: [json.loads(p.read_text()) for p in sorted(results.glob(f"{m}_seed*.json"))]
+            for m in (_method(args, False), _method(args, True))}
+    base, sdp = runs.values()
+    lines = [f"# Feedback efficiency: {_method(args, False)} vs {_method(args, True)}, "
+             f"`{args.env_id}`, {args.budget} labels", "",
+             f"Command: `{command}`", "",
+             "Schedule (cpu): " + " ".join(CPU_SCHEDULE) + " (see recipes/configs/pebble.yaml "
+             "and the presets' notes). Scores are true returns, 5 deterministic episodes per "
+             "evaluation.", "",
+             "| method | seeds | final return | AUC |", "|---|---|---|---|"]
+    for method, rs in runs.items():
+        if not rs:
+            lines.append(f"| {method} | 0 | - | - |")
+            continue
+        finals, aucs = [r["final"] for r in rs], [r["auc"] for r in rs]
+        lines.append(f"| {method} | {len(rs)} | {np.mean(finals):.1f} ± {ci95(finals):.1f} | "
+                     f"{np.mean(aucs):.0f} ± {ci95(aucs):.0f} |")
+    if len(base) >= 2 and len(sdp) >= 2:
+        for what in ("final", "auc"):
+            a, b = [r[what] for r in sdp], [r[what] for r in base]
+            lines.append("")
+            lines.append(f"{what}: Welch one-sided p (SDP > base) = {welch_test(a, b):.3f}; "
+                         f"two-sided p = {welch_test(a, b, 'two-sided'):.3f}")
+    else:
+        lines += ["", "Too few finished seeds for a test yet."]
+    lines += ["", "Per seed:", "", "| method | seed file | final | AUC | labels | wall (min) |",
+              "|---|---|---|---|---|---|"]
+    for method in runs:
+        for p in sorted(results.glob(f"{method}_seed*.json")):
+            r = json.loads(p.read_text())
+            lines.append(f"| {method} | {p.name} | {r['final']:.1f} | {r['auc']:.0f} | "
+                         f"{r['labels']} | {r['wall_time_s'] / 60:.1f} |")
+    report = results.parent / f"{_name(args)}.md"
+    report.write_text("\n".join(lines) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method, rs in runs.items():
+        if not rs:
+            continue
+        length = min(len(r["scores"]) for r in rs)
+        curves = np.array([r["scores"][:length] for r in rs])
+        steps = np.array(rs[0]["steps"][:length])
+        mean = curves.mean(0)
+        half = 1.96 * curves.std(0, ddof=0) / np.sqrt(len(rs))
+        ax.plot(steps, mean, label=f"{method} (n={len(rs)})")
+        ax.fill_between(steps, mean - half, mean + half, alpha=0.2)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("eval return (true reward)")
+    ax.set_title(f"{args.env_id}, {args.budget} labels, cpu preset")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(report.with_suffix(".png"), dpi=110)
+    print(report.read_text())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env-id", default="dmc:cartpole-swingup")
+    parser.add_argument("--feedback", choices=["preference", "scalar"], default="preference")
+    parser.add_argument("--budget", type=int, default=48)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "benchmarks" / "feedback_efficiency")
+    parser.add_argument("--commit", action="store_true", help="git-commit each finished run's result")
+    parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for the recipe")
+    args = parser.parse_args()
+    results = ROOT / "results" / "feedback_efficiency" / _name(args)
+    results.mkdir(parents=True, exist_ok=True)
+    command = "python benchmarks/feedback_efficiency.py " + shlex.join(
+        [a for a in sys.argv[1:] if a not in ("--report-only", "--commit")])
+    if not args.report_only:
+        _launch(args, results)
+    _report(args, results, command)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,65 @@
+"""The paper's statistics, with the definitions that reproduce its tables.
+
+Recomputing the paper's DMControl rows shows which definitions it used:
+
+* the 95% interval is ``1.96 * std(ddof=0) / sqrt(n)`` (not a t-interval);
+* Welch's t-test (unequal variances) on the raw per-seed values, i.e. with the sample std
+  (ddof=1), **one-sided** (SDP + X > X): cartpole PEBBLE gives 0.007 one-sided, the
+  paper's value, against 0.013 two-sided;
+* AUC is the sum of the evaluation scores at the 10k-step evaluations;
+* Meta-World scores are success rates in %.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+from scipy import stats
+
+Alternative = Literal["greater", "two-sided", "less"]
+
+
+def final_score(scores: Sequence[float]) -> float:
+    """The last evaluation of a run (the tables' "final performance")."""
+    return float(np.asarray(scores, dtype=float)[-1])
+
+
+def auc(scores: Sequence[float]) -> float:
+    """Area under the learning curve as the paper's tables compute it: the plain sum of the
+    evaluation scores (one every 10k env steps)."""
+    return float(np.sum(np.asarray(scores, dtype=float)))
+
+
+def ci95(values: Sequence[float]) -> float:
+    """Half-width of the paper's 95% interval: ``1.96 * std(ddof=0) / sqrt(n)``."""
+    v = np.asarray(values, dtype=float)
+    return float(1.96 * v.std(ddof=0) / math.sqrt(len(v)))
+
+
+def welch_test(treatment: Sequence[float], baseline: Sequence[float],
+               alternative: Alternative = "greater") -> float:
+    """Welch's t-test p-value; ``"greater"`` (the paper's tables) tests treatment > baseline.
+
+    Use ``alternative="two-sided"`` for the symmetric test, and say which one a table uses.
+    """
+    return float(stats.ttest_ind(np.asarray(treatment, float), np.asarray(baseline, float),
+                                 equal_var=False, alternative=alternative).pvalue)
+
+
+def welch_from_ci_rows(mean_t: float, ci_t: float, mean_b: float, ci_b: float, n: int,
+                       alternative: Alternative = "greater") -> float:
+    """Welch p-value from two ``mean ± CI`` rows of the paper (n seeds each).
+
+    Inverts the interval (std(ddof=0) = CI·√n / 1.96), converts to the sample std
+    (×√(n/(n−1))) that a test on the raw values uses, and runs scipy's
+    ``ttest_ind_from_stats``. Reproduces the paper's p-values.
+    """
+    def sample_std(ci: float) -> float:
+        return ci * math.sqrt(n) / 1.96 * math.sqrt(n / (n - 1))
+
+    return float(stats.ttest_ind_from_stats(mean_t, sample_std(ci_t), n, mean_b,
+                                            sample_std(ci_b), n, equal_var=False,
+                                            alternative=alternative).pvalue)
