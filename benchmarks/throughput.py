@@ -26,9 +26,9 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the recipe loader shared with the smoke tests
 
-from recipes.conftest import compose_config, load_recipe  # noqa: E402
 from torchrl.collectors import Collector  # noqa: E402
 
+from recipes.conftest import compose_config, load_recipe  # noqa: E402
 from sdp_torchrl import make_env  # noqa: E402
 from sdp_torchrl.agents import SACAgent, sac_preset  # noqa: E402
 from sdp_torchrl.data import make_agent_buffer  # noqa: E402
@@ -82,7 +82,7 @@ def main() -> None:
         recipe.append(recipe_loop(args.env_id, args.steps, args.random_steps, rep))
         print(f"repeat {rep}: bare {bare[-1]:.1f} steps/s, recipe {recipe[-1]:.1f} steps/s", flush=True)
     ratio = statistics.median(recipe) / statistics.median(bare)
-    paired = [r / b for r, b in zip(recipe, bare)]
+    paired = [r / b for r, b in zip(recipe, bare, strict=False)]
     cfg = sac_preset(args.env_id, "preference", "cpu")
     result = {"command": command, "env_id": args.env_id, "steps": args.steps,
               "random_steps": args.random_steps, "threads": args.threads,
@@ -100,7 +100,7 @@ def main() -> None:
         "gradient step per env step after them. Env steps/s over the training loop, "
         "updates included, evaluation and checkpointing excluded.", "",
         "| repeat | bare loop (steps/s) | recipe (steps/s) | recipe / bare |", "|---|---|---|---|"]
-    for i, (b, r) in enumerate(zip(bare, recipe)):
+    for i, (b, r) in enumerate(zip(bare, recipe, strict=False)):
         lines.append(f"| {i} | {b:.1f} | {r:.1f} | {r / b:.1%} |")
     lines += ["", f"Median recipe / median bare: **{ratio:.1%}** (target >= 90%)."]
     args.out.with_suffix(".md").write_text("\n".join(lines) + "\n")

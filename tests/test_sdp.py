@@ -57,7 +57,7 @@ def test_activation_swap_for_the_feedback_phase_is_logged(caplog):
         start_feedback_phase(model, "leaky_relu")
     assert model.output_activation == "leaky_relu"
     assert "tanh -> leaky_relu" in caplog.text
-    assert all(torch.equal(a, b) for a, b in zip(weights, model.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(weights, model.parameters(), strict=False))
 
 
 def test_agent_update_phase(dataset):

@@ -160,7 +160,7 @@ def pretrain_reward_model(
     steps_per_epoch = math.ceil(per_epoch / batch_size)
     bar = _progress(total=max_epochs, desc="SDP pre-training", unit="epoch", disable=not progress)
     converged, epoch, loss_value = False, 0, float("nan")
-    for epoch in range(1, max_epochs + 1):
+    for epoch in range(1, max_epochs + 1):  # noqa: B007 (the last epoch is reported)
         if form == "segment_sum":
             chosen = starts[torch.randint(len(starts), (per_epoch,), generator=gen)]
             order = chosen[:, None] + offsets  # [S, T] row indices

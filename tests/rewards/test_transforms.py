@@ -31,7 +31,7 @@ def _rows(n, obs_dim=3, act_dim=1, start=0):
 
 def _direct(model, obs, act):
     with torch.no_grad():
-        members = torch.stack([model.member_rewards(o[None], a[None])[0] for o, a in zip(obs, act)])
+        members = torch.stack([model.member_rewards(o[None], a[None])[0] for o, a in zip(obs, act, strict=False)])
     return members.mean(-1, keepdim=True), members.std(-1, keepdim=True, unbiased=False)
 
 

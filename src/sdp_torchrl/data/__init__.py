@@ -8,7 +8,6 @@ from sdp_torchrl.data._buffers import (
     KeepPrefixWriter,
     make_agent_buffer,
 )
-
 from sdp_torchrl.data._suboptimal import (
     LEARNED_REWARD_KEY,
     REQUIRED_KEYS,

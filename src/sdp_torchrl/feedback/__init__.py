@@ -12,7 +12,11 @@ from sdp_torchrl.feedback._queries import (
     select_preference_queries,
     select_scalar_queries,
 )
-from sdp_torchrl.feedback._store import DuplicateAnswerError, FeedbackStore, FeedbackStoreCorruptError
+from sdp_torchrl.feedback._store import (
+    DuplicateAnswerError,
+    FeedbackStore,
+    FeedbackStoreCorruptError,
+)
 from sdp_torchrl.feedback._teachers import (
     TEACHER_PRESETS,
     ScriptedPreferenceTeacher,

@@ -46,7 +46,7 @@ def fit_reward_model(
                 "reward_model/epochs": 0}
     steps = math.ceil(n / batch_size)
     loss_value, accuracy, epoch = float("nan"), float("nan"), 0
-    for epoch in range(1, max_epochs + 1):
+    for epoch in range(1, max_epochs + 1):  # noqa: B007 (the last epoch is reported)
         order = torch.randperm(n, generator=generator)
         total, correct, counted = 0.0, 0.0, 0
         for step in range(steps):

@@ -58,7 +58,12 @@ from sdp_torchrl.rewards import (
     RewardEnsemble,
     relabel_buffer_,
 )
-from sdp_torchrl.sdp import _progress, agent_update_phase, pretrain_reward_model, start_feedback_phase
+from sdp_torchrl.sdp import (
+    _progress,
+    agent_update_phase,
+    pretrain_reward_model,
+    start_feedback_phase,
+)
 from sdp_torchrl.training import RunLogger, evaluate
 
 

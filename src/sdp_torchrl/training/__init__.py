@@ -1,6 +1,11 @@
 """Pieces every training recipe shares: logging, evaluation, checkpoints, buffers."""
 
-from sdp_torchrl.training._checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from sdp_torchrl.training._checkpoint import (
+    load_checkpoint,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
 from sdp_torchrl.training._evaluation import evaluate
 from sdp_torchrl.training._logging import WANDB_MODES, RunLogger, read_metrics
 
