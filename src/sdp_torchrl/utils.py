@@ -3,8 +3,26 @@
 from __future__ import annotations
 
 import re
+from dataclasses import fields, replace
+from typing import Any, TypeVar
 
 from omegaconf import OmegaConf
+
+T = TypeVar("T")
+
+
+def override_fields(config: T, what: str, changes: dict[str, Any]) -> T:
+    """A copy of a frozen config dataclass with some fields changed.
+
+    Unknown names raise a ValueError that lists the known ones; lists (from YAML) become
+    tuples, the type of every sequence field of the library's configs.
+    """
+    known = {f.name for f in fields(config)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise ValueError(f"Unknown {what} field(s) {unknown}. Known fields: {sorted(known)}")
+    fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
+    return replace(config, **fixed)
 
 
 def slug(text: str) -> str:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any
+
+from sdp_torchrl.utils import override_fields
 
 
 @dataclass(frozen=True)
@@ -58,11 +60,4 @@ class SACConfig:
 
         Lists (from YAML) are turned into tuples for the tuple-typed fields.
         """
-        known = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - known)
-        if unknown:
-            raise ValueError(
-                f"Unknown SAC config field(s) {unknown}. Known fields: {sorted(known)}"
-            )
-        fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
-        return replace(self, **fixed)
+        return override_fields(self, "SAC config", changes)

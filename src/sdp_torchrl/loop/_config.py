@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Any, Literal
 
 from sdp_torchrl.envs import get_task
+from sdp_torchrl.utils import override_fields
 
 Feedback = Literal["preference", "scalar"]
 
@@ -80,12 +81,7 @@ class FeedbackConfig:
 
     def override(self, **changes: Any) -> FeedbackConfig:
         """A copy with some fields changed; unknown names raise a clear error."""
-        known = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - known)
-        if unknown:
-            raise ValueError(f"Unknown feedback config field(s) {unknown}. Known: {sorted(known)}")
-        fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
-        return replace(self, **fixed)
+        return override_fields(self, "feedback config", changes)
 
 
 # tab:preference_learning_dmcontrol_final_performance (budgets) and
