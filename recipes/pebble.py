@@ -45,6 +45,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale)
     fb_cfg = fb_cfg.override(**_overrides(cfg.fb))
     run_dir.mkdir(parents=True, exist_ok=True)
+    # Re-running the same command resumes from run_dir/checkpoint (trainer.train).
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}

@@ -96,3 +96,33 @@ def test_true_reward_never_reaches_the_learner(pebble, tmp_path, monkeypatch):
     pebble.run(cfg)
     assert keys and set(keys) == {"learned_reward"}
     assert torch.is_tensor(torch.zeros(1))
+
+
+def test_a_crashed_run_resumes_without_losing_or_repeating_labels(pebble, tmp_path, monkeypatch):
+    from sdp_torchrl.loop import HumanInTheLoopTrainer
+
+    original = HumanInTheLoopTrainer.feedback_session
+    calls = {"n": 0}
+
+    def crash_on_third(self):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            # Two queries are persisted, then the process dies before they are answered.
+            self.store.add_queries(self.pool.sample_pairs(2), env_step=self.step,
+                                   session=self.sessions + 1, kind="preference")
+            raise KeyboardInterrupt
+        return original(self)
+
+    overrides = [*TINY, "sdp=true", f"run_dir={tmp_path}"]
+    monkeypatch.setattr(HumanInTheLoopTrainer, "feedback_session", crash_on_third)
+    with pytest.raises(KeyboardInterrupt):
+        pebble.run(compose_config("pebble", overrides))
+    crashed = FeedbackStore(tmp_path / "feedback")
+    assert crashed.num_labels() == 8 and len(crashed.pending()) == 2
+    monkeypatch.setattr(HumanInTheLoopTrainer, "feedback_session", original)
+    summary = pebble.run(compose_config("pebble", overrides))
+    assert summary["steps"] == 1600 and summary["labels"] == 10
+    store = FeedbackStore(tmp_path / "feedback")
+    assert store.num_queries == 10 and not store.pending()
+    steps, _ = read_metrics(tmp_path)["eval/score"]
+    assert steps[-1] == 1600

@@ -253,3 +253,29 @@ class QueryPool:
         if self._num_offered > self.capacity:
             complete[0] = False  # possibly overwritten at its start
         return returns[complete][-last:].tolist()
+
+
+def _pool_state(pool: QueryPool) -> dict:
+    return {"num_written": pool._num_written, "num_offered": pool._num_offered,
+            "generator": pool._generator.get_state()}
+
+
+def dump_pool(pool: QueryPool, path) -> None:
+    """Writes the pool's transitions, counters and RNG state under ``path`` (a folder)."""
+    from pathlib import Path
+
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    pool._buffer.dumps(str(path / "buffer"))
+    torch.save(_pool_state(pool), path / "state.pt")
+
+
+def load_pool(pool: QueryPool, path) -> None:
+    """Restores a pool written by :func:`dump_pool` into ``pool`` (same capacity)."""
+    from pathlib import Path
+
+    path = Path(path)
+    pool._buffer.loads(str(path / "buffer"))
+    state = torch.load(path / "state.pt", weights_only=False)
+    pool._num_written, pool._num_offered = state["num_written"], state["num_offered"]
+    pool._generator.set_state(state["generator"])

@@ -64,7 +64,15 @@ from sdp_torchrl.sdp import (
     pretrain_reward_model,
     start_feedback_phase,
 )
-from sdp_torchrl.training import RunLogger, evaluate
+from sdp_torchrl.feedback._pool import dump_pool, load_pool
+from sdp_torchrl.training import (
+    RunLogger,
+    evaluate,
+    load_checkpoint,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
 
 
 class HumanInTheLoopTrainer:
@@ -83,6 +91,8 @@ class HumanInTheLoopTrainer:
         total_steps: env steps of the run.
         eval_every: env steps between evaluations (paper: 10 000).
         eval_episodes: episodes per evaluation (paper: 10).
+        checkpoint_every: env steps between checkpoints in the feedback phase (one is also
+            written after every feedback session).
         progress: show progress bars.
     """
 
@@ -99,6 +109,7 @@ class HumanInTheLoopTrainer:
         total_steps: int | None = None,
         eval_every: int = 10_000,
         eval_episodes: int = 10,
+        checkpoint_every: int = 10_000,
         progress: bool = True,
     ) -> None:
         torch.manual_seed(seed)
@@ -140,6 +151,8 @@ class HumanInTheLoopTrainer:
         self.sessions = 0
         self._traj_offset = 0
         self._last_feedback_step = 0
+        self._last_save_step = 0
+        self.checkpoint_every = checkpoint_every
         self.last_eval: dict[str, float] = {}
         self.timings: dict[str, float] = {}
 
@@ -329,9 +342,114 @@ class HumanInTheLoopTrainer:
             return float("nan")
         return float(torch.corrcoef(torch.stack([learned, true]))[0, 1])
 
+    # ------------------------------------------------------------ checkpoints
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.run_dir / "checkpoint"
+
+    def save(self) -> None:
+        """Checkpoints everything the feedback phase needs to resume: networks, optimisers,
+        the agent buffer, the query pool, counters and RNG states. (The labels themselves
+        are already on disk in the feedback store.)"""
+        import shutil
+
+        ckpt = self.checkpoint_dir
+        tmp = self.run_dir / "checkpoint.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        self.buffer.dumps(str(tmp / "buffer"))
+        dump_pool(self.pool, tmp / "pool")
+        teacher_state = {k: v for k, v in vars(self.teacher).items()
+                         if isinstance(v, (int, float, bool, str))}
+        if isinstance(getattr(self.teacher, "generator", None), torch.Generator):
+            teacher_state["generator"] = self.teacher.generator.get_state()
+        save_checkpoint(tmp / "state.pt", {
+            "agent": self.agent.state_dict(),
+            "reward_model": self.reward_model.state_dict(),
+            "reward_activation": self.reward_model.output_activation,
+            "reward_optim": self.reward_optim.state_dict(),
+            "step": self.step, "sessions": self.sessions,
+            "last_feedback_step": self._last_feedback_step, "traj_offset": self._traj_offset,
+            "num_prior": self.buffer.num_prior, "labels": self.store.num_labels(),
+            "teacher": teacher_state, "generator": self.generator.get_state(),
+            "bonus": vars(self.bonus.stats), "rng": rng_state(), "last_eval": self.last_eval,
+            "timings": self.timings,
+        })
+        shutil.rmtree(ckpt, ignore_errors=True)
+        tmp.rename(ckpt)
+        self._last_save_step = self.step
+
+    def resume(self) -> bool:
+        """Restores the last checkpoint, if any; returns whether it did.
+
+        Labels given after the checkpoint are still in the store: unanswered queries are
+        served again first, and the reward model is refit on every stored label.
+        """
+        if not (self.checkpoint_dir / "state.pt").exists():
+            return False
+        state = load_checkpoint(self.checkpoint_dir / "state.pt")
+        self.agent.load_state_dict(state["agent"])
+        if self.reward_model.output_activation != state["reward_activation"]:
+            self.reward_model.set_output_activation(state["reward_activation"], reason="resume")
+        self.reward_model.load_state_dict(state["reward_model"])
+        self.reward_optim.load_state_dict(state["reward_optim"])
+        self.buffer.loads(str(self.checkpoint_dir / "buffer"))
+        self.buffer.num_prior = state["num_prior"]
+        load_pool(self.pool, self.checkpoint_dir / "pool")
+        for key, value in state["teacher"].items():
+            if key == "generator":
+                self.teacher.generator.set_state(value)
+            else:
+                setattr(self.teacher, key, value)
+        self.generator.set_state(state["generator"])
+        vars(self.bonus.stats).update(state["bonus"])
+        set_rng_state(state["rng"])
+        self.step, self.sessions = state["step"], state["sessions"]
+        self._last_feedback_step = state["last_feedback_step"]
+        self._traj_offset = state["traj_offset"]
+        self.last_eval, self.timings = state["last_eval"], state["timings"]
+        pending = self.store.pending(self.cfg.feedback)
+        if pending:
+            queries = self.store.pending_queries(self.cfg.feedback)
+            asked = time.time()
+            answers = self.teacher.answer(queries)
+            self.store.record_batch(queries.get("query_id").tolist(), answers,
+                                    teacher=self.teacher.name, time_taken_s=time.time() - asked)
+        if self.store.num_labels() != state["labels"]:
+            fit_reward_model(self.reward_loss, self.reward_optim,
+                             self.store.training_set(self.cfg.feedback),
+                             max_epochs=self.cfg.reward_epochs,
+                             batch_size=self.cfg.reward_batch_size, generator=self.generator)
+            relabel_buffer_(self.buffer, self.reward_model)
+        self._end_phase()  # the next collector's trajectory ids start past the stored ones
+        self._last_save_step = self.step
+        print(f"[loop] resumed at env step {self.step} with {self.store.num_labels()} labels")
+        return True
+
     def train(self) -> dict[str, Any]:
-        """Runs every phase to ``total_steps``; returns a summary."""
+        """Runs every phase to ``total_steps``; returns a summary.
+
+        A run with a checkpoint in ``run_dir`` resumes in its feedback phase. One that
+        stopped before its first checkpoint (before the first feedback session) restarts.
+        """
         start = time.time()
+        if not self.resume():
+            if self.store.num_queries:
+                raise RuntimeError(
+                    f"{self.store.path} holds feedback but {self.checkpoint_dir} holds no "
+                    "checkpoint to resume from; move the store away to start afresh.")
+            self._start()
+            self.save()
+        self._feedback_phase()
+        if self.step % self.eval_every:
+            self.evaluate()
+        self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
+        return {"steps": self.step, "final_score": self.last_eval.get("eval/score"),
+                "labels": self.store.num_labels(), "sessions": self.sessions,
+                "wall_time_s": time.time() - start}
+
+    def _start(self) -> None:
+        """Phases 1-3 and the first feedback session."""
         self.collect_random()
         self.explore_unsupervised()
         if self.cfg.sdp:
@@ -343,6 +461,9 @@ class HumanInTheLoopTrainer:
             self.agent.reset_critic()
             for _ in range(self.cfg.reset_updates):
                 self.agent.update(self.buffer.sample())
+
+    def _feedback_phase(self) -> None:
+        """Phase 4: SAC on the learned reward, with feedback sessions on schedule."""
         remaining = self.total_steps - self.step
         if remaining > 0:
             main_start = time.time()
@@ -355,17 +476,14 @@ class HumanInTheLoopTrainer:
                 bar.update(batch.numel())
                 self._advance(batch)
                 if self.step - self._last_feedback_step >= self.cfg.feedback_frequency:
-                    self.feedback_session()
+                    if self.feedback_session():
+                        self.save()
+                if self.step - self._last_save_step >= self.checkpoint_every:
+                    self.save()
                 if self.last_eval:
                     bar.set_postfix(score=f"{self.last_eval['eval/score']:.1f}",
                                     labels=self.store.num_labels(), refresh=False)
             bar.close()
             collector.shutdown(close_env=False)
-            self.timings["feedback_phase"] = time.time() - main_start
-        if self.step % self.eval_every:
-            self.evaluate()
-        self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
-        return {"steps": self.step, "final_score": self.last_eval.get("eval/score"),
-                "labels": self.store.num_labels(), "sessions": self.sessions,
-                "wall_time_s": time.time() - start}
+            self.timings["feedback_phase"] = self.timings.get("feedback_phase", 0.0) + time.time() - main_start
 
