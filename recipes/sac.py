@@ -79,8 +79,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         # The stored buffer can only be loaded into storage of its own size.
         print(f"[sac] keeping the checkpoint's buffer capacity {state['buffer_capacity']}")
         capacity = state["buffer_capacity"]
+    # Scratch files of a crashed process; a resumed buffer is reloaded from the checkpoint.
+    shutil.rmtree(run_dir / "buffer_storage", ignore_errors=True)
     buffer = make_agent_buffer(capacity, sac_cfg.batch_size,
-                                scratch_dir=run_dir / "buffer_storage")
+                               scratch_dir=run_dir / "buffer_storage")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project,
                        resume_id=state["wandb_id"] if state else None)
 

@@ -25,6 +25,7 @@ Seams for the methods of later issues: ``make_reward_loss`` (SURF's augmented lo
 from __future__ import annotations
 
 import math
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,7 @@ from sdp_torchrl.feedback import (
     select_preference_queries,
     select_scalar_queries,
 )
+from sdp_torchrl.feedback._pool import dump_pool, load_pool
 from sdp_torchrl.loop._config import FeedbackConfig
 from sdp_torchrl.loop._reward_training import fit_reward_model
 from sdp_torchrl.rewards import (
@@ -64,7 +66,6 @@ from sdp_torchrl.sdp import (
     pretrain_reward_model,
     start_feedback_phase,
 )
-from sdp_torchrl.feedback._pool import dump_pool, load_pool
 from sdp_torchrl.training import (
     RunLogger,
     evaluate,
@@ -113,6 +114,7 @@ class HumanInTheLoopTrainer:
         progress: bool = True,
     ) -> None:
         torch.manual_seed(seed)
+        self.seed = seed
         self.cfg, self.sac_cfg = fb_cfg, sac_cfg
         self.run_dir = Path(run_dir)
         self.logger = logger
@@ -131,6 +133,9 @@ class HumanInTheLoopTrainer:
         # Every online transition carries r̂(s, a) from the step it was taken.
         self.env.append_transform(LearnedReward(self.reward_model))
         self.agent = SACAgent(sac_cfg, obs_dim, self.env.action_spec, reward_key="learned_reward")
+        # The live buffer's memory-mapped files are scratch: a resumed run reloads the buffer
+        # from its checkpoint, so files left by a crashed process are removed first.
+        shutil.rmtree(self.run_dir / "buffer_storage", ignore_errors=True)
         self.buffer = make_agent_buffer(self.total_steps, sac_cfg.batch_size,
                                         scratch_dir=self.run_dir / "buffer_storage")
         self.pool = QueryPool(fb_cfg.pool_episodes * self.task.episode_length,
@@ -217,8 +222,9 @@ class HumanInTheLoopTrainer:
         bar = _progress(total=steps, desc="random steps", unit="step", disable=not self.progress)
         prev = self.step
         for batch in collector:
-            # SDP: these are D_sub, kept out of the query pool; baselines: fairness rule.
-            self._store(batch, prior=True, to_pool=not self.cfg.sdp)
+            # SDP: these are D_sub, marked prior and kept out of the query pool. Baselines get
+            # the same transitions as ordinary seed steps, in the pool too (fairness rule).
+            self._store(batch, prior=self.cfg.sdp, to_pool=not self.cfg.sdp)
             self.step += batch.numel()
             bar.update(batch.numel())
         bar.close()
@@ -247,11 +253,14 @@ class HumanInTheLoopTrainer:
                         disable=not self.progress)
         for batch in collector:
             self._store(batch, prior=as_prior, to_pool=not as_prior)
-            sample = self.buffer.sample()
             stored_obs = self.buffer.storage._storage.get("observation")[: len(self.buffer)]
-            sample.set(("next", "intrinsic_reward"),
-                       self.bonus(sample.get(("next", "observation")), stored_obs))
-            self.agent.update(sample)
+            for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
+                sample = self.buffer.sample()
+                # BPref's state entropy: k-NN distance of the sampled s_t to all stored
+                # states (s_t is stored itself, hence the (k+1)-th neighbour).
+                sample.set(("next", "intrinsic_reward"),
+                           self.bonus(sample.get("observation"), stored_obs))
+                self.agent.update(sample)
             bar.update(batch.numel())
             self._advance(batch)
         bar.close()
@@ -269,7 +278,7 @@ class HumanInTheLoopTrainer:
         metrics = pretrain_reward_model(
             self.reward_model, suboptimal, self.r_min, form=self.cfg.pretrain_form,
             activation=self.cfg.pretrain_activation, max_epochs=self.cfg.pretrain_max_epochs,
-            progress=self.progress)
+            segment_length=self.cfg.segment_length, seed=self.seed, progress=self.progress)
         start_feedback_phase(self.reward_model, self.cfg.feedback_activation)
         steps = min(self.cfg.agent_update_steps or self.cfg.feedback_frequency,
                     self.total_steps - self.step)
@@ -287,6 +296,7 @@ class HumanInTheLoopTrainer:
         remaining = cfg.budget - self.store.num_labels()
         n = min(cfg.queries_per_session, remaining)
         if n <= 0:
+            self._last_feedback_step = self.step  # budget spent: check again a period later
             return {}
         start = time.time()
         returns = self.pool.episode_returns(last=10)
@@ -320,7 +330,7 @@ class HumanInTheLoopTrainer:
         metrics.update({
             "feedback/labels": self.store.num_labels(),
             "feedback/sessions": self.sessions,
-            "feedback/skipped": int((~answers.get("mask")).sum()),
+            "feedback/skipped": int((~answers.get("mask", torch.ones(len(answers), dtype=torch.bool))).sum()),
             "reward_model/true_corr": self.reward_correlation(),
             "time/feedback_session": time.time() - start,
         })
@@ -351,8 +361,6 @@ class HumanInTheLoopTrainer:
         """Checkpoints everything the feedback phase needs to resume: networks, optimisers,
         the agent buffer, the query pool, counters and RNG states. (The labels themselves
         are already on disk in the feedback store.)"""
-        import shutil
-
         ckpt = self.checkpoint_dir
         tmp = self.run_dir / "checkpoint.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
@@ -375,8 +383,13 @@ class HumanInTheLoopTrainer:
             "bonus": vars(self.bonus.stats), "rng": rng_state(), "last_eval": self.last_eval,
             "timings": self.timings,
         })
-        shutil.rmtree(ckpt, ignore_errors=True)
+        # Swap in the new checkpoint so that a complete one exists at every instant.
+        old = self.run_dir / "checkpoint.old"
+        shutil.rmtree(old, ignore_errors=True)
+        if ckpt.exists():
+            ckpt.rename(old)
         tmp.rename(ckpt)
+        shutil.rmtree(old, ignore_errors=True)
         self._last_save_step = self.step
 
     def resume(self) -> bool:
@@ -385,6 +398,9 @@ class HumanInTheLoopTrainer:
         Labels given after the checkpoint are still in the store: unanswered queries are
         served again first, and the reward model is refit on every stored label.
         """
+        old = self.run_dir / "checkpoint.old"
+        if not (self.checkpoint_dir / "state.pt").exists() and (old / "state.pt").exists():
+            old.rename(self.checkpoint_dir)  # the process died between the two renames
         if not (self.checkpoint_dir / "state.pt").exists():
             return False
         state = load_checkpoint(self.checkpoint_dir / "state.pt")
@@ -419,7 +435,9 @@ class HumanInTheLoopTrainer:
             fit_reward_model(self.reward_loss, self.reward_optim,
                              self.store.training_set(self.cfg.feedback),
                              max_epochs=self.cfg.reward_epochs,
-                             batch_size=self.cfg.reward_batch_size, generator=self.generator)
+                             batch_size=self.cfg.reward_batch_size, generator=self.generator,
+                             stop_accuracy=self.cfg.reward_stop_accuracy
+                             if self.cfg.feedback == "preference" else None)
             relabel_buffer_(self.buffer, self.reward_model)
         self._end_phase()  # the next collector's trajectory ids start past the stored ones
         self._last_save_step = self.step
@@ -472,7 +490,8 @@ class HumanInTheLoopTrainer:
                             disable=not self.progress)
             for batch in collector:
                 self._store(batch, prior=False, to_pool=True)
-                self.agent.update(self.buffer.sample())
+                for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
+                    self.agent.update(self.buffer.sample())
                 bar.update(batch.numel())
                 self._advance(batch)
                 if self.step - self._last_feedback_step >= self.cfg.feedback_frequency:
@@ -482,7 +501,7 @@ class HumanInTheLoopTrainer:
                     self.save()
                 if self.last_eval:
                     bar.set_postfix(score=f"{self.last_eval['eval/score']:.1f}",
-                                    labels=self.store.num_labels(), refresh=False)
+                                    sessions=self.sessions, refresh=False)
             bar.close()
             collector.shutdown(close_env=False)
             self.timings["feedback_phase"] = self.timings.get("feedback_phase", 0.0) + time.time() - main_start
