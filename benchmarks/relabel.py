@@ -26,6 +26,7 @@ and (c) are also run on the GPU. Results go to ``<out>.md`` (table, command, dat
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import platform
@@ -52,7 +53,7 @@ REFERENCE_BATCH = 200  # rows per model call in the reference code's relabel loo
 # Small chunks too: with 128-wide layers, a chunk's [M, chunk, 128] activations stay in
 # cache up to a few thousand rows, and tiny runs showed small chunks much faster.
 RELABEL_CHUNKS = (1_024, 4_096, 16_384, 65_536, 262_144)
-DEFAULT_CHUNK = 65_536  # relabel_buffer_'s default
+DEFAULT_CHUNK = inspect.signature(relabel_buffer_).parameters["chunk_size"].default
 ROOFLINE_CHUNKS = (1_024, 4_096, 16_384, 65_536)
 TARGET_PCT = 85.0
 # Rows per extend when filling the buffer: a few big writes, as a long run's buffer holds.
