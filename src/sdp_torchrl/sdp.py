@@ -228,7 +228,7 @@ def agent_update_phase(
     relabel: bool = True,
     freeze_prior: bool = False,
     frames_per_batch: int = 1,
-    chunk_size: int = 65_536,
+    chunk_size: int = 4_096,
     progress: bool = True,
     postproc=None,
     on_batch=None,

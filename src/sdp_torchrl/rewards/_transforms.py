@@ -129,7 +129,7 @@ def relabel_buffer_(
     buffer: ReplayBuffer,
     reward_model: RewardEnsemble,
     *,
-    chunk_size: int = 65_536,
+    chunk_size: int = 4_096,
     out_key: str = LEARNED_REWARD,
     std_key: str | None = LEARNED_REWARD_STD,
     freeze_prior: bool = False,
@@ -150,7 +150,9 @@ def relabel_buffer_(
         buffer: a replay buffer whose storage holds ``observation``, ``action`` and
             ``("next", out_key)``.
         reward_model: the current reward ensemble.
-        chunk_size: rows per model call; large chunks run near the matmul peak.
+        chunk_size: rows per model call. 4096 keeps a chunk's [M, chunk, 128] activations
+            in cache; on the 2-core dev machine it ran 1.7x faster than 65536 (see
+            ``results/relabel.md``).
         out_key: learned-reward entry under ``"next"``.
         std_key: ensemble-std entry under ``"next"`` (None: not written).
         freeze_prior: leave rows with ``prior_key`` set untouched.
