@@ -2,7 +2,6 @@ import json
 import re
 
 import pytest
-import torch
 import yaml
 
 from sdp_torchrl.feedback import FeedbackStore
@@ -95,7 +94,6 @@ def test_true_reward_never_reaches_the_learner(pebble, tmp_path, monkeypatch):
     cfg = compose_config("pebble", [*TINY, "sdp=false", f"run_dir={tmp_path}"])
     pebble.run(cfg)
     assert keys and set(keys) == {"learned_reward"}
-    assert torch.is_tensor(torch.zeros(1))
 
 
 def test_a_crashed_run_resumes_without_losing_or_repeating_labels(pebble, tmp_path, monkeypatch):

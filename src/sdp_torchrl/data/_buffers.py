@@ -63,6 +63,7 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.num_prior = 0
+        self._stored_keys: frozenset | None = None  # the storage's fields, read once
 
     def prefill(self, dataset: SuboptimalDataset | TensorDictBase) -> torch.Tensor:
         """Writes the prior data first, marked and with its own trajectory ids."""
@@ -83,8 +84,10 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
             data = data.clone(False)
             data.set(PRIOR_KEY, torch.zeros(*data.batch_size, 1, dtype=torch.bool))
         if len(self) > 0:
-            stored = set(self.storage._storage.keys(True, True))
-            missing = sorted(str(k) for k in stored - set(data.keys(True, True)))
+            # The storage's fields are fixed once it exists: list them once, not per step.
+            if self._stored_keys is None:
+                self._stored_keys = frozenset(self.storage._storage.keys(True, True))
+            missing = sorted(str(k) for k in self._stored_keys - set(data.keys(True, True)))
             if missing:
                 raise ValueError(
                     f"New transitions lack {missing}, which the buffer's rows hold. Online "
