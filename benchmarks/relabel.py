@@ -194,6 +194,12 @@ def run_cpu(args: argparse.Namespace, model: RewardEnsemble, flops: int) -> tupl
                             repeats, no_sync)
         results.append(entry("relabel_buffer_ f32", times, rows, flops, chunk_size=chunk,
                              default=chunk == DEFAULT_CHUNK))
+    # (a') the same at the default chunk with the batched kernels the GPU path uses.
+    model.cpu_inference_per_member = False
+    times = median_time(lambda: relabel_buffer_(buffer, model), repeats, no_sync)
+    model.cpu_inference_per_member = True
+    results.append(entry("relabel_buffer_ f32 batched kernels", times, rows, flops,
+                         chunk_size=DEFAULT_CHUNK))
     relabel_buffer_(buffer, model)
     ref_mean = stored(buffer, ("next", "learned_reward")).clone()
     ref_std = stored(buffer, ("next", "learned_reward_std")).clone()

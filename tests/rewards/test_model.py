@@ -38,12 +38,26 @@ def model() -> RewardEnsemble:
     return RewardEnsemble(OBS, ACT, num_members=M, hidden_sizes=(16, 16))
 
 
+@pytest.mark.parametrize("grad", [True, False], ids=["batched-kernels", "cpu-inference"])
 @pytest.mark.parametrize("batch", [(7,), (4, 6)])
-def test_vectorised_equals_member_loop(model, batch):
+def test_vectorised_equals_member_loop(model, batch, grad):
+    # With autograd on, the batched kernels run; without, the CPU per-member GEMM path.
     obs, act = torch.randn(*batch, OBS), torch.randn(*batch, ACT)
-    got = model.member_rewards(obs, act)
+    with torch.set_grad_enabled(grad):
+        got = model.member_rewards(obs, act)
     assert got.shape == (*batch, M)
-    torch.testing.assert_close(got, _loop_reference(model, obs, act))
+    assert got.requires_grad is grad
+    with torch.no_grad():
+        torch.testing.assert_close(got, _loop_reference(model, obs, act))
+
+
+def test_cpu_inference_paths_agree(model):
+    obs, act = torch.randn(300, OBS), torch.randn(300, ACT)
+    with torch.no_grad():
+        per_member = model.member_rewards(obs, act)
+        model.cpu_inference_per_member = False
+        batched = model.member_rewards(obs, act)
+    torch.testing.assert_close(per_member, batched)
 
 
 @pytest.mark.parametrize("batch", [(7,), (4, 6)])
@@ -160,3 +174,11 @@ def test_single_member_std_is_zero():
     td = model(TensorDict(observation=torch.randn(3, OBS), action=torch.randn(3, ACT),
                           batch_size=[3]))
     assert torch.equal(td["learned_reward_std"], torch.zeros(3, 1))
+
+
+def test_ensemble_mean_std_matches_torch():
+    from sdp_torchrl.rewards._model import ensemble_mean_std
+    members = torch.randn(3, 50)
+    mean, std = ensemble_mean_std(members)
+    torch.testing.assert_close(mean, members.mean(0))
+    torch.testing.assert_close(std, members.std(0, unbiased=False))

@@ -76,20 +76,45 @@ class _EnsembleLinear(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dim() == 2:
-            x = x.unsqueeze(0).expand(self.num_members, *x.shape)
+            # A shared input is one GEMM against the members' weights side by side,
+            # [N, in] @ [in, M*out]: broadcasting it into baddbmm as a stride-0 batch runs
+            # about 1.5x slower on CPU than this.
+            out = torch.addmm(self.bias.transpose(0, 1).reshape(-1), x,
+                              self.weight.transpose(0, 1).reshape(self.in_features, -1))
+            return out.view(x.shape[0], self.num_members, self.out_features).transpose(0, 1)
         return torch.baddbmm(self.bias, x, self.weight)
+
+    def forward_member(self, x: torch.Tensor, member: int) -> torch.Tensor:
+        """One member's layer on ``[N, in]`` (the CPU inference path of the ensemble)."""
+        return torch.addmm(self.bias[member, 0], x, self.weight[member])
 
     def extra_repr(self) -> str:
         return (f"num_members={self.num_members}, in_features={self.in_features}, "
                 f"out_features={self.out_features}")
 
 
+def ensemble_mean_std(members_first: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Mean and std (``unbiased=False``) over the members of ``[M, N]`` rewards, each ``[N]``.
+
+    Written as sums over the leading dimension: ``Tensor.std`` over a dimension of 3 costs
+    about 20x more than these elementwise passes, a tenth of a whole relabel on CPU.
+    """
+    m = members_first.shape[0]
+    mean = members_first.sum(0) / m
+    dev = members_first - mean
+    return mean, (dev * dev).sum(0).div_(m).sqrt_()
+
+
 class RewardEnsemble(TensorDictModuleBase):
     """An ensemble of reward MLPs r̂(s, a), as a TensorDict module.
 
     Reads ``in_keys = [observation, action]``, concatenates them, and evaluates all members in
-    one vectorised pass (stacked weights ``[M, in, out]``, one ``baddbmm`` per layer). Writes,
-    by position of ``out_keys``:
+    one vectorised pass (stacked weights ``[M, in, out]``; the shared first layer is one GEMM
+    against all members' weights side by side, the others one ``baddbmm`` each). CPU
+    inference without autograd instead runs one GEMM per member and layer over the whole
+    batch, which is faster there (see :meth:`_per_member_chain`); set
+    ``cpu_inference_per_member = False`` to keep the batched kernels. Writes, by position of
+    ``out_keys``:
 
     1. the ensemble-mean reward, shape ``[*batch, 1]`` (the reward the agent reads);
     2. the standard deviation across members (``unbiased=False``, so 0 for ``M = 1``),
@@ -166,6 +191,9 @@ class RewardEnsemble(TensorDictModuleBase):
         self.activation = activation
         self._output_activation = output_activation
         self.activation_history: list[tuple[str, str]] = [("init", output_activation)]
+        # CPU inference runs one GEMM per member (see _per_member_chain); False forces the
+        # batched kernels everywhere.
+        self.cpu_inference_per_member = True
 
         sizes = (obs_dim + action_dim, *self.hidden_sizes, 1)
         self.layers = nn.ModuleList(
@@ -235,6 +263,15 @@ class RewardEnsemble(TensorDictModuleBase):
         Returns:
             ``[*batch, M]``, members last.
         """
+        out = self.member_rewards_first(observation, action)
+        return out.transpose(0, 1).reshape(*observation.shape[:-1], self.num_members)
+
+    def member_rewards_first(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Per-member rewards with members FIRST and the batch flattened: ``[M, N]``.
+
+        The layout the kernels produce; reductions over members are cheapest in it (see
+        :func:`ensemble_mean_std`).
+        """
         if observation.shape[:-1] != action.shape[:-1]:
             raise ValueError(
                 f"observation {tuple(observation.shape)} and action {tuple(action.shape)} "
@@ -244,25 +281,51 @@ class RewardEnsemble(TensorDictModuleBase):
                 f"expected observation [..., {self.obs_dim}] and action [..., "
                 f"{self.action_dim}], got {tuple(observation.shape)} and "
                 f"{tuple(action.shape)}.")
-        batch = observation.shape[:-1]
         x = torch.cat([observation, action], dim=-1).reshape(-1, self.obs_dim + self.action_dim)
+        if x.device.type == "cpu" and not torch.is_grad_enabled() and self.cpu_inference_per_member:
+            out = self._per_member_chain(x)
+        else:
+            out = self._batched_chain(x)
+        return out.squeeze(-1)
+
+    def _batched_chain(self, x: torch.Tensor) -> torch.Tensor:
+        """All members at once, one kernel per layer: ``[N, in]`` -> ``[M, N, 1]``."""
         hidden = _INPLACE_HIDDEN.get(self.activation, _ACTIVATIONS[self.activation])
         for layer in self.layers[:-1]:
             # In place: the layer output is a fresh tensor, and autograd supports in-place
             # leaky ReLU with a positive slope; it saves a full pass over memory per layer.
             x = hidden(layer(x))
-        out = _ACTIVATIONS[self._output_activation](self.layers[-1](x))  # [M, N, 1]
-        return out.squeeze(-1).transpose(0, 1).reshape(*batch, self.num_members)
+        return _ACTIVATIONS[self._output_activation](self.layers[-1](x))
+
+    def _per_member_chain(self, x: torch.Tensor) -> torch.Tensor:
+        """One GEMM per member and layer over the whole chunk: ``[N, in]`` -> ``[M, N, 1]``.
+
+        Used for CPU inference only (no autograd). On the CPU build of torch 2.13, batched
+        GEMM (``baddbmm``) runs about 1.5x slower than separate GEMMs of the same shapes,
+        single-threaded too (``results/relabel.md`` measures both); the loop has ``M``
+        iterations per layer, each over every row of the chunk, so it is not a per-row loop.
+        GPUs and training keep :meth:`_batched_chain`.
+        """
+        hidden = _INPLACE_HIDDEN.get(self.activation, _ACTIVATIONS[self.activation])
+        output = _ACTIVATIONS[self._output_activation]
+        outs = []
+        for member in range(self.num_members):
+            h = x
+            for layer in self.layers[:-1]:
+                h = hidden(layer.forward_member(h, member))
+            outs.append(output(self.layers[-1].forward_member(h, member)))
+        return torch.stack(outs)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         inputs = [tensordict.get(key, None) for key in self.in_keys]
         for key, value in zip(self.in_keys, inputs, strict=True):
             if value is None:
                 raise KeyError(f"RewardEnsemble reads {key!r}, which the input lacks.")
-        members = self.member_rewards(*inputs)
-        values = (members.mean(-1, keepdim=True),
-                  members.std(-1, keepdim=True, unbiased=False),
-                  members)
+        first = self.member_rewards_first(*inputs)  # [M, N]
+        batch = inputs[0].shape[:-1]
+        mean, std = ensemble_mean_std(first)
+        values = (mean.reshape(*batch, 1), std.reshape(*batch, 1),
+                  first.transpose(0, 1).reshape(*batch, self.num_members))
         # Not strict: fewer out_keys than outputs is allowed, the first ones are written.
         for key, value in zip(self.out_keys_source, values, strict=False):
             tensordict.set(key, value)

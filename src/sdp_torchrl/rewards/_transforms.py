@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite, ReplayBuffer, Unbounded
 from torchrl.envs import Transform
 
-from sdp_torchrl.rewards._model import RewardEnsemble
+from sdp_torchrl.rewards._model import RewardEnsemble, ensemble_mean_std
 
 LEARNED_REWARD = "learned_reward"
 LEARNED_REWARD_STD = "learned_reward_std"
@@ -32,8 +32,10 @@ def predict_reward(
     # the simulator before later transforms' _step sees it); a no-op for float32 inputs.
     observation, action = observation.float(), action.float()
     with _autocast(bf16):
-        members = reward_model.member_rewards(observation, action).float()
-    return members.mean(-1, keepdim=True), members.std(-1, keepdim=True, unbiased=False)
+        members = reward_model.member_rewards_first(observation, action).float()
+    mean, std = ensemble_mean_std(members)
+    batch = observation.shape[:-1]
+    return mean.reshape(*batch, 1), std.reshape(*batch, 1)
 
 
 class LearnedReward(Transform):
