@@ -79,8 +79,10 @@ def _launch(args, results: Path) -> None:
         print(f"done: {out.name} final {final_score(scores):.1f}", flush=True)
         if args.commit:
             subprocess.run(["git", "-C", str(ROOT), "add", str(out)], check=False)
+            # Only this file: whatever else is staged in the checkout stays staged.
             subprocess.run(["git", "-C", str(ROOT), "commit", "-q", "-m",
-                            f"benchmark result {out.parent.name}/{out.name}"], check=False)
+                            f"benchmark result {out.parent.name}/{out.name}", "--", str(out)],
+                           check=False)
 
 
 def _report(args, results: Path, command: str) -> None:
