@@ -2,6 +2,9 @@
 
     python benchmarks/feedback_efficiency.py --feedback preference --seeds 0 1 2 3 4 --jobs 2
     python benchmarks/feedback_efficiency.py --feedback scalar --env-id dmc:walker-walk
+    python benchmarks/feedback_efficiency.py --method rune --seeds 0 1 2 3 4 --jobs 2
+    python benchmarks/feedback_efficiency.py --feedback scalar --budget 100 --baseline deep_tamer \\
+        --baseline-args method_args.teacher_checkpoint=runs/benchmarks/sac_oracle/dmc_cartpole-swingup/seed0
 
 Each run is ``recipes/pebble.py`` in its own process (one torch thread). A finished run's
 curve goes to ``results/feedback_efficiency/<name>/<method>_seed<k>.json`` at once (and is
@@ -37,26 +40,44 @@ CPU_SCHEDULE = ["scale=cpu", "total_steps=80000", "fb.feedback_frequency=4000",
 
 
 def _name(args) -> str:
-    return f"{args.feedback}_{slug(args.env_id.split(':', 1)[1])}_budget{args.budget}"
+    name = f"{args.feedback}_{slug(args.env_id.split(':', 1)[1])}_budget{args.budget}"
+    if args.method != "pebble":
+        name += f"_{args.method}"
+    if args.baseline:
+        name += f"_vs_{args.baseline}"
+    return name
+
+
+def _label(method: str, feedback: str, sdp: bool) -> str:
+    """File-name label of one arm: ``pebble``, ``sdp+r-pebble``, ``rune``, ``deep-tamer``."""
+    base = "r-pebble" if (method, feedback) == ("pebble", "scalar") else method.replace("_", "-")
+    return f"sdp+{base}" if sdp else base
+
+
+def _arms(args) -> list[tuple[str, bool, list[str]]]:
+    """(method, sdp, extra overrides) of the baseline arm, then of the SDP arm."""
+    baseline = args.baseline or args.method
+    return [(baseline, False, list(args.baseline_args)), (args.method, True, [])]
 
 
 def _method(args, sdp: bool) -> str:
-    base = "pebble" if args.feedback == "preference" else "r-pebble"
-    return f"sdp+{base}" if sdp else base
+    method, arm_sdp, _ = _arms(args)[int(sdp)]
+    return _label(method, args.feedback, arm_sdp)
 
 
 def _launch(args, results: Path) -> None:
     pending = []
     for seed in args.seeds:
-        for sdp in (False, True):
-            out = results / f"{_method(args, sdp)}_seed{seed}.json"
+        for arm, (method, sdp, extra) in enumerate(_arms(args)):
+            out = results / f"{_method(args, bool(arm))}_seed{seed}.json"
             if out.exists():
                 continue
-            run_dir = args.runs / _name(args) / _method(args, sdp) / f"seed{seed}"
+            run_dir = args.runs / _name(args) / _method(args, bool(arm)) / f"seed{seed}"
             cmd = [sys.executable, str(ROOT / "recipes" / "pebble.py"), f"env_id={args.env_id}",
-                   f"seed={seed}", f"feedback={args.feedback}", f"sdp={str(sdp).lower()}",
-                   f"fb.budget={args.budget}", "threads=1", "progress=false",
-                   "wandb.mode=disabled", f"run_dir={run_dir}", *CPU_SCHEDULE, *args.overrides]
+                   f"seed={seed}", f"method={method}", f"feedback={args.feedback}",
+                   f"sdp={str(sdp).lower()}", f"fb.budget={args.budget}", "threads=1",
+                   "progress=false", "wandb.mode=disabled", f"run_dir={run_dir}",
+                   *CPU_SCHEDULE, *args.overrides, *extra]
             pending.append((out, run_dir, cmd))
     running = []
     while pending or running:
@@ -150,6 +171,13 @@ def main() -> None:
     parser.add_argument("--env-id", default="dmc:cartpole-swingup")
     parser.add_argument("--feedback", choices=["preference", "scalar"], default="preference")
     parser.add_argument("--budget", type=int, default=48)
+    parser.add_argument("--method", default="pebble",
+                        help="the method run with and without SDP (sdp_torchrl.methods)")
+    parser.add_argument("--baseline", default=None,
+                        help="compare SDP + --method against this method instead (e.g. "
+                             "deep_tamer against SDP + R-PEBBLE)")
+    parser.add_argument("--baseline-args", nargs="*", default=[],
+                        help="Hydra overrides for the baseline arm only")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "benchmarks" / "feedback_efficiency")

@@ -4,6 +4,10 @@ Run::
 
     python recipes/pebble.py env_id=dmc:cartpole-swingup sdp=true scale=cpu
     python recipes/pebble.py env_id=dmc:walker-walk feedback=scalar sdp=false scale=paper
+    python recipes/pebble.py method=rune sdp=true     # or recipes/rune.py sdp=true
+
+``method=`` swaps in RUNE, SURF, MRN or Deep TAMER (``sdp_torchrl.methods``): the loop and
+every phase stay the same; each method overrides only what it adds.
 
 Reads like the algorithm: random steps (the sub-optimal data), unsupervised exploration,
 SDP's reward pre-training and agent update phase, then feedback sessions (select queries,
@@ -21,7 +25,8 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from sdp_torchrl.agents import sac_preset
-from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.loop import feedback_preset
+from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
 from sdp_torchrl.training import RunLogger
 from sdp_torchrl.utils import plot_curve, register_resolvers
 
@@ -43,27 +48,31 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         return json.loads(summary_path.read_text())
     sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**_overrides(cfg.sac))
     fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale)
-    fb_cfg = fb_cfg.override(**_overrides(cfg.fb))
+    method_cfg = method_config(cfg.method, cfg.env_id, cfg.scale, _overrides(cfg.method_args))
+    fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**_overrides(cfg.fb))
     run_dir.mkdir(parents=True, exist_ok=True)
     # Re-running the same command resumes from run_dir/checkpoint (trainer.train).
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    if method_cfg is not None:
+        resolved["resolved_method"] = {k: getattr(method_cfg, k)
+                                       for k in method_cfg.__dataclass_fields__}
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
             print(f"[pebble] {note}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
-    trainer = HumanInTheLoopTrainer(
-        cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, seed=cfg.seed,
-        total_steps=cfg.total_steps, eval_every=cfg.eval_every,
+    trainer = make_trainer(
+        cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
+        seed=cfg.seed, total_steps=cfg.total_steps, eval_every=cfg.eval_every,
         eval_episodes=cfg.eval_episodes, progress=cfg.progress)
     summary = trainer.train()
-    summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "feedback": cfg.feedback,
-                    "sdp": cfg.sdp, "run_dir": str(run_dir)})
+    summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "method": cfg.method,
+                    "feedback": cfg.feedback, "sdp": cfg.sdp, "run_dir": str(run_dir)})
     logger.close()
     if cfg.plot:
-        title = f"{'SDP + ' if cfg.sdp else ''}{'PEBBLE' if cfg.feedback == 'preference' else 'R-PEBBLE'}, {cfg.env_id}"
+        title = f"{method_title(cfg.method, cfg.feedback, cfg.sdp)}, {cfg.env_id}"
         summary["plot"] = str(plot_curve(run_dir, title))
     summary_path.write_text(json.dumps(summary, indent=2))
     print(f"[pebble] final eval score {summary['final_score']:.1f} after {summary['steps']} "

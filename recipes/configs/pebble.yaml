@@ -2,6 +2,13 @@
 # Every key is read by recipes/pebble.py; tests/recipes check that.
 env_id: dmc:cartpole-swingup
 seed: 0
+# pebble (PEBBLE / R-PEBBLE) | rune | surf | mrn (preferences) | deep_tamer (scalar).
+# recipes/rune.py, surf.py, mrn.py and deep_tamer.py are this recipe with method set.
+method: pebble
+# The method's own options (sdp_torchrl.methods documents each), e.g.
+# +method_args.beta_init=0.1 for RUNE (the + adds a key to the empty mapping); empty
+# keeps the method's preset.
+method_args: {}
 # preference: PEBBLE (Bradley-Terry on pairs) | scalar: R-PEBBLE (MSE on ratings)
 feedback: preference
 # SDP + the method: reward pre-training on r_min-labelled random data, then the agent update phase.
@@ -56,7 +63,7 @@ threads: null
 # Write a learning-curve plot (curve.png) at the end.
 plot: true
 progress: true
-run_dir: runs/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
+run_dir: runs/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
 wandb:
   mode: offline   # offline | online | disabled
   project: sdp_torchrl

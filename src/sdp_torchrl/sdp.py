@@ -232,6 +232,7 @@ def agent_update_phase(
     progress: bool = True,
     postproc=None,
     on_batch=None,
+    update_fn=None,
 ) -> dict[str, Any]:
     """SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
 
@@ -263,6 +264,8 @@ def agent_update_phase(
         postproc: applied to each collected batch before it is stored (the Collector's
             ``postproc``), e.g. to make trajectory ids unique across phases.
         on_batch: called with each batch after the updates (evaluation, logging).
+        update_fn: one gradient step on a sampled batch, returning the loss TensorDict;
+            default ``agent.update`` (RUNE passes one that adds its exploration bonus).
 
     Returns:
         Metrics: ``time/agent_update``, ``train/agent_update_steps`` and the last SAC
@@ -272,6 +275,7 @@ def agent_update_phase(
         raise ValueError(
             f"The agent's critic reads {agent.reward_key!r}; a feedback run must train on the "
             "learned reward: build SACAgent(..., reward_key='learned_reward').")
+    update = agent.update if update_fn is None else update_fn
     start_time = time.time()
     if relabel:
         relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior)
@@ -279,7 +283,7 @@ def agent_update_phase(
     if reset_critic:
         agent.reset_critic()
         for _ in range(reset_updates):
-            out = agent.update(buffer.sample())
+            out = update(buffer.sample())
     collector = Collector(env, agent.actor, frames_per_batch=frames_per_batch,
                           total_frames=num_steps, postproc=postproc)
     bar = _progress(total=num_steps, desc="SDP agent update", unit="step", disable=not progress)
@@ -291,7 +295,7 @@ def agent_update_phase(
         if query_pool is not None:
             query_pool.extend(batch)
         for _ in range(batch.numel() * agent.cfg.updates_per_step):
-            out = agent.update(buffer.sample())
+            out = update(buffer.sample())
         done += batch.numel()
         bar.update(batch.numel())
         if on_batch is not None:

@@ -17,9 +17,16 @@ method, so curves line up):
    Baselines have their first session right after exploration, then PEBBLE's critic reset
    and reset updates; SDP's agent update phase already reset the critic.
 
-Seams for the methods of later issues: ``make_reward_loss`` (SURF's augmented loss),
-``reward_bonus_key`` (RUNE), ``after_agent_update`` (MRN), and the ``Teacher`` protocol
-(human teachers).
+Seams for the methods built on this loop (each a subclass that overrides only these):
+
+- ``make_agent``: the policy learner (Deep TAMER's greedy actor instead of SAC);
+- ``agent_step``: one gradient step on a sampled batch (RUNE adds its bonus here);
+- ``after_env_steps``: called after each collected batch's updates (MRN's meta step);
+- ``make_reward_loss``: the reward-model loss (SURF's semi-supervised, cropped loss);
+- ``after_answers``: called after each session's answers are stored, before training
+  (SURF draws its unlabeled pairs here);
+- ``extra_state`` / ``load_extra_state``: a method's own state in the checkpoint;
+- the ``Teacher`` protocol (human teachers, Deep TAMER's Q-value teacher).
 """
 
 from __future__ import annotations
@@ -132,7 +139,7 @@ class HumanInTheLoopTrainer:
                                            output_activation=start_activation)
         # Every online transition carries r̂(s, a) from the step it was taken.
         self.env.append_transform(LearnedReward(self.reward_model))
-        self.agent = SACAgent(sac_cfg, obs_dim, self.env.action_spec, reward_key="learned_reward")
+        self.agent = self.make_agent(sac_cfg, obs_dim, self.env.action_spec)
         # The live buffer's memory-mapped files are scratch: a resumed run reloads the buffer
         # from its checkpoint, so files left by a crashed process are removed first.
         shutil.rmtree(self.run_dir / "buffer_storage", ignore_errors=True)
@@ -162,6 +169,28 @@ class HumanInTheLoopTrainer:
         self.timings: dict[str, float] = {}
 
     # ----------------------------------------------------------------- seams
+    def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> SACAgent:
+        """The policy learner; its critic reads the learned reward."""
+        return SACAgent(sac_cfg, obs_dim, action_spec, reward_key="learned_reward")
+
+    def agent_step(self, sample: TensorDictBase) -> TensorDictBase:
+        """One agent gradient step on a batch sampled from the agent buffer."""
+        return self.agent.update(sample)
+
+    def after_env_steps(self, batch: TensorDictBase) -> None:
+        """Called after each collected batch and its agent updates, once the step counter
+        has moved (SDP's agent update phase and the feedback phase)."""
+
+    def after_answers(self, queries: TensorDictBase, answers: TensorDictBase) -> None:
+        """Called after a session's answers are stored, before the reward model trains."""
+
+    def extra_state(self) -> dict[str, Any]:
+        """A method's own state, saved with every checkpoint (tensors and plain values)."""
+        return {}
+
+    def load_extra_state(self, state: dict[str, Any]) -> None:
+        """Restores what :meth:`extra_state` saved."""
+
     def make_reward_loss(self):
         """The reward-model loss: Bradley-Terry for preferences, MSE for ratings."""
         if self.cfg.feedback == "preference":
@@ -185,6 +214,10 @@ class HumanInTheLoopTrainer:
         if len(self.buffer):
             ids = stored.get(TRAJ_KEY)[: len(self.buffer)]
             self._traj_offset = int(ids.abs().max()) + 2
+
+    def _on_env_batch(self, batch: TensorDictBase) -> None:
+        self._advance(batch)
+        self.after_env_steps(batch)
 
     def _advance(self, batch: TensorDictBase) -> None:
         """Counts env steps and runs the evaluation schedule."""
@@ -285,7 +318,8 @@ class HumanInTheLoopTrainer:
         metrics.update(agent_update_phase(
             self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
             query_pool=self.pool, reset_critic=True, reset_updates=self.cfg.reset_updates,
-            progress=self.progress, postproc=self._unique_traj_ids, on_batch=self._advance))
+            progress=self.progress, postproc=self._unique_traj_ids, on_batch=self._on_env_batch,
+            update_fn=self.agent_step))
         self._end_phase()
         self.logger.log(metrics, self.step)
         return metrics
@@ -320,12 +354,8 @@ class HumanInTheLoopTrainer:
         answers = self.teacher.answer(queries)
         self.store.record_batch(ids, answers, teacher=self.teacher.name,
                                 time_taken_s=time.time() - asked)
-        dataset = self.store.training_set(cfg.feedback)
-        metrics = fit_reward_model(
-            self.reward_loss, self.reward_optim, dataset, max_epochs=cfg.reward_epochs,
-            batch_size=cfg.reward_batch_size,
-            stop_accuracy=cfg.reward_stop_accuracy if cfg.feedback == "preference" else None,
-            generator=self.generator)
+        self.after_answers(queries, answers)
+        metrics = self.fit_reward()
         relabel_buffer_(self.buffer, self.reward_model)
         metrics.update({
             "feedback/labels": self.store.num_labels(),
@@ -337,6 +367,15 @@ class HumanInTheLoopTrainer:
         self._last_feedback_step = self.step
         self.logger.log(metrics, self.step)
         return metrics
+
+    def fit_reward(self) -> dict[str, float]:
+        """Fits the reward model on every stored label (the schedule of ``cfg``)."""
+        cfg = self.cfg
+        return fit_reward_model(
+            self.reward_loss, self.reward_optim, self.store.training_set(cfg.feedback),
+            max_epochs=cfg.reward_epochs, batch_size=cfg.reward_batch_size,
+            stop_accuracy=cfg.reward_stop_accuracy if cfg.feedback == "preference" else None,
+            generator=self.generator)
 
     @torch.no_grad()
     def reward_correlation(self) -> float:
@@ -381,7 +420,7 @@ class HumanInTheLoopTrainer:
             "num_prior": self.buffer.num_prior, "labels": self.store.num_labels(),
             "teacher": teacher_state, "generator": self.generator.get_state(),
             "bonus": vars(self.bonus.stats), "rng": rng_state(), "last_eval": self.last_eval,
-            "timings": self.timings,
+            "timings": self.timings, "extra": self.extra_state(),
         })
         # Swap in the new checkpoint so that a complete one exists at every instant.
         old = self.run_dir / "checkpoint.old"
@@ -424,6 +463,7 @@ class HumanInTheLoopTrainer:
         self._last_feedback_step = state["last_feedback_step"]
         self._traj_offset = state["traj_offset"]
         self.last_eval, self.timings = state["last_eval"], state["timings"]
+        self.load_extra_state(state.get("extra", {}))
         pending = self.store.pending(self.cfg.feedback)
         if pending:
             queries = self.store.pending_queries(self.cfg.feedback)
@@ -431,13 +471,9 @@ class HumanInTheLoopTrainer:
             answers = self.teacher.answer(queries)
             self.store.record_batch(queries.get("query_id").tolist(), answers,
                                     teacher=self.teacher.name, time_taken_s=time.time() - asked)
+            self.after_answers(queries, answers)
         if self.store.num_labels() != state["labels"]:
-            fit_reward_model(self.reward_loss, self.reward_optim,
-                             self.store.training_set(self.cfg.feedback),
-                             max_epochs=self.cfg.reward_epochs,
-                             batch_size=self.cfg.reward_batch_size, generator=self.generator,
-                             stop_accuracy=self.cfg.reward_stop_accuracy
-                             if self.cfg.feedback == "preference" else None)
+            self.fit_reward()
             relabel_buffer_(self.buffer, self.reward_model)
         self._end_phase()  # the next collector's trajectory ids start past the stored ones
         self._last_save_step = self.step
@@ -478,7 +514,7 @@ class HumanInTheLoopTrainer:
             self.feedback_session()
             self.agent.reset_critic()
             for _ in range(self.cfg.reset_updates):
-                self.agent.update(self.buffer.sample())
+                self.agent_step(self.buffer.sample())
 
     def _feedback_phase(self) -> None:
         """Phase 4: SAC on the learned reward, with feedback sessions on schedule."""
@@ -491,9 +527,9 @@ class HumanInTheLoopTrainer:
             for batch in collector:
                 self._store(batch, prior=False, to_pool=True)
                 for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
-                    self.agent.update(self.buffer.sample())
+                    self.agent_step(self.buffer.sample())
                 bar.update(batch.numel())
-                self._advance(batch)
+                self._on_env_batch(batch)
                 if self.step - self._last_feedback_step >= self.cfg.feedback_frequency:
                     if self.feedback_session():
                         self.save()
