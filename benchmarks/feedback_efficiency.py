@@ -39,6 +39,9 @@ CPU_SCHEDULE = ["scale=cpu", "total_steps=80000", "fb.feedback_frequency=4000",
                 "eval_every=10000", "eval_episodes=5"]
 
 
+TAMER_SEGMENT = 50  # DeepTAMERConfig.segment_size: per-step labels per segment of budget
+
+
 def _name(args) -> str:
     name = f"{args.feedback}_{slug(args.env_id.split(':', 1)[1])}_budget{args.budget}"
     if args.method != "pebble":
@@ -73,9 +76,11 @@ def _launch(args, results: Path) -> None:
             if out.exists():
                 continue
             run_dir = args.runs / _name(args) / _method(args, bool(arm)) / f"seed{seed}"
+            # Deep TAMER's labels are per state-action: a budget of segments is 50x as many.
+            budget = args.budget * (TAMER_SEGMENT if method == "deep_tamer" else 1)
             cmd = [sys.executable, str(ROOT / "recipes" / "pebble.py"), f"env_id={args.env_id}",
                    f"seed={seed}", f"method={method}", f"feedback={args.feedback}",
-                   f"sdp={str(sdp).lower()}", f"fb.budget={args.budget}", "threads=1",
+                   f"sdp={str(sdp).lower()}", f"fb.budget={budget}", "threads=1",
                    "progress=false", "wandb.mode=disabled", f"run_dir={run_dir}",
                    *CPU_SCHEDULE, *args.overrides, *extra]
             pending.append((out, run_dir, cmd))

@@ -45,3 +45,24 @@ def test_pebble_schedule_is_unchanged():
     fb = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)
     assert method_feedback_config("pebble", fb) == fb
     assert method_feedback_config("rune", fb) == fb
+
+
+def test_surf_stores_60_step_segments_and_trains_200_epochs():
+    fb = method_feedback_config("surf", feedback_preset("dmc:walker-walk", "preference"))
+    assert (fb.segment_length, fb.reward_epochs) == (60, 200)
+
+
+@pytest.mark.parametrize("env_id, meta_steps", [
+    ("dmc:walker-walk", 1000), ("dmc:quadruped-walk", 3000), ("metaworld:door-open", 10000),
+    ("dmc:cheetah-run", 5000), ("dmc:cartpole-swingup", 5000)])
+def test_mrn_meta_steps_follow_the_table(env_id, meta_steps):
+    assert method_config("mrn", env_id, "paper").meta_steps == meta_steps
+
+
+def test_deep_tamer_feedback_is_per_state_action():
+    fb = feedback_preset("dmc:cartpole-swingup", "scalar", scale="cpu")
+    tamer = method_feedback_config("deep_tamer", fb)
+    assert tamer.segment_length == 1 and tamer.unsup_steps == 0
+    assert tamer.budget == 50 * fb.budget
+    cfg = method_config("deep_tamer", "dmc:cartpole-swingup", "cpu", {"segment_size": 10})
+    assert method_feedback_config("deep_tamer", fb, cfg).budget == 10 * fb.budget

@@ -56,3 +56,14 @@ def test_method_recipe_smoke(method, sdp, tmp_path):
     assert FeedbackStore(tmp_path / "feedback").num_labels() == 10
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
     assert saved["method"] == method and "resolved_method" in saved
+
+
+@pytest.mark.parametrize("method", ["rune", "surf", "mrn", "deep_tamer"])
+def test_method_configs_set_only_known_options(method):
+    from sdp_torchrl.methods import get_method
+    from sdp_torchrl.methods._registry import _load
+
+    cfg = compose_config(method, [])
+    assert cfg.method == method
+    fields = _load(get_method(method).config).__dataclass_fields__
+    assert set(cfg.method_args) <= set(fields)
