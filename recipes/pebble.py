@@ -25,6 +25,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from sdp_torchrl.agents import sac_preset
+from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
 from sdp_torchrl.training import RunLogger
@@ -37,6 +38,17 @@ def _overrides(section: DictConfig) -> dict[str, Any]:
     return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
 
 
+def make_human_teacher(cfg: DictConfig, run_dir: Path) -> HumanTeacher:
+    """A person labels in a browser (``fb.teacher=human``); the page opens before training."""
+    teacher = HumanTeacher(run_dir / "human", cfg.env_id, HumanTeacherConfig(
+        participant=cfg.human.participant, host=cfg.human.host, port=cfg.human.port,
+        clip_size=cfg.human.clip_size, speed=cfg.human.speed, layout=cfg.human.layout,
+        practice_pairs=cfg.human.practice_pairs, instructions_file=cfg.human.instructions_file,
+        advice_file=cfg.human.advice_file, open_browser=cfg.human.open_browser))
+    teacher.start()  # the participant reads the instructions and practises meanwhile
+    return teacher
+
+
 def run(cfg: DictConfig) -> dict[str, Any]:
     """Trains SAC from a scripted teacher's feedback; returns the run's summary."""
     if cfg.threads:
@@ -47,7 +59,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         print(f"Run in {run_dir} already finished; nothing to do.")
         return json.loads(summary_path.read_text())
     sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**_overrides(cfg.sac))
-    fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale)
+    fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale,
+                             human=cfg.experiment == "human")
     method_cfg = method_config(cfg.method, cfg.env_id, cfg.scale, _overrides(cfg.method_args))
     fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**_overrides(cfg.fb))
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -63,9 +76,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         if note:
             print(f"[pebble] {note}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
+    teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None
     trainer = make_trainer(
         cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
-        seed=cfg.seed, total_steps=cfg.total_steps, eval_every=cfg.eval_every,
+        teacher=teacher, seed=cfg.seed, total_steps=cfg.total_steps, eval_every=cfg.eval_every,
         eval_episodes=cfg.eval_episodes, progress=cfg.progress)
     summary = trainer.train()
     summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "method": cfg.method,

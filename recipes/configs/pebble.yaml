@@ -45,7 +45,19 @@ fb:
   agent_update_steps: null
   reset_updates: null
   pool_episodes: null
-  teacher: null
+  teacher: null   # a scripted preset (oracle, mistake, ...) or human: a person in a browser
+# The browser page of fb.teacher=human (sdp_torchrl.human.HumanTeacherConfig); unused otherwise.
+human:
+  participant: anonymous   # a pseudonym, written into every answer line
+  host: 127.0.0.1          # bind address: the page is reachable from this machine only
+  port: 8765               # 0 picks a free port (the URL is printed)
+  clip_size: 256           # clip side in pixels (a multiple of 16)
+  speed: 1.0               # playback speed; 1.0 = 25 fps, a 50-step segment in 2 s
+  layout: sequential       # sequential (as in the study) | side_by_side
+  practice_pairs: 2        # random-behaviour pairs practised before the first session
+  instructions_file: null  # a text file replacing the paper's instructions, one per line
+  advice_file: null        # a text file replacing the paper's advice, one per line
+  open_browser: false      # open the page in this machine's browser
 # Overrides of single SACConfig fields; null keeps the preset's value.
 sac:
   hidden_sizes: null

@@ -305,3 +305,26 @@ def test_checkpoint_policy_source(cartpole_env, tmp_path):
     with pytest.raises(ValueError, match="robot cartpole.*robot pendulum"):
         load_policy(ckpt, pendulum)
     pendulum.close()
+
+
+@pytest.mark.parametrize("source, target", [
+    ("dmc:quadruped-walk", "dmc:quadruped-run"),
+    ("metaworld:drawer-open", "metaworld:door-open"),
+])
+def test_the_papers_other_transfer_pairs_are_accepted(source, target):
+    # sec:Transfer_exp: the prior and target tasks share the robot, so their spaces agree.
+    data = collect_suboptimal(source, 20, seed=0, progress=False)
+    env = make_env(target)
+    check_compatible(data, env)
+    env.close()
+
+
+def test_a_manipulation_dataset_is_rejected_for_a_locomotion_robot():
+    data = collect_suboptimal("metaworld:drawer-open", 20, seed=0, progress=False)
+    env = make_env("dmc:walker-walk")
+    with pytest.raises(DatasetMismatchError) as err:
+        check_compatible(data, env)
+    env.close()
+    msg = str(err.value)
+    assert "observation shape (39,) != env observation shape (24,)" in msg
+    assert "robot sawyer" in msg and "robot walker" in msg and "transfer needs the same robot" in msg

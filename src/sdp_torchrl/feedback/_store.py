@@ -503,7 +503,8 @@ class FeedbackStore:
             answers: the teacher's output, batch ``[B]``: ``label`` or ``rating`` plus
                 optionally ``mask`` (False = skipped).
             teacher: who answered.
-            time_taken_s: seconds spent on the whole batch; each line records an even share.
+            time_taken_s: seconds spent on the whole batch; each line records an even share,
+                unless ``answers`` holds a per-query ``time_taken_s``.
         """
         ids = [int(i) for i in (ids.tolist() if isinstance(ids, torch.Tensor) else ids)]
         if len(ids) != len(answers):
@@ -514,14 +515,17 @@ class FeedbackStore:
             return
         masks = answers.get("mask", None)
         masks = [True] * len(ids) if masks is None else masks.reshape(-1).bool().tolist()
-        share = float(time_taken_s) / len(ids)
+        # A human teacher times each query itself ("time_taken_s" [B]); keep its numbers.
+        times = answers.get("time_taken_s", None)
+        times = ([float(time_taken_s) / len(ids)] * len(ids) if times is None
+                 else times.reshape(-1).tolist())
         with self._lock:
             records = []
             for row, (query_id, mask) in enumerate(zip(ids, masks, strict=True)):
                 field = ANSWER_FIELD[self._kind_of(query_id)]
                 values = answers.get(field, None)
                 value = None if values is None else values.reshape(len(ids), -1)[row]
-                records.append(self._make_record(query_id, value, mask, teacher, share))
+                records.append(self._make_record(query_id, value, mask, teacher, times[row]))
             self._write(records)
 
     # --------------------------------------------------------------------------- reading

@@ -96,6 +96,40 @@ _HUMAN = {"cartpole-swingup": (48, 8), "pendulum-swingup": (40, 10)}
 _SDP_TANH_FEEDBACK = {"hammer", "drawer-open", "walker-walk"}
 
 
+@dataclass(frozen=True)
+class _MetaWorldRow:
+    budget: int
+    feedback_frequency: int
+    queries_per_session: int
+    reward_epochs: int
+
+
+# Meta-World rows. Budgets: tab:preference_learning_metaworld_final_performance, and for
+# door-open the "Feedback Budgets in Ablations" row of tab:reward_model_hyperparameters
+# (door-open is the transfer target). Frequency, queries per session and epochs:
+# tab:reward_model_hyperparameters. Door-open is in neither frequency row: see _MW_CHOSEN.
+_METAWORLD = {
+    "hammer": _MetaWorldRow(7_500, 5_000, 50, 50),
+    "door-unlock": _MetaWorldRow(500, 10_000, 20, 50),
+    "door-lock": _MetaWorldRow(500, 10_000, 20, 50),
+    "drawer-open": _MetaWorldRow(1_000, 5_000, 50, 50),
+    "window-open": _MetaWorldRow(200, 10_000, 20, 200),
+    "door-open": _MetaWorldRow(2_000, 5_000, 20, 50),
+}
+_MW_CHOSEN = {
+    "door-open": "door-open's feedback frequency 5000 is chosen (the paper gives none; at "
+                 "10000, only ~94 of the 100 sessions its 2000-label budget needs would fit in "
+                 "the 1M-step run); its 20 queries per session are the table's 'others' row",
+}
+# The transfer experiment (sec:Transfer_exp) gives no budgets for its targets. Chosen: the
+# same robot's budget elsewhere in the paper (walker-walk's main row; quadruped-walk's 500
+# for quadruped-run). door-open's comes from _METAWORLD.
+_TRANSFER_BUDGET_CHOSEN = {"walker-walk": 100, "quadruped-run": 500}
+# cpu scale: Meta-World feedback every 1/5 of the paper's interval, so the paper's budgets
+# are spent within the cpu SAC preset's 200k steps (paper 0.5M-1M).
+_MW_CPU_FREQUENCY_DIVISOR = 5
+
+
 def feedback_preset(
     env_id: str,
     feedback: Feedback = "preference",
@@ -103,38 +137,58 @@ def feedback_preset(
     sdp: bool = False,
     scale: str = "paper",
     human: bool = False,
+    transfer: bool = False,
 ) -> FeedbackConfig:
-    """The reward-model schedule of one of the paper's DMControl rows.
+    """The reward-model schedule of one of the paper's rows (DMControl or Meta-World).
+
+    Meta-World rows use disagreement sampling and count the unsupervised exploration as
+    sub-optimal data (``tab:reward_model_hyperparameters``: "True (others)"); segments stay
+    50 steps long, as the paper kept segment sizes equal across the two suites.
 
     Args:
-        env_id: a DMControl task id.
-        feedback: ``"preference"`` or ``"scalar"``.
-        sdp: SDP + the method (changes the feedback-phase output activation for
-            walker-walk, and turns the SDP phases on).
+        env_id: a task id (``"dmc:<task>"`` or ``"metaworld:<task>"``).
+        feedback: ``"preference"`` or ``"scalar"`` (Meta-World: preference only, as in the
+            paper).
+        sdp: SDP + the method (changes the feedback-phase output activation to tanh for
+            walker-walk, hammer and drawer-open, and turns the SDP phases on).
         scale: ``"paper"`` (the tables) or ``"cpu"`` (a compressed schedule for 2 CPU cores;
             its ``note`` says how).
         human: the human-study schedule (``tab:SAC_hyperparams_human``).
+        transfer: the schedule of a transfer-experiment target (``sec:Transfer_exp``):
+            dmc:walker-walk, dmc:quadruped-run or metaworld:door-open. Their budgets are
+            chosen (the note says so); quadruped-run has a preset only with this flag.
 
     Examples:
         >>> feedback_preset("dmc:cartpole-swingup").budget
         48
+        >>> feedback_preset("metaworld:hammer", sdp=True).feedback_activation
+        'tanh'
     """
     task = get_task(env_id)
     name = task.short_name
     notes = []
-    if task.suite.name != "dmc":
-        raise ValueError(f"{env_id}: Meta-World presets are not written yet; pass the values "
-                         "explicitly with FeedbackConfig(...).")
+    if human and transfer:
+        raise ValueError("human=True and transfer=True are different experiments; pick one.")
+    if task.suite.name == "metaworld":
+        return _metaworld_preset(env_id, feedback, sdp=sdp, scale=scale, human=human,
+                                 transfer=transfer)
     if human:
         if name not in _HUMAN:
             raise ValueError(f"The human study ran on {sorted(_HUMAN)}, not {name}.")
         budget, per_session = _HUMAN[name]
         unsup_sub = False
     elif feedback == "preference":
-        if name not in _PREF_BUDGET:
+        if transfer:
+            if name not in _TRANSFER_BUDGET_CHOSEN:
+                raise ValueError(f"The transfer targets are {sorted(_TRANSFER_BUDGET_CHOSEN)} "
+                                 f"and metaworld:door-open, not {env_id}.")
+            budget = _TRANSFER_BUDGET_CHOSEN[name]
+            notes.append(f"transfer budget {budget} is chosen (sec:Transfer_exp gives none)")
+        elif name not in _PREF_BUDGET:
             raise ValueError(f"The paper has no preference row for {env_id}; its rows are "
                              f"{sorted(_PREF_BUDGET)}.")
-        budget = _PREF_BUDGET[name]
+        else:
+            budget = _PREF_BUDGET[name]
         per_session = 8 if name == "cartpole-swingup" else 20
         unsup_sub = name not in _PREF_UNSUP_NOT_SUBOPTIMAL
     else:
@@ -155,4 +209,44 @@ def feedback_preset(
         "exploration steps (paper 9000), reward model 3x(4x128) as the paper; random steps "
         "(the sub-optimal data) 50000 as the paper; the SAC side follows the cpu SAC preset")
     return cfg.override(feedback_frequency=5_000, unsup_steps=2_000, scale="cpu",
+                        note="; ".join(notes))
+
+
+def _metaworld_preset(
+    env_id: str, feedback: Feedback, *, sdp: bool, scale: str, human: bool, transfer: bool
+) -> FeedbackConfig:
+    """The Meta-World half of :func:`feedback_preset` (same arguments)."""
+    name = get_task(env_id).short_name
+    if human:
+        raise ValueError("The human study ran on DMControl only (cartpole and pendulum).")
+    if feedback != "preference":
+        raise ValueError(f"The paper ran Meta-World with preference feedback only, not "
+                         f"{feedback!r}; pass the values explicitly with FeedbackConfig(...).")
+    if transfer and name != "door-open":
+        raise ValueError(f"The Meta-World transfer target is door-open, not {name}.")
+    row = _METAWORLD[name]
+    notes = []
+    if name in _MW_CHOSEN:
+        notes.append(_MW_CHOSEN[name])
+    if transfer:
+        notes.append("door-open's budget 2000 is the paper's ablation budget; its use in the "
+                     "transfer experiment is chosen (sec:Transfer_exp gives none)")
+    cfg = FeedbackConfig(
+        feedback="preference", sdp=sdp, budget=row.budget,
+        feedback_frequency=row.feedback_frequency, queries_per_session=row.queries_per_session,
+        segment_length=50, sampling="disagreement", unsup_as_suboptimal=True,
+        reward_epochs=row.reward_epochs,
+        feedback_activation="tanh" if sdp and name in _SDP_TANH_FEEDBACK else "leaky_relu",
+        note="; ".join(notes))
+    if scale == "paper":
+        return cfg
+    if scale != "cpu":
+        raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
+    frequency = row.feedback_frequency // _MW_CPU_FREQUENCY_DIVISOR
+    notes.append(
+        f"cpu scale: feedback every {frequency} env steps (paper {row.feedback_frequency}), so "
+        "the paper's budget is (nearly) spent within the cpu SAC preset's 200k steps; 2000 "
+        "unsupervised exploration steps (paper 9000); budget, queries per session, epochs, "
+        "sampling, reward model and the 50000 random steps as the paper")
+    return cfg.override(feedback_frequency=frequency, unsup_steps=2_000, scale="cpu",
                         note="; ".join(notes))

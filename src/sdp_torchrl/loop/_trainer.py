@@ -46,7 +46,7 @@ from torchrl.envs.utils import RandomPolicy
 from sdp_torchrl.agents import SACAgent, SACConfig
 from sdp_torchrl.algos import StateEntropyBonus
 from sdp_torchrl.data import PRIOR_KEY, make_agent_buffer
-from sdp_torchrl.data._suboptimal import TRAJ_KEY
+from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset, check_compatible
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.feedback import (
     FeedbackStore,
@@ -102,6 +102,10 @@ class HumanInTheLoopTrainer:
         checkpoint_every: env steps between checkpoints in the feedback phase (one is also
             written after every feedback session).
         progress: show progress bars.
+        prior_data: an external sub-optimal dataset (the transfer experiment's
+            partially-trained-policy data of another task of the same robot). It takes the
+            place of the random steps: the paper's transfer runs use no random-policy data.
+            See :meth:`collect_random`.
     """
 
     def __init__(
@@ -119,6 +123,7 @@ class HumanInTheLoopTrainer:
         eval_episodes: int = 10,
         checkpoint_every: int = 10_000,
         progress: bool = True,
+        prior_data: SuboptimalDataset | None = None,
     ) -> None:
         torch.manual_seed(seed)
         self.seed = seed
@@ -131,6 +136,11 @@ class HumanInTheLoopTrainer:
         self.env = make_env(env_id, seed=seed)
         self.eval_env = make_env(env_id, seed=seed + 10_000)
         self.task = self.env.task
+        if prior_data is not None:
+            # Fail before any training: another robot's data is rejected here, another task
+            # of the same robot is accepted.
+            check_compatible(prior_data, self.env)
+        self.prior_data = prior_data
         obs_dim = self.env.observation_spec["observation"].shape[-1]
         act_dim = self.env.action_spec.shape[-1]
         start_activation = fb_cfg.pretrain_activation if fb_cfg.sdp else fb_cfg.feedback_activation
@@ -246,22 +256,60 @@ class HumanInTheLoopTrainer:
         if to_pool:
             self.pool.extend(batch)
 
+    def _prior_batch(self, dataset: SuboptimalDataset) -> TensorDictBase:
+        """The dataset's transitions with exactly the fields a collector batch of this env
+        has, so they share the agent buffer's storage.
+
+        The learned reward starts at the pseudo-label ``r_min`` (relabelling overwrites it);
+        fields a dataset does not keep (the running ``episode_reward``, the ensemble std)
+        start at 0.
+        """
+        data = dataset.data
+        n = data.batch_size[0]
+        template = self.env.fake_tensordict()
+        out = TensorDict({}, batch_size=[n])
+        for key in template.keys(include_nested=True, leaves_only=True):
+            spec_value = template.get(key)
+            if key in data.keys(include_nested=True, leaves_only=True):
+                out.set(key, data.get(key).clone())
+            elif key == ("next", "learned_reward"):
+                out.set(key, torch.full((n, *spec_value.shape), self.r_min, dtype=spec_value.dtype))
+            else:
+                out.set(key, torch.zeros((n, *spec_value.shape), dtype=spec_value.dtype))
+        out.set(TRAJ_KEY, data.get(TRAJ_KEY).clone())
+        return out
+
     # ----------------------------------------------------------------- phases
     def collect_random(self) -> None:
-        """Phase 1: uniform random actions (the sub-optimal data / the seed steps)."""
+        """Phase 1: uniform random actions (the sub-optimal data / the seed steps).
+
+        With ``prior_data`` its transitions take this phase's place instead, one for one on
+        the step axis (chosen: SDP's later phases then start at the same step as with
+        target-task random data, so the two curves of the paper's transfer figure align).
+        They are marked prior in SDP and baseline runs alike (the baselines get them as seed
+        steps, the fairness rule) and never enter the query pool: their true reward is the
+        source task's, so a scripted teacher would rate them for the wrong task.
+        """
         start = time.time()
-        steps = min(self.cfg.random_steps, self.total_steps)
-        collector = self._collector(RandomPolicy(self.env.action_spec), steps, random=True)
-        bar = _progress(total=steps, desc="random steps", unit="step", disable=not self.progress)
         prev = self.step
-        for batch in collector:
-            # SDP: these are D_sub, marked prior and kept out of the query pool. Baselines get
-            # the same transitions as ordinary seed steps, in the pool too (fairness rule).
-            self._store(batch, prior=self.cfg.sdp, to_pool=not self.cfg.sdp)
+        if self.prior_data is not None:
+            batch = self._prior_batch(self.prior_data)[: self.total_steps]
+            self._store(self._unique_traj_ids(batch), prior=True, to_pool=False)
             self.step += batch.numel()
-            bar.update(batch.numel())
-        bar.close()
-        collector.shutdown(close_env=False)
+        else:
+            steps = min(self.cfg.random_steps, self.total_steps)
+            collector = self._collector(RandomPolicy(self.env.action_spec), steps, random=True)
+            bar = _progress(total=steps, desc="random steps", unit="step",
+                            disable=not self.progress)
+            for batch in collector:
+                # SDP: these are D_sub, marked prior and kept out of the query pool. Baselines
+                # get the same transitions as ordinary seed steps, in the pool too (fairness
+                # rule).
+                self._store(batch, prior=self.cfg.sdp, to_pool=not self.cfg.sdp)
+                self.step += batch.numel()
+                bar.update(batch.numel())
+            bar.close()
+            collector.shutdown(close_env=False)
         self._end_phase()
         self.timings["random"] = time.time() - start
         # The actor does not change during this phase: one evaluation stands for every
@@ -351,7 +399,9 @@ class HumanInTheLoopTrainer:
         ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions,
                                      kind=cfg.feedback)
         asked = time.time()
-        answers = self.teacher.answer(queries)
+        # The ids let a human teacher journal each answer under its store id (crash-safe).
+        answers = self.teacher.answer(
+            queries.clone(recurse=False).set("query_id", torch.tensor(ids, dtype=torch.int64)))
         self.store.record_batch(ids, answers, teacher=self.teacher.name,
                                 time_taken_s=time.time() - asked)
         self.after_answers(queries, answers)

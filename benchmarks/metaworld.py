@@ -1,0 +1,147 @@
+"""Meta-World preference results: PEBBLE vs SDP + PEBBLE on the paper's five tasks.
+
+    python benchmarks/metaworld.py --tasks hammer drawer-open --seeds 0 1 2 3 4 --jobs 2
+    python benchmarks/metaworld.py --scale paper --tasks window-open      # GPU machine
+    python benchmarks/metaworld.py --tasks door-lock --seeds 0 --extra total_steps=2000  # smoke
+
+Each run is ``recipes/pebble.py`` in its own process (one torch thread) with the task's
+preset (``feedback_preset``: the paper's budget, frequency, queries per session and
+disagreement sampling). A finished run writes
+``results/metaworld/<task>/<arm>_seed<k>.json`` (its curve, final success rate, AUC and the
+exact command) at once, and re-running skips it, so the benchmark resumes. The report
+``results/metaworld/<task>.md`` gives mean ± 95% CI of the final success rate (%) and the AUC
+with Welch's one-sided test (SDP + PEBBLE > PEBBLE), as
+``tab:preference_learning_metaworld_final_performance``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+# This file is named like the metaworld package: keep its folder off the import path so the
+# library's `import metaworld` finds the real one.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
+sys.path.insert(0, str(ROOT / "src"))
+
+import numpy as np  # noqa: E402
+
+from sdp_torchrl.analysis import auc, ci95, final_score, welch_test  # noqa: E402
+from sdp_torchrl.training import read_metrics  # noqa: E402
+from sdp_torchrl.utils import slug  # noqa: E402
+
+TASKS = ["hammer", "door-unlock", "door-lock", "drawer-open", "window-open"]
+# The paper's final success rates of the two arms (mean, 95% CI), for the report.
+PAPER = {
+    "hammer": {"pebble": (10.0, 13.58), "sdp+pebble": (66.0, 21.18)},
+    "door-unlock": {"pebble": (42.0, 34.35), "sdp+pebble": (80.0, 15.68)},
+    "door-lock": {"pebble": (38.0, 30.06), "sdp+pebble": (80.0, 7.84)},
+    "drawer-open": {"pebble": (4.0, 7.01), "sdp+pebble": (36.0, 25.16)},
+    "window-open": {"pebble": (34.0, 37.44), "sdp+pebble": (54.0, 26.35)},
+}
+ARMS = {"pebble": False, "sdp+pebble": True}
+
+
+def run_arm(recipe: str, overrides: list[str], run_dir: Path, result: Path) -> dict:
+    """Runs one recipe process unless ``result`` exists; writes and returns its result.
+
+    Args:
+        recipe: the recipe file under ``recipes/``.
+        overrides: Hydra overrides of the run (``run_dir`` and the quiet flags are added).
+        run_dir: the run's folder (the recipe resumes from it).
+        result: the JSON file written when the run finishes.
+
+    Returns:
+        The result: the command, the ``eval/score`` curve, final score, AUC and summary.
+    """
+    if result.exists():
+        return json.loads(result.read_text())
+    command = [sys.executable, str(ROOT / "recipes" / recipe), *overrides, f"run_dir={run_dir}",
+               "threads=1", "progress=false", "wandb.mode=disabled"]
+    log = run_dir.with_suffix(".log")
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "w") as out:
+        proc = subprocess.run(command, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
+    if proc.returncode:
+        raise RuntimeError(f"{shlex.join(command)} failed ({proc.returncode}); see {log}")
+    summary_dir = run_dir / "target" if (run_dir / "target").is_dir() else run_dir
+    steps, scores = read_metrics(summary_dir)["eval/score"]
+    out = {"command": shlex.join(command), "steps": steps.tolist(), "scores": scores.tolist(),
+           "final_score": final_score(scores), "auc": auc(scores),
+           "summary": json.loads((run_dir / "summary.json").read_text())}
+    result.parent.mkdir(parents=True, exist_ok=True)
+    result.write_text(json.dumps(out, indent=2))
+    return out
+
+
+def report(title: str, results: dict[str, list[dict]], path: Path,
+           paper: dict[str, tuple[float, float]] | None = None, metric: str = "score") -> str:
+    """Writes a markdown table of final score and AUC per arm, with Welch's test.
+
+    Args:
+        title: the report's heading.
+        results: arm name -> its runs' results (from :func:`run_arm`).
+        path: the markdown file.
+        paper: arm name -> the paper's (mean, CI) final score, if it gives one.
+        metric: what the score is, for the table header.
+
+    Returns:
+        The markdown text.
+    """
+    lines = [f"# {title}", "", f"| arm | seeds | final {metric} | AUC | paper final |",
+             "|---|---|---|---|---|"]
+    for arm, runs in results.items():
+        finals, aucs = [r["final_score"] for r in runs], [r["auc"] for r in runs]
+        ref = paper.get(arm) if paper else None
+        lines.append(f"| {arm} | {len(runs)} | {np.mean(finals):.1f} ± {ci95(finals):.1f} | "
+                     f"{np.mean(aucs):.1f} ± {ci95(aucs):.1f} | "
+                     f"{f'{ref[0]} ± {ref[1]}' if ref else '-'} |")
+    arms = list(results)
+    if len(arms) == 2 and min(len(r) for r in results.values()) >= 2:
+        base, treat = ([r["final_score"] for r in results[a]] for a in arms)
+        lines += ["", f"Welch one-sided p ({arms[1]} > {arms[0]}, final): "
+                      f"{welch_test(treat, base):.3f}"]
+    lines += ["", "Commands:", ""]
+    lines += [f"    {r['command']}" for runs in results.values() for r in runs]
+    text = "\n".join(lines) + "\n"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--tasks", nargs="+", default=TASKS, choices=[*TASKS, "door-open"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    parser.add_argument("--scale", default="cpu", choices=["cpu", "paper"])
+    parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (one core each)")
+    parser.add_argument("--extra", nargs="*", default=[], help="more Hydra overrides")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "metaworld")
+    args = parser.parse_args()
+    runs_root = ROOT / "runs" / "benchmarks" / "metaworld" / args.scale
+    jobs = []
+    for task in args.tasks:
+        for arm, sdp in ARMS.items():
+            for seed in args.seeds:
+                overrides = [f"env_id=metaworld:{task}", f"sdp={str(sdp).lower()}",
+                             f"scale={args.scale}", f"seed={seed}", "plot=false", *args.extra]
+                run_dir = runs_root / slug(task) / arm / f"seed{seed}"
+                result = args.out / args.scale / task / f"{arm}_seed{seed}.json"
+                jobs.append((task, arm, overrides, run_dir, result))
+    with ThreadPoolExecutor(args.jobs) as pool:
+        done = list(pool.map(lambda j: (j[0], j[1], run_arm("pebble.py", *j[2:])), jobs))
+    for task in args.tasks:
+        by_arm = {arm: [r for t, a, r in done if t == task and a == arm] for arm in ARMS}
+        print(report(f"Meta-World {task}, {args.scale} preset", by_arm,
+                     args.out / args.scale / f"{task}.md", PAPER.get(task), "success rate (%)"))
+
+
+if __name__ == "__main__":
+    main()

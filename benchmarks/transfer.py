@@ -1,0 +1,68 @@
+"""Transfer experiment: PEBBLE vs SDP + PEBBLE with prior-task data (``sec:Transfer_exp``).
+
+    python benchmarks/transfer.py --pairs walker quadruped drawer --seeds 0 1 2 3 4 --jobs 2
+    python benchmarks/transfer.py --pairs walker --seeds 0 --extra total_steps=2000   # smoke
+
+Each arm of each pair is ``recipes/transfer.py`` in its own process: it trains the partial
+SAC policy on the prior task, collects 50 000 of its transitions and runs the target with
+them as D_sub (the PEBBLE arm gets them as seed steps, the paper's fairness rule). Both arms
+of one seed share nothing but the command line, so each trains its own prior policy with the
+same seed. Results go to ``results/transfer/<scale>/<pair>/<arm>_seed<k>.json`` (curve, final
+score, AUC, exact command) as each run finishes, and re-running skips finished runs; the
+report is ``results/transfer/<scale>/<pair>.md``. The paper gives the transfer results only
+as a figure, so the report has no paper column.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
+
+# benchmarks/metaworld.py shares its runner and report; loaded by path under another name,
+# since `import metaworld` must keep meaning the Meta-World package.
+_spec = importlib.util.spec_from_file_location("benchmark_metaworld", HERE / "metaworld.py")
+_shared = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_shared)
+
+PAIRS = {"walker": "dmc:walker-stand -> dmc:walker-walk",
+         "quadruped": "dmc:quadruped-walk -> dmc:quadruped-run",
+         "drawer": "metaworld:drawer-open -> metaworld:door-open"}
+ARMS = {"pebble": False, "sdp+pebble": True}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--pairs", nargs="+", default=list(PAIRS), choices=list(PAIRS))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    parser.add_argument("--scale", default="cpu", choices=["cpu", "paper"])
+    parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (one core each)")
+    parser.add_argument("--extra", nargs="*", default=[], help="more Hydra overrides")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "transfer")
+    args = parser.parse_args()
+    runs_root = ROOT / "runs" / "benchmarks" / "transfer" / args.scale
+    jobs = []
+    for pair in args.pairs:
+        for arm, sdp in ARMS.items():
+            for seed in args.seeds:
+                overrides = [f"pair={pair}", f"sdp={str(sdp).lower()}", f"scale={args.scale}",
+                             f"seed={seed}", *args.extra]
+                result = args.out / args.scale / pair / f"{arm}_seed{seed}.json"
+                jobs.append((pair, arm, overrides, runs_root / pair / arm / f"seed{seed}", result))
+    with ThreadPoolExecutor(args.jobs) as pool:
+        done = list(pool.map(lambda j: (j[0], j[1], _shared.run_arm("transfer.py", *j[2:])), jobs))
+    for pair in args.pairs:
+        by_arm = {arm: [r for p, a, r in done if p == pair and a == arm] for arm in ARMS}
+        metric = "success rate (%)" if pair == "drawer" else "return"
+        print(_shared.report(f"Transfer {PAIRS[pair]}, {args.scale} preset", by_arm,
+                             args.out / args.scale / f"{pair}.md", None, metric))
+
+
+if __name__ == "__main__":
+    main()

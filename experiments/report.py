@@ -1,0 +1,84 @@
+"""Tables and figures of one experiment grid, from its run folders.
+
+    python experiments/report.py preference_dmcontrol            # paper scale
+    python experiments/report.py preference_dmcontrol --scale cpu
+    python experiments/report.py NAME --runs DIR --out DIR          # elsewhere
+
+Every (method, feedback) arm found with and without SDP becomes a row per task: final
+score and AUC as mean ± 1.96·std(ddof=0)/√n, Welch's one-sided p (SDP > baseline, the
+paper's test) and the two-sided p. Deep TAMER rows compare it against SDP + R-PEBBLE, as
+the paper does. Writes ``<out>/<name>_<scale>.md`` and ``.tex``, one learning-curve plot per
+task and a bar chart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from sdp_torchrl.analysis import (  # noqa: E402
+    bar_chart,
+    compare,
+    load_runs,
+    plot_curves,
+    to_latex,
+    to_markdown,
+)
+
+
+def comparisons(runs):
+    """Every baseline/SDP pair present in ``runs``, per task."""
+    rows = []
+    for env_id in sorted({r.env_id for r in runs}):
+        arms = {r.arm for r in runs if r.env_id == env_id}
+        for method, feedback, sdp in sorted(arms):
+            if sdp:
+                continue
+            if method == "deep_tamer":
+                treatment = ("pebble", "scalar", True)
+            elif (method, feedback, True) in arms:
+                treatment = (method, feedback, True)
+            else:
+                continue
+            if treatment in arms:
+                rows.append(compare(runs, env_id, (method, feedback, False), treatment))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> list:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("name", help="the experiment config's name (experiments/<name>.yaml)")
+    parser.add_argument("--scale", default="paper", choices=["paper", "cpu"])
+    parser.add_argument("--runs", type=Path, default=None,
+                        help="default: runs/experiments/<name>/<scale>")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "experiments")
+    args = parser.parse_args(argv)
+    runs_dir = args.runs or ROOT / "runs" / "experiments" / args.name / args.scale
+    runs = load_runs(runs_dir)
+    if not runs:
+        sys.exit(f"No finished runs under {runs_dir}; run the grid first (see "
+                 f"experiments/{args.name}.yaml).")
+    rows = comparisons(runs)
+    stem = args.out / f"{args.name}_{args.scale}"
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    command = "python experiments/report.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    header = (f"# {args.name} ({args.scale} scale)\n\nCommand: `{command}`  \n"
+              f"Runs: `{runs_dir}` ({len(runs)} finished)\n\n")
+    stem.with_suffix(".md").write_text(header + to_markdown(rows))
+    stem.with_suffix(".tex").write_text(to_latex(rows, caption=f"{args.name} ({args.scale})."))
+    for env_id in sorted({r.env_id for r in runs}):
+        arms = sorted({r.arm for r in runs if r.env_id == env_id})
+        plot_curves(runs, env_id, arms, f"{stem}_{env_id.replace(':', '_')}.png")
+    if rows:
+        bar_chart(rows, f"{stem}_bars.png", title=f"{args.name} ({args.scale})")
+    print(stem.with_suffix(".md").read_text())
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,146 @@
+"""Transfer: SDP + PEBBLE with sub-optimal data from a related task (``sec:Transfer_exp``).
+
+Run::
+
+    python recipes/transfer.py pair=walker scale=cpu        # walker-stand -> walker-walk
+    python recipes/transfer.py pair=quadruped scale=paper   # quadruped-walk -> quadruped-run
+    python recipes/transfer.py pair=drawer sdp=false        # drawer-open -> door-open, PEBBLE
+
+Four stages, each skipped when its output exists (re-running the same command resumes):
+
+1. train a partial SAC policy on the prior task (``recipes/sac.py`` with the paper's step
+   count: walker-stand 5 000 steps, ~194 return; quadruped-walk 100 000, ~184; drawer-open
+   50 000, ~14% success; each ~15-20% of a fully trained policy);
+2. export its actor as a policy checkpoint (:func:`~sdp_torchrl.data.save_policy`);
+3. collect ``num_transitions`` transitions of that policy on the prior task;
+4. SDP + PEBBLE (or PEBBLE) on the target task, with those transitions as D_sub in place of
+   the random steps (the paper used no random-policy data here).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from typing import Any
+
+import hydra
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from sdp_torchrl import make_env
+from sdp_torchrl.agents import SACAgent, SACConfig, sac_preset
+from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, save_policy
+from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.training import RunLogger, load_checkpoint
+from sdp_torchrl.utils import register_resolvers
+
+register_resolvers()
+_CONFIGS = Path(__file__).resolve().parent / "configs"
+
+
+def _overrides(section: DictConfig) -> dict[str, Any]:
+    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
+
+
+def _sac_recipe():
+    spec = importlib.util.spec_from_file_location("recipe_sac", Path(__file__).with_name("sac.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def train_prior_policy(cfg: DictConfig, pair: DictConfig, run_dir: Path) -> dict[str, Any]:
+    """Stage 1: the partial SAC policy on the prior task (recipes/sac.py skips a finished run)."""
+    sac_cfg = OmegaConf.load(_CONFIGS / "sac.yaml")
+    del sac_cfg["hydra"]
+    sac_cfg.merge_with({
+        "env_id": pair.prior_env_id, "seed": cfg.seed, "scale": cfg.scale,
+        "experiment": "preference", "total_steps": pair.prior_steps,
+        "random_steps": pair.prior_random_steps, "eval_every": cfg.eval_every,
+        "eval_episodes": cfg.eval_episodes, "threads": cfg.threads,
+        "sac": _overrides(cfg.prior_sac), "run_dir": str(run_dir), "wandb": cfg.wandb,
+    })
+    return _sac_recipe().run(sac_cfg)
+
+
+def export_policy(prior_sac: SACConfig, env_id: str, sac_dir: Path, path: Path) -> Path:
+    """Stage 2: the prior SAC run's actor as a checkpoint ``collect_suboptimal`` accepts."""
+    env = make_env(env_id)
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    agent = SACAgent(prior_sac, obs_dim, env.action_spec, reward_key="reward")
+    agent.load_state_dict(load_checkpoint(sac_dir / "checkpoint" / "state.pt")["agent"])
+    env.close()
+    return save_policy(path, agent.actor, env_id, prior_sac, obs_dim=obs_dim)
+
+
+def run(cfg: DictConfig) -> dict[str, Any]:
+    """Runs the four stages for ``cfg.pair``; returns the target run's summary."""
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    pair = cfg.pairs[cfg.pair]
+    run_dir = Path(cfg.run_dir)
+    summary_path = run_dir / "summary.json"
+    if summary_path.exists():
+        print(f"Run in {run_dir} already finished; nothing to do.")
+        return json.loads(summary_path.read_text())
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    # -- 1. partial policy on the prior task
+    prior = train_prior_policy(cfg, pair, run_dir / "prior_sac")
+    print(f"[transfer] prior {pair.prior_env_id}: score {prior['final_score']} after "
+          f"{prior['steps']} steps (paper: ~{pair.paper_prior_score})")
+    # -- 2. its actor as a policy checkpoint
+    policy_path = run_dir / "prior_policy.pt"
+    if not policy_path.exists():
+        prior_sac = sac_preset(pair.prior_env_id, "preference", cfg.scale).override(
+            **_overrides(cfg.prior_sac))
+        export_policy(prior_sac, pair.prior_env_id, run_dir / "prior_sac", policy_path)
+    # -- 3. its transitions on the prior task: the target run's D_sub
+    data_path = run_dir / "prior_data"
+    if data_path.exists():
+        prior_data = SuboptimalDataset.load(data_path)
+    else:
+        prior_data = collect_suboptimal(pair.prior_env_id, cfg.num_transitions,
+                                        policy=str(policy_path), seed=cfg.seed, path=data_path,
+                                        progress=cfg.progress)
+
+    # -- 4. SDP + PEBBLE on the target (resumes from target/checkpoint)
+    target_dir = run_dir / "target"
+    sac_cfg = sac_preset(pair.target_env_id, "preference", cfg.scale).override(**_overrides(cfg.sac))
+    fb_cfg = feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale,
+                             transfer=True).override(**_overrides(cfg.fb))
+    target_dir.mkdir(parents=True, exist_ok=True)
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
+    resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    resolved["prior_data"] = {"path": str(data_path), **{k: prior_data.metadata.get(k) for k in
+                                                          ("env_id", "source", "count")}}
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
+    for note in (sac_cfg.note, fb_cfg.note):
+        if note:
+            print(f"[transfer] {note}")
+    logger = RunLogger(target_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
+    trainer = HumanInTheLoopTrainer(
+        pair.target_env_id, sac_cfg, fb_cfg, target_dir, logger, seed=cfg.seed,
+        total_steps=cfg.total_steps, eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes,
+        progress=cfg.progress, prior_data=prior_data)
+    summary = trainer.train()
+    logger.close()
+    summary.update({"pair": cfg.pair, "prior_env_id": pair.prior_env_id,
+                    "target_env_id": pair.target_env_id, "sdp": cfg.sdp, "seed": cfg.seed,
+                    "prior_score": prior["final_score"],
+                    "paper_prior_score": pair.paper_prior_score, "run_dir": str(run_dir)})
+    summary_path.write_text(json.dumps(summary, indent=2))
+    print(f"[transfer] {pair.prior_env_id} -> {pair.target_env_id}: final eval score "
+          f"{summary['final_score']:.1f} with {summary['labels']} labels")
+    return summary
+
+
+@hydra.main(config_path="configs", config_name="transfer", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,76 @@
+"""Learning curves with 95% bands, and bar charts like the paper's preference-results figure."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from sdp_torchrl.analysis._runs import RunRecord
+from sdp_torchrl.analysis._tables import Arm, Comparison, arm_title
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
+                path: str | Path, *, title: str = "") -> Path:
+    """Mean evaluation score per arm with the paper's 95% band (1.96·std(ddof=0)/√n).
+
+    Each arm's curves are cut to its shortest run. Arms without runs are left out.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for arm in arms:
+        group = [r for r in runs if r.env_id == env_id and r.arm == arm]
+        if not group:
+            continue
+        length = min(len(r.scores) for r in group)
+        curves = np.stack([r.scores[:length] for r in group])
+        steps = group[0].steps[:length]
+        mean = curves.mean(0)
+        half = 1.96 * curves.std(0, ddof=0) / np.sqrt(len(group))
+        ax.plot(steps, mean, label=f"{arm_title(arm)} (n={len(group)})")
+        ax.fill_between(steps, mean - half, mean + half, alpha=0.2)
+    ax.set_xlabel("env steps")
+    metaworld = env_id.startswith("metaworld:")
+    ax.set_ylabel("success rate (%)" if metaworld else "episode return (true reward)")
+    ax.set_title(title or env_id)
+    ax.legend()
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def bar_chart(rows: Sequence[Comparison], path: str | Path, *, what: str = "final",
+              title: str = "") -> Path:
+    """Grouped bars, baseline against SDP arm, one group per row, with 95% error bars."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(max(4, 1.6 * len(rows)), 4))
+    x = np.arange(len(rows))
+    width = 0.38
+    for offset, side in ((-width / 2, "baseline"), (width / 2, "treatment")):
+        stats = [getattr(r, what)[side] for r in rows]
+        ax.bar(x + offset, [s[0] for s in stats], width, yerr=[s[1] for s in stats],
+               capsize=3, label="SDP + X" if side == "treatment" else "X")
+    ax.set_xticks(x, [f"{arm_title(r.baseline)}\n{r.env_id.split(':', 1)[1]}" for r in rows],
+                  fontsize=8)
+    ax.set_ylabel("final score" if what == "final" else "AUC")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

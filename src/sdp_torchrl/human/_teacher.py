@@ -1,0 +1,231 @@
+"""``HumanTeacher``: a person answers preference queries in a browser while training waits."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import webbrowser
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Literal
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+
+from sdp_torchrl.human._clips import DEFAULT_FPS, ClipRenderer, write_mp4
+from sdp_torchrl.human._journal import AnswerJournal, now_iso
+from sdp_torchrl.human._server import LabelServer, _Item
+from sdp_torchrl.human._texts import study_texts
+
+JOURNAL_FILE = "answers.jsonl"
+SESSIONS_FILE = "sessions.jsonl"
+
+
+class SessionAborted(RuntimeError):
+    """The labelling server stopped (or timed out) before every query was answered."""
+
+
+@dataclass(frozen=True)
+class HumanTeacherConfig:
+    """Settings of a :class:`HumanTeacher` (one doc line each).
+
+    Examples:
+        >>> HumanTeacherConfig().fps
+        25.0
+    """
+
+    participant: str = "anonymous"  # written into every answer line (use a pseudonym)
+    host: str = "127.0.0.1"  # bind address; keep it local unless behind a trusted proxy
+    port: int = 8765  # TCP port of the page; 0 picks a free one
+    token: str | None = None  # the URL's secret; a fresh random one if None
+    clip_size: int = 256  # frame side in pixels (multiple of 16)
+    fps: float = float(DEFAULT_FPS)  # 25: a 50-step segment plays in 2 s, as in the study
+    speed: float = 1.0  # playback speed factor on top of fps
+    layout: Literal["sequential", "side_by_side"] = "sequential"  # one clip after the other
+    practice_pairs: int = 2  # random-action pairs shown before the first real session
+    practice_length: int = 50  # steps per practice clip
+    instructions_file: str | None = None  # replaces the paper's instructions (one per line)
+    advice_file: str | None = None  # replaces the paper's advice (one item per line)
+    open_browser: bool = False  # open the page in the default browser on start
+    timeout_s: float | None = None  # give up on a session after this long (None: wait)
+
+    def override(self, **changes) -> HumanTeacherConfig:
+        """A copy with ``changes`` applied (unknown names raise ``TypeError``)."""
+        return replace(self, **changes)
+
+
+class HumanTeacher:
+    """A preference teacher backed by a person at a browser (the paper's user study).
+
+    :meth:`answer` renders each query's two segments to mp4 clips, shows them on a local
+    page (:class:`~sdp_torchrl.human.LabelServer`) and blocks until every query is answered
+    or skipped. Each answer is appended and ``fsync``\\ ed to ``<folder>/answers.jsonl`` the
+    moment the key is pressed, keyed by the feedback store's query id, so:
+
+    * a crash (of the server or of training) loses no answer: the restarted run re-serves
+      the store's pending queries and this teacher shows only those without a journal line;
+    * a double key press or a replayed request is refused (409), never counted twice.
+
+    The queries must carry ``"query_id"`` (the ids :meth:`FeedbackStore.add_queries`
+    returned; :meth:`FeedbackStore.pending_queries` adds them). The returned answers hold
+    ``label`` (1 = segment_1 preferred), ``mask`` (False = skipped) and ``time_taken_s``
+    per query. Every session's length and mean time per query are appended to
+    ``<folder>/sessions.jsonl`` and kept in :attr:`last_session`.
+
+    Clips are rendered from the segments' ``"physics_state"`` if present, else from the
+    observation (exact for cartpole-swingup and pendulum-swingup; see
+    :func:`~sdp_torchrl.human.physics_states`). Before the first real session the
+    participant does a practice round on random-action clips, whose answers are discarded.
+
+    Args:
+        folder: where clips, the journal and logs live (e.g. ``<run_dir>/human``).
+        env_id: the task being labelled (renders clips, picks the instructions).
+        config: the settings; defaults to :class:`HumanTeacherConfig`.
+
+    Examples:
+        >>> import tempfile
+        >>> teacher = HumanTeacher(tempfile.mkdtemp(), "dmc:cartpole-swingup",
+        ...                        HumanTeacherConfig(port=0, participant="p01"))
+        >>> teacher.kind, teacher.name
+        ('preference', 'human:p01')
+        >>> teacher.close()
+    """
+
+    kind: Literal["preference", "scalar"] = "preference"
+
+    def __init__(self, folder: str | os.PathLike, env_id: str,
+                 config: HumanTeacherConfig | None = None) -> None:
+        self.config = config or HumanTeacherConfig()
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.env_id = env_id
+        self.name = f"human:{self.config.participant}"
+        self.journal = AnswerJournal(self.folder / JOURNAL_FILE)
+        self.renderer = ClipRenderer(env_id, size=self.config.clip_size, fps=self.config.fps,
+                                     speed=self.config.speed)
+        texts = study_texts(env_id, instructions_file=self.config.instructions_file,
+                            advice_file=self.config.advice_file)
+        self.server = LabelServer(
+            self.folder / "clips", self.journal, texts, env_id,
+            participant=self.config.participant, host=self.config.host, port=self.config.port,
+            token=self.config.token, layout=self.config.layout,
+            practice_done_file=self.folder / "practice_done.json")
+        self.last_session: dict[str, float] = {}
+
+    @property
+    def url(self) -> str:
+        """The page's address, secret token included."""
+        return self.server.url
+
+    def start(self) -> str:
+        """Renders the practice clips (once), starts the server, prints and returns the URL.
+
+        :meth:`answer` calls it; call it earlier so the participant can read the
+        instructions and practise while training starts.
+        """
+        if self.server.running:
+            return self.server.url
+        if self.config.practice_pairs > 0 and not self.server.practice_done:
+            self.server.practice = []
+            states = self.renderer.random_segments(2 * self.config.practice_pairs,
+                                                   self.config.practice_length)
+            for k in range(self.config.practice_pairs):
+                names = (f"practice{k}_0.mp4", f"practice{k}_1.mp4")
+                for name, state in zip(names, states[2 * k:2 * k + 2], strict=True):
+                    write_mp4(self.server.clips_dir / name, self.renderer.render_states(state),
+                              fps=self.renderer.fps)
+                self.server.practice.append(_Item(f"p{k}", names))
+        url = self.server.start()
+        print(f"[human] labelling page for {self.config.participant}: {url}", flush=True)
+        if self.config.open_browser:
+            webbrowser.open(url)
+        return url
+
+    def _session_number(self) -> int:
+        path = self.folder / SESSIONS_FILE
+        return 1 + (sum(1 for line in path.read_text().splitlines() if line.strip())
+                    if path.exists() else 0)
+
+    def _render(self, queries: TensorDictBase, ids: list[int]) -> list[tuple[int, tuple[str, str]]]:
+        todo = [(row, qid) for row, qid in enumerate(ids) if qid not in self.journal]
+        items = []
+        for done, (row, qid) in enumerate(todo):
+            self.server.preparing = (done, len(todo))
+            names = (f"q{qid}_0.mp4", f"q{qid}_1.mp4")
+            for name, key in zip(names, ("segment_0", "segment_1"), strict=True):
+                path = self.server.clips_dir / name
+                if not path.exists():  # rendered before a restart: reuse
+                    self.renderer.write(queries[row].get(key), path)
+            items.append((qid, names))
+        return items
+
+    def answer(self, queries: TensorDictBase) -> TensorDict:
+        """Asks the participant about every query that has no answer yet; blocks until done.
+
+        Args:
+            queries: a preference batch ``[B]`` with ``segment_0``, ``segment_1`` and an
+                int64 ``query_id``.
+
+        Returns:
+            A ``[B]`` TensorDict with float32 ``label``, bool ``mask`` and float32
+            ``time_taken_s``, in the batch's order.
+
+        Raises:
+            KeyError: the queries carry no ``query_id``.
+            SessionAborted: the server was closed or ``timeout_s`` passed first.
+        """
+        if "query_id" not in queries.keys():
+            raise KeyError("HumanTeacher needs the store's 'query_id' with each query, so that "
+                           "an answer survives a crash; pass FeedbackStore ids.")
+        ids = [int(i) for i in queries.get("query_id").reshape(-1).tolist()]
+        number = self._session_number()
+        started = time.time()
+        self.start()
+        items = self._render(queries, ids)
+        rendered = time.time()
+        if items:
+            print(f"[human] session {number}: {len(items)} queries waiting at {self.url}",
+                  flush=True)
+            self.server.open_session(number, items)
+            finished = self.server.wait(timeout=self.config.timeout_s)
+            self.server.end_session()
+            if not finished:
+                raise SessionAborted(
+                    f"session {number} stopped with {sum(i not in self.journal for i in ids)} "
+                    f"of {len(ids)} queries unanswered; they are served again on resume.")
+        records = [self.journal.get(i) for i in ids]
+        out = TensorDict({
+            "label": torch.tensor([0.0 if r["skipped"] else r["label"] for r in records]),
+            "mask": torch.tensor([not r["skipped"] for r in records]),
+            "time_taken_s": torch.tensor([r["time_taken_s"] for r in records]),
+        }, batch_size=[len(ids)])
+        asked = [r for r in records if r["query_id"] in {qid for qid, _ in items}]
+        self.last_session = {
+            "session": number, "queries": len(ids), "asked": len(asked),
+            "skipped": sum(r["skipped"] for r in asked),
+            "render_time_s": rendered - started, "session_time_s": time.time() - rendered,
+            "mean_query_time_s": (sum(r["time_taken_s"] for r in asked) / len(asked)
+                                  if asked else 0.0),
+        }
+        if items:
+            with open(self.folder / SESSIONS_FILE, "a", encoding="utf-8") as handle:
+                handle.write(json.dumps({**self.last_session, "participant":
+                                         self.config.participant, "wall_time": now_iso()}) + "\n")
+            print(f"[human] session {number} done in {self.last_session['session_time_s']:.0f} s "
+                  f"({self.last_session['mean_query_time_s']:.1f} s a query)", flush=True)
+        return out
+
+    def observe_returns(self, mean_return: float, episode_length: int) -> None:
+        """A person needs no return statistics; ignored (part of the Teacher protocol)."""
+
+    def close(self) -> None:
+        """Stops the server and frees the renderer (answers are on disk already)."""
+        self.server.close()
+        self.renderer.close()
+        self.journal.close()
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(env_id={self.env_id!r}, folder={str(self.folder)!r}, "
+                f"answered={len(self.journal)})")
+

@@ -1,0 +1,103 @@
+"""Run folders back to the paper's table rows: values checked against hand computation."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+
+from sdp_torchrl.analysis import (
+    arm_title,
+    bar_chart,
+    compare,
+    load_runs,
+    plot_curves,
+    read_run,
+    to_latex,
+    to_markdown,
+)
+
+
+def _write_run(root, name, scores, *, method="pebble", feedback="preference", sdp=False,
+               seed=0, env_id="dmc:cartpole-swingup", finished=True, oracle=False):
+    run = root / name
+    run.mkdir(parents=True)
+    cfg = {"env_id": env_id, "seed": seed}
+    if not oracle:
+        cfg.update(method=method, feedback=feedback, sdp=sdp)
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    rows = ["step,key,value,wall_time"]
+    rows += [f"{10_000 * (i + 1)},eval/score,{s},0" for i, s in enumerate(scores)]
+    (run / "metrics.csv").write_text("\n".join(rows) + "\n")
+    if finished:
+        (run / "summary.json").write_text("{}")
+    return run
+
+
+@pytest.fixture
+def runs(tmp_path):
+    # Finals: baseline 1, 2, 3 and SDP 4, 5, 6; AUCs add 10 to each.
+    for seed, final in enumerate((1.0, 2.0, 3.0)):
+        _write_run(tmp_path, f"base{seed}", [10.0, final], seed=seed)
+        _write_run(tmp_path, f"sdp{seed}", [10.0, final + 3], seed=seed, sdp=True)
+    _write_run(tmp_path, "unfinished", [0.0], finished=False)
+    _write_run(tmp_path, "oracle", [900.0, 950.0], oracle=True)
+    return load_runs(tmp_path)
+
+
+def test_load_runs_reads_identity_and_skips_unfinished(tmp_path, runs):
+    assert len(runs) == 7
+    oracle = next(r for r in runs if r.run_dir.name == "oracle")
+    assert oracle.arm == ("sac", "oracle", False)
+    assert len(load_runs(tmp_path, finished_only=False)) == 8
+    with pytest.raises(FileNotFoundError, match="config.yaml"):
+        read_run(tmp_path / "nothing")
+
+
+def test_compare_matches_hand_computation(runs):
+    row = compare(runs, "dmc:cartpole-swingup", ("pebble", "preference", False),
+                  ("pebble", "preference", True))
+    half = 1.96 * math.sqrt(2 / 3) / math.sqrt(3)  # std(ddof=0) of (1, 2, 3) is sqrt(2/3)
+    assert row.final["baseline"] == pytest.approx((2.0, half))
+    assert row.final["treatment"] == pytest.approx((5.0, half))
+    assert row.auc["treatment"] == pytest.approx((15.0, half))
+    # Welch: t = 3 / sqrt(1/3 + 1/3) = 3.674 on 4 degrees of freedom.
+    assert row.p_final["greater"] == pytest.approx(0.0106558, abs=1e-6)
+    assert row.p_final["two-sided"] == pytest.approx(0.0213116, abs=1e-6)
+    assert row.n_baseline == row.n_treatment == 3
+
+
+def test_missing_arm_is_a_clear_error(runs):
+    with pytest.raises(ValueError, match="No finished RUNE run"):
+        compare(runs, "dmc:cartpole-swingup", ("rune", "preference", False),
+                ("rune", "preference", True))
+
+
+def test_tables_and_figures(runs, tmp_path):
+    row = compare(runs, "dmc:cartpole-swingup", ("pebble", "preference", False),
+                  ("pebble", "preference", True))
+    md = to_markdown([row], title="t")
+    assert "| dmc:cartpole-swingup | PEBBLE | 2.0 ± 0.9 |" in md and "one-sided" in md
+    assert "0.011" in md and "0.021" in md
+    tex = to_latex([row], label="tab:x")
+    assert r"$5.0 \pm 0.9$ & 0.011" in tex and r"\label{tab:x}" in tex
+    assert plot_curves(runs, "dmc:cartpole-swingup", [row.baseline, row.treatment],
+                       tmp_path / "c.png").stat().st_size > 0
+    assert bar_chart([row], tmp_path / "b.png").stat().st_size > 0
+
+
+def test_arm_titles():
+    assert arm_title(("pebble", "scalar", True)) == "SDP + R-PEBBLE"
+    assert arm_title(("deep_tamer", "scalar", False)) == "Deep TAMER"
+
+
+def test_metaworld_rows_say_percent(tmp_path):
+    for seed in range(2):
+        _write_run(tmp_path, f"b{seed}", [10.0, 20.0 + seed], seed=seed, env_id="metaworld:hammer")
+        _write_run(tmp_path, f"s{seed}", [10.0, 40.0 + seed], seed=seed, sdp=True,
+                   env_id="metaworld:hammer")
+    row = compare(load_runs(tmp_path), "metaworld:hammer", ("pebble", "preference", False),
+                  ("pebble", "preference", True))
+    assert "metaworld:hammer %" in to_markdown([row])
+    assert r"hammer (\%)" in to_latex([row])

@@ -1,0 +1,113 @@
+"""The web app's HTTP contract, with plain requests (no browser)."""
+
+from __future__ import annotations
+
+import http.client
+import json
+from urllib.parse import urlsplit
+
+import pytest
+
+from sdp_torchrl.human import AnswerJournal, LabelServer, study_texts
+
+
+@pytest.fixture
+def server(tmp_path):
+    clips = tmp_path / "run" / "clips"
+    clips.mkdir(parents=True)
+    (clips / "q0_0.mp4").write_bytes(b"0123456789")
+    (tmp_path / "run" / "secret.txt").write_text("not a clip")
+    journal = AnswerJournal(tmp_path / "run" / "answers.jsonl")
+    app = LabelServer(clips, journal, study_texts("dmc:cartpole-swingup"),
+                      "dmc:cartpole-swingup", port=0, token="tok")
+    app.start()
+    app.open_session(1, [(0, ("q0_0.mp4", "q0_1.mp4")), (1, ("q1_0.mp4", "q1_1.mp4"))])
+    yield app
+    app.close()
+    journal.close()
+
+
+def request(app, method, path, body=None, headers=None):
+    conn = http.client.HTTPConnection(app.host, app.port, timeout=5)
+    conn.request(method, path, body=body, headers=headers or {})
+    response = conn.getresponse()
+    data = response.read()
+    conn.close()
+    return response.status, data, response
+
+
+def post(app, body, token="tok", content_type="application/json"):
+    raw = body if isinstance(body, bytes) else json.dumps(body).encode()
+    return request(app, "POST", f"/api/answer?token={token}", raw,
+                   {"Content-Type": content_type, "Content-Length": str(len(raw))})[0]
+
+
+def test_binds_localhost_and_every_route_needs_the_token(server):
+    assert urlsplit(server.url).hostname == "127.0.0.1"
+    for path in ("/", "/api/state", "/clips/q0_0.mp4"):
+        assert request(server, "GET", path)[0] == 403
+        assert request(server, "GET", path + "?token=wrong")[0] == 403
+        assert request(server, "GET", path + "?token=tok")[0] == 200
+    assert request(server, "GET", "/api/state", headers={"X-Token": "tok"})[0] == 200
+    assert post(server, {"query_id": 0, "choice": "first"}, token="wrong") == 403
+    assert len(server.journal) == 0
+
+
+def test_state_lists_the_session_and_the_texts(server):
+    state = json.loads(request(server, "GET", "/api/state?token=tok")[1])
+    assert state["phase"] == "labelling" and state["session"] == 1
+    assert [q["id"] for q in state["queries"]] == [0, 1]
+    assert state["queries"][0]["clips"][0] == "/clips/q0_0.mp4?token=tok"
+    assert state["advice"][0].startswith("The first priority")
+
+
+@pytest.mark.parametrize("name", ["../secret.txt", "..%2fsecret.txt", "%2e%2e/secret.txt",
+                                  "q9_0.mp4", "q0_0.mp4/..", "/etc/passwd", "secret.txt"])
+def test_clip_paths_cannot_leave_the_clip_folder(server, name):
+    status, data, _ = request(server, "GET", f"/clips/{name}?token=tok")
+    assert status == 404 and b"not a clip" not in data
+
+
+def test_clips_support_byte_ranges(server):
+    status, data, response = request(server, "GET", "/clips/q0_0.mp4?token=tok",
+                                     headers={"Range": "bytes=2-5"})
+    assert status == 206 and data == b"2345"
+    assert response.getheader("Content-Range") == "bytes 2-5/10"
+    assert request(server, "GET", "/clips/q0_0.mp4?token=tok",
+                   headers={"Range": "bytes=50-"})[0] == 416
+
+
+@pytest.mark.parametrize("body, status", [
+    ({"query_id": 0, "choice": "left"}, 400),
+    ({"query_id": "0", "choice": "first"}, 400),
+    ({"query_id": True, "choice": "first"}, 400),
+    ({"query_id": 0, "choice": "first", "time_taken_s": -3}, 400),
+    ([0, "first"], 400),
+    (b"{not json", 400),
+    ({"query_id": 2, "choice": "first"}, 404),   # not in the session
+    ({"query_id": -1, "choice": "first"}, 404),
+])
+def test_malformed_or_out_of_range_answers_are_refused(server, body, status):
+    assert post(server, body) == status
+    assert len(server.journal) == 0
+
+
+def test_wrong_content_type_size_and_length(server):
+    assert post(server, {"query_id": 0, "choice": "first"}, content_type="text/plain") == 415
+    big = json.dumps({"query_id": 0, "choice": "first", "pad": "x" * 5000}).encode()
+    assert post(server, big) == 413
+    status = request(server, "POST", "/api/answer?token=tok", None,
+                     {"Content-Type": "application/json", "Content-Length": "abc"})[0]
+    assert status == 411
+    assert request(server, "DELETE", "/api/answer?token=tok")[0] == 405
+    assert len(server.journal) == 0
+
+
+def test_a_replayed_answer_is_refused_and_the_session_ends_when_all_are_in(server):
+    assert post(server, {"query_id": 1, "choice": "equal", "time_taken_s": 2.0}) == 200
+    assert post(server, {"query_id": 1, "choice": "first"}) == 409
+    assert server.journal.get(1)["label"] == 0.5 and server.journal.get(1)["session"] == 1
+    assert not server.wait(timeout=0.1)
+    assert post(server, {"query_id": 0, "choice": "skip"}) == 200
+    assert server.wait(timeout=1)
+    assert len(server.journal) == 2

@@ -1,0 +1,202 @@
+"""The reward-model presets against the paper's tables, parsed from their LaTeX rows.
+
+``paper_tables.tex`` holds the rows verbatim (the paper itself is not in the repository);
+a typo in a preset, or a value the paper does not give that is not marked "chosen", fails
+here.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from sdp_torchrl.envs import get_task
+from sdp_torchrl.loop import feedback_preset
+
+TABLES = Path(__file__).with_name("paper_tables.tex")
+# Where the full source lives on the project's machines; only the fixture check reads it.
+PAPER_DIR = Path("/work/shared/paper")
+
+METAWORLD = ["hammer", "door-unlock", "door-lock", "drawer-open", "window-open", "door-open"]
+DMC = ["cartpole-swingup", "walker-walk", "cheetah-run", "quadruped-walk"]
+
+
+def _plain(cell: str) -> str:
+    """A LaTeX cell as text: commands, braces and line breaks dropped."""
+    text = re.sub(r"\\(textsc|textbf|emph|multirow)\b", "", cell)
+    text = re.sub(r"\{[0-9*]*\}(?=\{)", "", text)  # multirow's {8}{*} arguments
+    text = text.replace("\\\\", " ").replace("{", "").replace("}", "")
+    return " ".join(text.split())
+
+
+def _sections() -> dict[str, list[str]]:
+    sections: dict[str, list[str]] = {}
+    current = None
+    for line in TABLES.read_text().splitlines():
+        if line.startswith("% ---"):
+            current = line.removeprefix("% ---").split()[0]
+            sections[current] = []
+        elif current and line.strip() and not line.startswith("%"):
+            sections[current].append(line)
+    return sections
+
+
+def _hyperparameters() -> dict[str, list[tuple[str, list[str]]]]:
+    """tab:reward_model_hyperparameters as {row name: [(value, [who it applies to]), ...]}.
+
+    Row names carry the emphasised sub-heading they sit under (the last-layer activation
+    appears once for pre-training and once for the feedback phase).
+    """
+    rows: dict[str, list[tuple[str, list[str]]]] = {}
+    group, name = "", ""
+    for line in _sections()["tab:reward_model_hyperparameters"]:
+        if "&" not in line:
+            continue
+        left, right = (_plain(c) for c in line.split("&", 1))
+        if line.lstrip().startswith("\\emph"):
+            group = left
+            continue
+        if left:
+            name = f"{group}: {left}" if group else left
+        match = re.fullmatch(r"(.*?)\s*(?:\((.*)\))?", right)
+        value, who = match.group(1), match.group(2)
+        rows.setdefault(name, []).append(
+            (value, [w.strip() for w in who.split(",")] if who else []))
+    return rows
+
+
+def _budgets(section: str) -> dict[str, int]:
+    out = {}
+    for line in _sections()[section]:
+        task, budget = (_plain(c) for c in line.split("&"))
+        out[task.lower()] = int(budget)
+    return out
+
+
+def _lookup(row: str, task: str, *, prefix: str = "") -> str | None:
+    """The row's value for ``task``: its own entry, else its suite's, else "others"."""
+    entries = _hyperparameters()[row]
+    suite = {"dmc": "dmcontrol", "metaworld": "metaworld"}[get_task(task).suite.name]
+    short = get_task(task).short_name
+
+    def names(who: list[str]) -> list[str]:
+        # "(SDP -- Hammer, Drawer-open)": the method qualifies the whole list;
+        # "(..., Quadruped-walk -- PbRL)": the experiment does.
+        if not who or not who[0].startswith(prefix):
+            return []
+        listed = ", ".join(who).removeprefix(prefix).split(" -- ")[0]
+        return [w.strip().lower() for w in listed.split(",")]
+
+    for wanted in (short, suite, "others"):
+        for value, who in entries:
+            if wanted in names(who):
+                return value
+    if len(entries) == 1 and not entries[0][1]:
+        return entries[0][0]
+    return None
+
+
+def test_the_parser_reads_the_rows_it_needs():
+    rows = _hyperparameters()
+    assert rows["Frequency of Feedback"][1] == ("10000", ["Window-open", "Door-unlock", "Door-lock"])
+    assert _budgets("tab:preference_learning_metaworld_final_performance")["hammer"] == 7500
+    assert _lookup("Frequency of Feedback", "metaworld:door-open") is None
+
+
+@pytest.mark.skipif(not PAPER_DIR.is_dir(), reason="the paper's source is not on this machine")
+def test_the_fixture_rows_are_verbatim_from_the_paper():
+    paper = "\n".join(p.read_text() for p in sorted(PAPER_DIR.glob("*.txt")))
+    paper_lines = {line.rstrip() for line in paper.splitlines()}
+    for line in TABLES.read_text().splitlines():
+        if not line.startswith("%") and line.strip():
+            assert line.rstrip() in paper_lines, line
+
+
+def _paper_budget(name: str) -> int:
+    table = _budgets("tab:preference_learning_metaworld_final_performance")
+    if name in table:
+        return table[name]
+    # door-open (the transfer target) only has the ablation budget.
+    return int(_lookup("Feedback Budgets in Ablations", f"metaworld:{name}"))
+
+
+@pytest.mark.parametrize("name", METAWORLD)
+@pytest.mark.parametrize("sdp", [False, True])
+def test_metaworld_paper_presets_match_the_tables(name, sdp):
+    env_id = f"metaworld:{name}"
+    cfg = feedback_preset(env_id, sdp=sdp)
+    assert cfg.scale == "paper" and cfg.sdp == sdp and cfg.feedback == "preference"
+    assert cfg.budget == _paper_budget(name)
+    frequency = _lookup("Frequency of Feedback", env_id)
+    if frequency is None:
+        assert "frequency" in cfg.note and "chosen" in cfg.note
+    else:
+        assert cfg.feedback_frequency == int(frequency)
+    assert cfg.queries_per_session == int(_lookup("Feedback Queries per Session", env_id))
+    assert _lookup("Sampling Scheme", env_id) == f"{cfg.sampling.capitalize()} Sampling"
+    assert cfg.reward_epochs == int(_lookup("Training Epochs", env_id))
+    assert str(cfg.unsup_as_suboptimal) == _lookup(
+        "Consider Unsupervised Explorations as Sub-optimal", env_id).capitalize()
+    # The paper kept segment sizes equal across DMControl and Meta-World.
+    assert cfg.segment_length == int(_lookup("Segment Size", env_id))
+    assert cfg.random_steps == int(_lookup("Random Steps (i.e., Sub-optimal Data Transitions)", env_id))
+    assert cfg.unsup_steps == int(_lookup("Unsupervised Exploration Steps", env_id))
+    row = "For Human-in-the-Loop Algorithm: Last Layer Neural Network Activation"
+    activation = (_lookup(row, env_id, prefix="SDP -- ") if sdp else
+                  _hyperparameters()[row][0][0])
+    assert cfg.feedback_activation == activation.lower().replace(" ", "_")
+    pretrain = _lookup("For Reward Model Pre-training Phase in SDP: Last Layer Neural Network "
+                       "Activation", env_id)
+    assert cfg.pretrain_activation == pretrain.lower()
+
+
+@pytest.mark.parametrize("name", DMC)
+def test_dmc_paper_presets_match_the_tables(name):
+    env_id = f"dmc:{name}"
+    cfg = feedback_preset(env_id, sdp=True)
+    assert cfg.budget == _budgets("tab:preference_learning_dmcontrol_final_performance")[name]
+    assert cfg.feedback_frequency == int(_lookup("Frequency of Feedback", env_id))
+    assert cfg.queries_per_session == int(_lookup("Feedback Queries per Session", env_id))
+    assert _lookup("Sampling Scheme", env_id) == f"{cfg.sampling.capitalize()} Sampling"
+    assert str(cfg.unsup_as_suboptimal) == _lookup(
+        "Consider Unsupervised Explorations as Sub-optimal", env_id).capitalize()
+    row = "For Human-in-the-Loop Algorithm: Last Layer Neural Network Activation"
+    assert cfg.feedback_activation == _lookup(row, env_id, prefix="SDP -- ").lower().replace(" ", "_")
+
+
+@pytest.mark.parametrize("name", METAWORLD)
+def test_metaworld_cpu_presets_compress_only_the_schedule(name):
+    paper = feedback_preset(f"metaworld:{name}", sdp=True)
+    cpu = feedback_preset(f"metaworld:{name}", sdp=True, scale="cpu")
+    assert cpu.scale == "cpu" and "cpu scale" in cpu.note
+    assert cpu.feedback_frequency == paper.feedback_frequency // 5
+    assert cpu.unsup_steps == 2_000
+    kept = ("budget", "queries_per_session", "sampling", "reward_epochs", "segment_length",
+            "random_steps", "feedback_activation", "unsup_as_suboptimal", "hidden_sizes")
+    assert {k: getattr(cpu, k) for k in kept} == {k: getattr(paper, k) for k in kept}
+    # The budget is (nearly) spent within the cpu SAC preset's 200k steps.
+    first = cpu.random_steps + cpu.unsup_steps + cpu.feedback_frequency
+    sessions = 1 + (200_000 - first) // cpu.feedback_frequency
+    assert sessions * cpu.queries_per_session >= 0.95 * cpu.budget
+
+
+def test_transfer_targets_have_chosen_budgets():
+    run = feedback_preset("dmc:quadruped-run", sdp=True, transfer=True)
+    assert run.budget == 500 and "chosen" in run.note and run.sampling == "uniform"
+    walk = feedback_preset("dmc:walker-walk", sdp=True, transfer=True)
+    assert walk.budget == 100 and "chosen" in walk.note and walk.feedback_activation == "tanh"
+    door = feedback_preset("metaworld:door-open", sdp=True, transfer=True)
+    assert door.budget == 2_000 and "transfer" in door.note
+    with pytest.raises(ValueError, match="no preference row"):
+        feedback_preset("dmc:quadruped-run")
+    with pytest.raises(ValueError, match="transfer target"):
+        feedback_preset("metaworld:hammer", transfer=True)
+
+
+def test_metaworld_has_no_scalar_or_human_preset():
+    with pytest.raises(ValueError, match="preference feedback only"):
+        feedback_preset("metaworld:hammer", "scalar")
+    with pytest.raises(ValueError, match="DMControl only"):
+        feedback_preset("metaworld:hammer", human=True)

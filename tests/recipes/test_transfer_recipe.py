@@ -1,0 +1,71 @@
+import json
+import re
+import shutil
+
+import yaml
+
+from sdp_torchrl.data import SuboptimalDataset, load_policy
+from sdp_torchrl.envs import make_env
+from sdp_torchrl.feedback import FeedbackStore
+
+from .conftest import RECIPES, compose_config, load_recipe
+
+TINY = ["pair=walker", "pairs.walker.prior_steps=300", "pairs.walker.prior_random_steps=100",
+        "num_transitions=300", "total_steps=900", "fb.budget=4", "fb.feedback_frequency=200",
+        "fb.queries_per_session=2", "fb.unsup_steps=100", "fb.reward_epochs=2",
+        "fb.hidden_sizes=[16,16]", "fb.pretrain_max_epochs=2", "fb.agent_update_steps=100",
+        "fb.reset_updates=2", "sac.hidden_sizes=[16,16]", "sac.batch_size=16",
+        "prior_sac.hidden_sizes=[16,16]", "prior_sac.batch_size=16", "eval_every=900",
+        "eval_episodes=1", "wandb.mode=disabled", "progress=false"]
+
+
+def test_smoke_run_trains_the_prior_policy_collects_and_transfers(tmp_path):
+    transfer = load_recipe("transfer")
+    cfg = compose_config("transfer", [*TINY, f"run_dir={tmp_path}"])
+    summary = transfer.run(cfg)
+    assert summary["steps"] == 900 and summary["labels"] == 4
+    assert summary["prior_env_id"] == "dmc:walker-stand"
+    assert summary["target_env_id"] == "dmc:walker-walk"
+    # Stage outputs: the prior SAC run, a loadable policy, the dataset from that policy.
+    assert json.loads((tmp_path / "prior_sac" / "summary.json").read_text())["steps"] == 300
+    policy = load_policy(tmp_path / "prior_policy.pt", make_env("dmc:walker-walk"))
+    assert policy is not None
+    data = SuboptimalDataset.load(tmp_path / "prior_data")
+    assert len(data) == 300 and data.env_id == "dmc:walker-stand"
+    assert data.metadata["policy_checkpoint"] == str(tmp_path / "prior_policy.pt")
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert saved["resolved_feedback"]["sdp"] is True
+    assert "chosen" in saved["resolved_feedback"]["note"]
+    assert FeedbackStore(tmp_path / "target" / "feedback").num_labels() == 4
+    # A finished run is skipped; a run whose target stage is missing reuses stages 1-3.
+    assert transfer.run(cfg)["steps"] == 900
+    (tmp_path / "summary.json").unlink()
+    created = (tmp_path / "prior_data" / "metadata.json").stat().st_mtime_ns
+    shutil.rmtree(tmp_path / "target")
+    assert transfer.run(cfg)["steps"] == 900
+    assert (tmp_path / "prior_data" / "metadata.json").stat().st_mtime_ns == created
+
+
+def test_every_config_key_is_read_by_the_recipe():
+    source = (RECIPES / "transfer.py").read_text()
+    config = yaml.safe_load((RECIPES / "configs" / "transfer.yaml").read_text())
+    from sdp_torchrl.agents import SACConfig
+    from sdp_torchrl.loop import FeedbackConfig
+
+    for key, value in config.items():
+        if key == "hydra":
+            continue
+        if key in ("fb", "sac", "prior_sac"):
+            known = (FeedbackConfig if key == "fb" else SACConfig).__dataclass_fields__
+            assert set(value) <= set(known), f"{key} has keys no config field reads"
+            assert re.search(rf"cfg\.{key}\b", source)
+        elif key == "pairs":
+            assert re.search(r"cfg\.pairs\b", source)
+            for pair in value.values():
+                for field in pair:
+                    assert re.search(rf"pair\.{field}\b", source), f"pairs.*.{field} is never read"
+        elif isinstance(value, dict):
+            for sub in value:
+                assert re.search(rf"cfg\.{key}\.{sub}\b", source), f"{key}.{sub} is never read"
+        else:
+            assert re.search(rf"cfg\.{key}\b", source), f"{key} is never read"
