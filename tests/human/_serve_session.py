@@ -7,7 +7,6 @@ from pathlib import Path
 
 from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.human import HumanTeacher
-
 from tests.human.conftest import ENV_ID, TINY
 
 if __name__ == "__main__":

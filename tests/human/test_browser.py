@@ -14,7 +14,6 @@ from pathlib import Path
 import pytest
 
 from sdp_torchrl.feedback import FeedbackStore
-
 from tests.human.conftest import make_queries
 
 ROOT = Path(__file__).resolve().parents[2]

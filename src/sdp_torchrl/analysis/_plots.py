@@ -20,6 +20,15 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path: str | Path) -> Path:
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
                 path: str | Path, *, title: str = "") -> Path:
     """Mean evaluation score per arm with the paper's 95% band (1.96·std(ddof=0)/√n).
@@ -44,12 +53,7 @@ def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
     ax.set_ylabel("success rate (%)" if metaworld else "episode return (true reward)")
     ax.set_title(title or env_id)
     ax.legend()
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def bar_chart(rows: Sequence[Comparison], path: str | Path, *, what: str = "final",
@@ -68,9 +72,4 @@ def bar_chart(rows: Sequence[Comparison], path: str | Path, *, what: str = "fina
     ax.set_ylabel("final score" if what == "final" else "AUC")
     ax.set_title(title)
     ax.legend()
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
