@@ -25,6 +25,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from sdp_torchrl.agents import sac_preset
+from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal
 from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
@@ -44,9 +45,22 @@ def make_human_teacher(cfg: DictConfig, run_dir: Path) -> HumanTeacher:
         participant=cfg.human.participant, host=cfg.human.host, port=cfg.human.port,
         clip_size=cfg.human.clip_size, speed=cfg.human.speed, layout=cfg.human.layout,
         practice_pairs=cfg.human.practice_pairs, instructions_file=cfg.human.instructions_file,
-        advice_file=cfg.human.advice_file, open_browser=cfg.human.open_browser))
+        advice_file=cfg.human.advice_file, open_browser=cfg.human.open_browser,
+        token=cfg.human.token, timeout_s=cfg.human.timeout_s))
     teacher.start()  # the participant reads the instructions and practises meanwhile
     return teacher
+
+
+def make_prior_data(cfg: DictConfig, num: int, run_dir: Path) -> SuboptimalDataset | None:
+    """``prior_policy``'s transitions in place of the random steps, collected once into the
+    run folder (the transition-quality study, ``sec:transition_quality``)."""
+    if cfg.prior_policy is None:
+        return None
+    path = run_dir / "prior_data"
+    if path.exists():
+        return SuboptimalDataset.load(path)
+    return collect_suboptimal(cfg.env_id, num, policy=str(cfg.prior_policy), seed=cfg.seed,
+                              path=path, source="high-quality", progress=cfg.progress)
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
@@ -77,10 +91,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             print(f"[pebble] {note}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None
+    prior_data = make_prior_data(cfg, fb_cfg.random_steps, run_dir)
     trainer = make_trainer(
         cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
         teacher=teacher, seed=cfg.seed, total_steps=cfg.total_steps, eval_every=cfg.eval_every,
-        eval_episodes=cfg.eval_episodes, progress=cfg.progress)
+        eval_episodes=cfg.eval_episodes, progress=cfg.progress, prior_data=prior_data)
     summary = trainer.train()
     summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "method": cfg.method,
                     "feedback": cfg.feedback, "sdp": cfg.sdp, "run_dir": str(run_dir)})

@@ -20,10 +20,23 @@ scale: cpu
 experiment: ${feedback}
 # Env steps of the run; null takes the SAC preset's.
 total_steps: null
+# A policy checkpoint (sdp_torchrl.data.save_policy; experiments/export_policy.py makes one
+# from a recipes/sac.py run) whose fb.random_steps transitions replace the random steps as
+# the sub-optimal data, collected once into run_dir/prior_data (the high-quality-data
+# study); null: random steps.
+prior_policy: null
 # Overrides of single FeedbackConfig fields (sdp_torchrl.loop.FeedbackConfig documents
 # each); null keeps the preset's value. E.g. fb.budget=100 fb.sampling=disagreement.
 fb:
   budget: null
+  # SDP ablations (each needs sdp=true): phase 1 / phase 2 on or off, zero-weight
+  # initialisation instead of pre-training (zero), N(0,1) pre-training inputs (fake), and
+  # false = prior rows kept at r_min in every relabel.
+  sdp_pretrain: null
+  sdp_agent_update: null
+  pretrain_init: null       # pretrain | zero
+  suboptimal_source: null   # random | fake
+  relabel_prior: null
   feedback_frequency: null
   queries_per_session: null
   segment_length: null
@@ -58,6 +71,8 @@ human:
   instructions_file: null  # a text file replacing the paper's instructions, one per line
   advice_file: null        # a text file replacing the paper's advice, one per line
   open_browser: false      # open the page in this machine's browser
+  token: null              # the URL's secret; null draws a fresh one (a study reuses one for both runs)
+  timeout_s: null          # give up on a session after this many seconds; null waits
 # Overrides of single SACConfig fields; null keeps the preset's value.
 sac:
   hidden_sizes: null

@@ -227,6 +227,7 @@ def agent_update_phase(
     reset_updates: int = 100,
     relabel: bool = True,
     freeze_prior: bool = False,
+    prior_value: float | None = None,
     frames_per_batch: int = 1,
     chunk_size: int = 4_096,
     progress: bool = True,
@@ -258,6 +259,9 @@ def agent_update_phase(
         reset_updates: gradient steps right after the reset.
         relabel: relabel the buffer with the pre-trained model first.
         freeze_prior: keep the prior rows at their pseudo-label when relabelling (ablation).
+        prior_value: with ``freeze_prior``, the value written to the prior rows (their
+            ``r_min`` pseudo-label); None keeps what they hold, which for rows collected
+            through the env's LearnedReward transform is the untrained model's output.
         frames_per_batch: env steps per collector batch; updates follow each batch.
         chunk_size: rows per model call when relabelling.
         progress: show a progress bar.
@@ -278,7 +282,8 @@ def agent_update_phase(
     update = agent.update if update_fn is None else update_fn
     start_time = time.time()
     if relabel:
-        relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior)
+        relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior,
+                        prior_value=prior_value)
     metrics: dict[str, Any] = {}
     if reset_critic:
         agent.reset_critic()

@@ -2,7 +2,9 @@
 
 Implements the interface of the paper's user study (Appendix, Human Subject Study
 Details): instructions and advice, a practice round, two clips shown one after the other,
-keyboard answers.
+keyboard answers; the study's design (each participant labels an SDP + PEBBLE run and a
+PEBBLE run, in an order drawn per participant), the demographic survey after it, and
+offline labelling (export, label elsewhere, import; :mod:`sdp_torchrl.human.offline`).
 """
 
 from __future__ import annotations
@@ -15,25 +17,56 @@ from sdp_torchrl.human._clips import (
     physics_states,
     write_mp4,
 )
-from sdp_torchrl.human._journal import CHOICES, AlreadyAnsweredError, AnswerJournal
+from sdp_torchrl.human._form import ParticipantForm, cs_background, validate_form
+from sdp_torchrl.human._journal import (
+    CHOICES,
+    AlreadyAnsweredError,
+    AnswerJournal,
+    FolderInUseError,
+)
+from sdp_torchrl.human._offline import (
+    OfflineLabelError,
+    export_queries,
+    import_labels,
+    label_folder,
+    label_in_browser,
+    read_manifest,
+    run_fingerprint,
+)
 from sdp_torchrl.human._server import LabelServer
+from sdp_torchrl.human._study import ARMS, RUN_NAMES, StudyPlan, arm_order
 from sdp_torchrl.human._teacher import HumanTeacher, HumanTeacherConfig, SessionAborted
 from sdp_torchrl.human._texts import StudyTexts, study_texts
 
 __all__ = [
+    "ARMS",
     "CHOICES",
     "DEFAULT_FPS",
     "PHYSICS_KEY",
     "AlreadyAnsweredError",
     "AnswerJournal",
     "ClipRenderer",
+    "FolderInUseError",
     "HumanTeacher",
     "HumanTeacherConfig",
     "LabelServer",
+    "OfflineLabelError",
+    "ParticipantForm",
+    "RUN_NAMES",
     "RecordPhysicsState",
     "SessionAborted",
+    "StudyPlan",
     "StudyTexts",
+    "arm_order",
+    "cs_background",
+    "export_queries",
+    "import_labels",
+    "label_folder",
+    "label_in_browser",
     "physics_states",
+    "read_manifest",
+    "run_fingerprint",
     "study_texts",
+    "validate_form",
     "write_mp4",
 ]

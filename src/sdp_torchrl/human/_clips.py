@@ -169,6 +169,7 @@ class ClipRenderer:
         self.env_id, self.size, self.camera_id = env_id, int(size), int(camera_id)
         self.fps = float(fps) * float(speed)
         self._env = None
+        self._closed = False
         # dm_control binds an EGL context to the thread that created it: all rendering,
         # and the context's release, happen on this one worker thread, whoever calls.
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sdp-render")
@@ -211,7 +212,10 @@ class ClipRenderer:
         return out
 
     def close(self) -> None:
-        """Frees the rendering env (on the thread that owns its EGL context)."""
+        """Frees the rendering env (on the thread that owns its EGL context); idempotent."""
+        if self._closed:
+            return
+        self._closed = True
 
         def _close() -> None:
             if self._env is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import fcntl
 import json
 import math
 import os
@@ -19,8 +20,61 @@ class AlreadyAnsweredError(ValueError):
     """The query has an answer already (a double key press or a replayed request)."""
 
 
+LOCK_FILE = "teacher.lock"
+
+
+class FolderInUseError(RuntimeError):
+    """A live process (a labelling page) holds the human folder of a run."""
+
+
+def lock_folder(folder: str | os.PathLike) -> Any:
+    """Takes the run's human folder for this process; returns the handle that holds it.
+
+    An ``flock`` is released by the kernel when its process dies, so a crashed run never
+    leaves the folder locked. Closing the returned handle releases it.
+
+    Raises:
+        FolderInUseError: another live process (or teacher) holds the folder.
+    """
+    path = Path(folder) / LOCK_FILE
+    handle = open(path, "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.close()
+        raise FolderInUseError(
+            f"{folder} is in use by a running labelling page (training is waiting on it). "
+            "Stop that run first (Ctrl-C), then retry.") from None
+    return handle
+
+
 def now_iso() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+
+
+def _parse(path: Path) -> tuple[dict[int, dict[str, Any]], int, bool]:
+    """(records by query id, bytes of whole good lines, whether the last line is cut)."""
+    records: dict[int, dict[str, Any]] = {}
+    lines = path.read_bytes().split(b"\n")
+    good_bytes = 0
+    for number, line in enumerate(lines, start=1):
+        last = number == len(lines)
+        if not line.strip():
+            good_bytes += len(line) + (0 if last else 1)
+            continue
+        try:
+            record = json.loads(line)
+            query_id = int(record["query_id"])
+        except (ValueError, KeyError, TypeError) as exc:
+            if last:  # no newline yet: the write was cut short
+                return records, good_bytes, True
+            raise ValueError(f"{path}, line {number}: not an answer record "
+                             f"({type(exc).__name__}: {exc}).") from exc
+        if query_id in records:
+            raise ValueError(f"{path}, line {number}: query {query_id} answered twice.")
+        records[query_id] = record
+        good_bytes += len(line) + (0 if last else 1)
+    return records, good_bytes, False
 
 
 class AnswerJournal:
@@ -56,30 +110,25 @@ class AnswerJournal:
     def _load(self) -> None:
         if not self.path.exists():
             return
-        raw = self.path.read_bytes()
-        lines = raw.split(b"\n")
-        good_bytes = 0
-        for number, line in enumerate(lines, start=1):
-            last = number == len(lines)
-            if not line.strip():
-                good_bytes += len(line) + (0 if last else 1)
-                continue
-            try:
-                record = json.loads(line)
-                query_id = int(record["query_id"])
-            except (ValueError, KeyError, TypeError) as exc:
-                if last:  # no newline yet: the write was cut short
-                    warnings.warn(f"{self.path}: dropping a truncated last line (a crash while "
-                                  "writing it); that query is asked again.", stacklevel=3)
-                    with open(self.path, "r+b") as handle:
-                        handle.truncate(good_bytes)
-                    return
-                raise ValueError(f"{self.path}, line {number}: not an answer record "
-                                 f"({type(exc).__name__}: {exc}).") from exc
-            if query_id in self._records:
-                raise ValueError(f"{self.path}, line {number}: query {query_id} answered twice.")
-            self._records[query_id] = record
-            good_bytes += len(line) + (0 if last else 1)
+        self._records, good_bytes, truncated = _parse(self.path)
+        if truncated:
+            warnings.warn(f"{self.path}: dropping a truncated last line (a crash while "
+                          "writing it); that query is asked again.", stacklevel=3)
+            with open(self.path, "r+b") as handle:
+                handle.truncate(good_bytes)
+
+    @staticmethod
+    def read(path: str | os.PathLike) -> dict[int, dict[str, Any]]:
+        """The answers in the journal ``path`` by query id, without touching the file.
+
+        A truncated last line is ignored (a live writer may be in the middle of it); a
+        missing file holds no answers.
+
+        Raises:
+            ValueError: an unreadable line other than the last, or a query answered twice.
+        """
+        path = Path(path)
+        return _parse(path)[0] if path.exists() else {}
 
     def record(self, query_id: int, choice: str, *, time_taken_s: float,
                **extra: Any) -> dict[str, Any]:

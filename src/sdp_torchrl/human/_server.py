@@ -25,6 +25,63 @@ _CLIP_NAME = re.compile(r"^[A-Za-z0-9_]+\.mp4$")
 _RANGE = re.compile(r"^bytes=(\d*)-(\d*)$")
 
 
+def serve_in_thread(app: Any, handler: type[BaseHTTPRequestHandler], host: str, port: int,
+                    name: str) -> ThreadingHTTPServer:
+    """Serves ``handler`` bound to ``app`` (its ``app`` attribute) from a daemon thread."""
+    bound = type(f"_Bound{handler.__name__}", (handler,), {"app": app})
+    httpd = ThreadingHTTPServer((host, int(port)), bound)
+    httpd.daemon_threads = True
+    threading.Thread(target=httpd.serve_forever, name=name, daemon=True).start()
+    return httpd
+
+
+class _LocalApp:
+    """What the local web apps share: a secret token, a daemon server thread, a log file.
+
+    A subclass sets ``host``, ``port``, ``token``, ``log_file``, ``_lock`` and
+    ``_httpd = None`` in its ``__init__``, and names its request handler and thread.
+    """
+
+    _handler: type[BaseHTTPRequestHandler]
+    _thread_name: str
+    host: str
+    port: int
+    token: str
+    log_file: Path
+    _lock: threading.Lock
+    _httpd: ThreadingHTTPServer | None
+
+    @property
+    def url(self) -> str:
+        """The page's address, token included."""
+        return f"http://{self.host}:{self.port}/?token={self.token}"
+
+    @property
+    def running(self) -> bool:
+        return self._httpd is not None
+
+    def start(self) -> str:
+        """Starts serving in a daemon thread (once); returns :attr:`url`."""
+        if self._httpd is None:
+            self._httpd = serve_in_thread(self, self._handler, self.host, self.port,
+                                          self._thread_name)
+            self.port = self._httpd.server_address[1]
+        return self.url
+
+    def _shutdown(self) -> None:
+        if self._httpd is not None:
+            self._httpd.shutdown()
+            self._httpd.server_close()
+            self._httpd = None
+
+    def check_token(self, given: str | None) -> bool:
+        return given is not None and hmac.compare_digest(given.encode(), self.token.encode())
+
+    def log(self, line: str) -> None:
+        with self._lock, open(self.log_file, "a", encoding="utf-8") as handle:
+            handle.write(line + "\n")
+
+
 @dataclass
 class _Item:
     """One pair of clips on the page: a real query (int id) or a practice pair (str id)."""
@@ -46,7 +103,7 @@ class _Session:
     done: threading.Event = field(default_factory=threading.Event)
 
 
-class LabelServer:
+class LabelServer(_LocalApp):
     """Serves clips and the labelling page, and writes each answer to the journal.
 
     Every request must carry the run's secret token (``?token=`` or an ``X-Token``
@@ -106,40 +163,15 @@ class LabelServer:
         self._session: _Session | None = None
         self._lock = threading.Lock()
         self._httpd: ThreadingHTTPServer | None = None
-        self._thread: threading.Thread | None = None
         self.log_file = self.clips_dir.parent / "server.log"
 
     # ----------------------------------------------------------------- lifetime
-    @property
-    def url(self) -> str:
-        """The page's address, token included."""
-        return f"http://{self.host}:{self.port}/?token={self.token}"
-
-    def start(self) -> str:
-        """Starts serving in a daemon thread (once); returns :attr:`url`."""
-        if self._httpd is None:
-            handler = type("_BoundHandler", (_Handler,), {"app": self})
-            self._httpd = ThreadingHTTPServer((self.host, self.port), handler)
-            self._httpd.daemon_threads = True
-            self.port = self._httpd.server_address[1]
-            self._thread = threading.Thread(target=self._httpd.serve_forever,
-                                            name="sdp-label-server", daemon=True)
-            self._thread.start()
-        return self.url
-
     def close(self) -> None:
         """Stops the server; a session being waited on is released (see :meth:`wait`)."""
-        if self._httpd is not None:
-            self._httpd.shutdown()
-            self._httpd.server_close()
-            self._httpd = None
+        self._shutdown()
         with self._lock:
             if self._session is not None:
                 self._session.done.set()
-
-    @property
-    def running(self) -> bool:
-        return self._httpd is not None
 
     # ----------------------------------------------------------------- sessions
     @property
@@ -240,12 +272,6 @@ class LabelServer:
             return None
         return path
 
-    def check_token(self, given: str | None) -> bool:
-        return given is not None and hmac.compare_digest(given.encode(), self.token.encode())
-
-    def log(self, line: str) -> None:
-        with self._lock, open(self.log_file, "a", encoding="utf-8") as handle:
-            handle.write(line + "\n")
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -283,12 +309,17 @@ class _Handler(BaseHTTPRequestHandler):
             return False, parts.path
         return True, parts.path
 
-    def do_GET(self) -> None:  # noqa: N802 (stdlib's name)
+    def _get_path(self) -> str | None:
+        """The path of an authorised GET; None once a reply (favicon, 403) is sent."""
         if urlsplit(self.path).path == "/favicon.ico":  # browsers ask without the token
             self._send(204, b"", "image/x-icon")
-            return
+            return None
         ok, path = self._authorised()
-        if not ok:
+        return path if ok else None
+
+    def do_GET(self) -> None:  # noqa: N802 (stdlib's name)
+        path = self._get_path()
+        if path is None:
             return
         if path == "/":
             self._send(200, PAGE_HTML.encode("utf-8"), "text/html; charset=utf-8")
@@ -324,6 +355,24 @@ class _Handler(BaseHTTPRequestHandler):
         else:
             self._send(200, data, "video/mp4", {"Accept-Ranges": "bytes"})
 
+    def _read_json(self) -> tuple[bool, Any]:
+        """Reads a small JSON body; on a bad one, replies 400/411/413/415 and gives False."""
+        length = self.headers.get("Content-Length")
+        if length is None or not length.isdigit():
+            self._json(411, {"error": "Content-Length required"})
+            return False, None
+        if int(length) > _MAX_BODY:
+            self._json(413, {"error": f"body over {_MAX_BODY} bytes"})
+            return False, None
+        if not self.headers.get("Content-Type", "").startswith("application/json"):
+            self._json(415, {"error": "send application/json"})
+            return False, None
+        try:
+            return True, json.loads(self.rfile.read(int(length)) or b"null")
+        except (ValueError, UnicodeDecodeError):
+            self._json(400, {"error": "the body is not JSON"})
+            return False, None
+
     def do_POST(self) -> None:  # noqa: N802 (stdlib's name)
         ok, path = self._authorised()
         if not ok:
@@ -331,20 +380,8 @@ class _Handler(BaseHTTPRequestHandler):
         if path not in ("/api/answer", "/api/practice_done"):
             self._json(404, {"error": "not found"})
             return
-        length = self.headers.get("Content-Length")
-        if length is None or not length.isdigit():
-            self._json(411, {"error": "Content-Length required"})
-            return
-        if int(length) > _MAX_BODY:
-            self._json(413, {"error": f"body over {_MAX_BODY} bytes"})
-            return
-        if not self.headers.get("Content-Type", "").startswith("application/json"):
-            self._json(415, {"error": "send application/json"})
-            return
-        try:
-            body = json.loads(self.rfile.read(int(length)) or b"null")
-        except (ValueError, UnicodeDecodeError):
-            self._json(400, {"error": "the body is not JSON"})
+        ok, body = self._read_json()
+        if not ok:
             return
         if path == "/api/practice_done":
             self.app.mark_practice_done()
@@ -357,3 +394,6 @@ class _Handler(BaseHTTPRequestHandler):
         self._json(405, {"error": "method not allowed"})
 
     do_PUT = do_DELETE = do_PATCH = _method_not_allowed
+
+
+LabelServer._handler, LabelServer._thread_name = _Handler, "sdp-label-server"

@@ -14,7 +14,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from sdp_torchrl.human._clips import DEFAULT_FPS, ClipRenderer, write_mp4
-from sdp_torchrl.human._journal import AnswerJournal, now_iso
+from sdp_torchrl.human._journal import AnswerJournal, lock_folder, now_iso
 from sdp_torchrl.human._server import LabelServer, _Item
 from sdp_torchrl.human._texts import study_texts
 
@@ -65,7 +65,9 @@ class HumanTeacher:
 
     * a crash (of the server or of training) loses no answer: the restarted run re-serves
       the store's pending queries and this teacher shows only those without a journal line;
-    * a double key press or a replayed request is refused (409), never counted twice.
+    * a double key press or a replayed request is refused (409), never counted twice;
+    * one teacher at a time holds the folder (``teacher.lock``), so an offline import
+      (:mod:`sdp_torchrl.human.offline`) never writes to a journal a live page writes to.
 
     The queries must carry ``"query_id"`` (the ids :meth:`FeedbackStore.add_queries`
     returned; :meth:`FeedbackStore.pending_queries` adds them). The returned answers hold
@@ -101,6 +103,8 @@ class HumanTeacher:
         self.folder.mkdir(parents=True, exist_ok=True)
         self.env_id = env_id
         self.name = f"human:{self.config.participant}"
+        # One writer per journal: an offline import refuses while this lock is held.
+        self._folder_lock = lock_folder(self.folder)
         self.journal = AnswerJournal(self.folder / JOURNAL_FILE)
         self.renderer = ClipRenderer(env_id, size=self.config.clip_size, fps=self.config.fps,
                                      speed=self.config.speed)
@@ -224,6 +228,7 @@ class HumanTeacher:
         self.server.close()
         self.renderer.close()
         self.journal.close()
+        self._folder_lock.close()
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(env_id={self.env_id!r}, folder={str(self.folder)!r}, "

@@ -19,6 +19,26 @@ class FeedbackConfig:
         feedback: ``"preference"`` (PEBBLE family, Bradley-Terry) or ``"scalar"``
             (R-PEBBLE, MSE on ratings).
         sdp: run SDP's two phases before the first feedback session.
+        sdp_pretrain: SDP phase 1, reward pre-training (False: the "agent update only"
+            ablation of ``fig:sensitivity_ablation_plots``; the model keeps its random
+            initialisation and the prior rows keep their ``r_min`` pseudo-label until the
+            first feedback session relabels them).
+        sdp_agent_update: SDP phase 2, the agent update phase (False: the "pre-training
+            only" ablation). Without it nothing would fill the query pool before the first
+            session, so the sub-optimal data enter the pool as in the baselines, and the
+            first session is followed by PEBBLE's critic reset.
+        pretrain_init: how phase 1 initialises the reward model: ``"pretrain"`` (regression
+            on the pseudo-labelled data) or ``"zero"`` (every weight and bias set to 0 in
+            its place, ``sec:zero_weight_study``; outputs are then 0 = ``r_min``).
+        suboptimal_source: the inputs of phase 1: ``"random"`` (the sub-optimal
+            transitions) or ``"fake"`` (as many N(0, 1) observations and actions,
+            ``sec:fake_input_study``). The agent buffer always gets the true sub-optimal
+            transitions: the paper kept the agent update phase as is.
+        relabel_prior: relabel the prior rows of the agent buffer with each new reward
+            model (False: they stay at ``r_min`` in every relabel, the no-relabel ablation of
+            ``sec:effect_relabel_replay_buffer``). With both SDP phases off this is the
+            Yu et al. (2022) baseline of ``sec:sdp_component_studies``: the prior data sit in
+            the agent buffer at ``r_min``, then PEBBLE runs unchanged.
         budget: total labels (skipped queries do not count).
         feedback_frequency: env steps between feedback sessions.
         queries_per_session: labels asked for per session.
@@ -53,6 +73,11 @@ class FeedbackConfig:
 
     feedback: Feedback = "preference"
     sdp: bool = False
+    sdp_pretrain: bool = True
+    sdp_agent_update: bool = True
+    pretrain_init: str = "pretrain"
+    suboptimal_source: str = "random"
+    relabel_prior: bool = True
     budget: int = 100
     feedback_frequency: int = 20_000
     queries_per_session: int = 20
@@ -78,6 +103,32 @@ class FeedbackConfig:
     teacher: str = "oracle"
     scale: str = "paper"
     note: str = ""
+
+    def __post_init__(self) -> None:
+        if self.pretrain_init not in ("pretrain", "zero"):
+            raise ValueError(f"pretrain_init must be 'pretrain' or 'zero', not {self.pretrain_init!r}.")
+        if self.suboptimal_source not in ("random", "fake"):
+            raise ValueError(f"suboptimal_source must be 'random' or 'fake', not "
+                             f"{self.suboptimal_source!r}.")
+        ablated = [name for name, full in (
+            ("sdp_pretrain", self.sdp_pretrain), ("sdp_agent_update", self.sdp_agent_update),
+            ("pretrain_init", self.pretrain_init == "pretrain"),
+            ("suboptimal_source", self.suboptimal_source == "random"),
+            ("relabel_prior", self.relabel_prior)) if not full]
+        if ablated and not self.sdp:
+            raise ValueError(f"{ablated} ablate SDP's phases and act only with sdp=true; a "
+                             "baseline (sdp=false) has no prior data to ablate.")
+        if not self.sdp_pretrain and (self.pretrain_init != "pretrain"
+                                      or self.suboptimal_source != "random"):
+            raise ValueError("pretrain_init and suboptimal_source change the pre-training "
+                             "phase; they need sdp_pretrain=true.")
+        if self.pretrain_init == "zero" and self.suboptimal_source != "random":
+            raise ValueError("pretrain_init='zero' reads no data, so suboptimal_source="
+                             f"{self.suboptimal_source!r} would change nothing.")
+        if self.sdp and not self.sdp_pretrain and not self.sdp_agent_update and self.relabel_prior:
+            raise ValueError("Neither SDP phase with the prior data relabelled is the baseline: "
+                             "use sdp=false; with relabel_prior=false it is the Yu et al. "
+                             "(2022) baseline.")
 
     def override(self, **changes: Any) -> FeedbackConfig:
         """A copy with some fields changed; unknown names raise a clear error."""

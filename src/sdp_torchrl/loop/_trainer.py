@@ -11,7 +11,9 @@ method, so curves line up):
    the query pool.
 3. SDP only: reward pre-training on the sub-optimal data, then the agent update phase
    (``agent_update_steps``, default the feedback frequency) whose transitions enter the
-   query pool.
+   query pool. The ablation switches of :class:`FeedbackConfig` (``sdp_pretrain``,
+   ``sdp_agent_update``, ``pretrain_init``, ``suboptimal_source``, ``relabel_prior``)
+   act here and in every relabel.
 4. Feedback sessions every ``feedback_frequency`` steps until the budget is spent: select
    queries, ask the teacher, persist, train the reward model, relabel the whole buffer.
    Baselines have their first session right after exploration, then PEBBLE's critic reset
@@ -45,7 +47,7 @@ from torchrl.envs.utils import RandomPolicy
 
 from sdp_torchrl.agents import SACAgent, SACConfig
 from sdp_torchrl.algos import StateEntropyBonus
-from sdp_torchrl.data import PRIOR_KEY, make_agent_buffer
+from sdp_torchrl.data import PRIOR_KEY, fake_transitions, make_agent_buffer
 from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset, check_compatible
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.feedback import (
@@ -249,6 +251,20 @@ class HumanInTheLoopTrainer:
         return Collector(self.env, policy, frames_per_batch=batch, total_frames=steps,
                          postproc=self._unique_traj_ids)
 
+    @property
+    def _suboptimal_in_pool(self) -> bool:
+        """Whether the sub-optimal data enter the query pool: in baselines (fairness rule),
+        and in SDP runs without the agent update phase, which alone fills the pool in SDP
+        (without it the first session would have nothing to ask about)."""
+        return not self.cfg.sdp or not self.cfg.sdp_agent_update
+
+    def _relabel(self) -> None:
+        """Relabels the agent buffer with the current reward model; with
+        ``relabel_prior=False`` the prior rows are written ``r_min`` instead (the
+        no-relabel ablation and the Yu et al. (2022) baseline)."""
+        relabel_buffer_(self.buffer, self.reward_model, freeze_prior=not self.cfg.relabel_prior,
+                        prior_value=self.r_min)
+
     def _store(self, batch: TensorDictBase, *, prior: bool, to_pool: bool) -> None:
         batch = batch.reshape(-1).exclude("loc", "scale")
         batch.set(PRIOR_KEY, torch.full((*batch.batch_size, 1), prior, dtype=torch.bool))
@@ -305,7 +321,7 @@ class HumanInTheLoopTrainer:
                 # SDP: these are D_sub, marked prior and kept out of the query pool. Baselines
                 # get the same transitions as ordinary seed steps, in the pool too (fairness
                 # rule).
-                self._store(batch, prior=self.cfg.sdp, to_pool=not self.cfg.sdp)
+                self._store(batch, prior=self.cfg.sdp, to_pool=self._suboptimal_in_pool)
                 self.step += batch.numel()
                 bar.update(batch.numel())
             bar.close()
@@ -333,7 +349,7 @@ class HumanInTheLoopTrainer:
         bar = _progress(total=steps, desc="unsupervised exploration", unit="step",
                         disable=not self.progress)
         for batch in collector:
-            self._store(batch, prior=as_prior, to_pool=not as_prior)
+            self._store(batch, prior=as_prior, to_pool=not as_prior or self._suboptimal_in_pool)
             stored_obs = self.buffer.storage._storage.get("observation")[: len(self.buffer)]
             for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
                 sample = self.buffer.sample()
@@ -350,26 +366,51 @@ class HumanInTheLoopTrainer:
         self._end_phase()
         self.timings["unsup"] = time.time() - start
 
-    def run_sdp_phases(self) -> dict[str, Any]:
-        """Phase 3: SDP's reward pre-training and agent update phase."""
-        n = len(self.buffer)
-        stored = self.buffer.storage._storage[:n]
+    def pretraining_inputs(self) -> TensorDictBase:
+        """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
+        ``suboptimal_source="fake"`` as many N(0, 1) observations and actions
+        (``sec:fake_input_study``; the paper drew 50 000, its number of random steps)."""
+        stored = self.buffer.storage._storage[: len(self.buffer)]
         prior = stored.get(PRIOR_KEY).reshape(-1)
-        suboptimal = stored[prior].select("observation", "action", TRAJ_KEY)
-        metrics = pretrain_reward_model(
-            self.reward_model, suboptimal, self.r_min, form=self.cfg.pretrain_form,
-            activation=self.cfg.pretrain_activation, max_epochs=self.cfg.pretrain_max_epochs,
-            segment_length=self.cfg.segment_length, seed=self.seed, progress=self.progress)
-        start_feedback_phase(self.reward_model, self.cfg.feedback_activation)
-        steps = min(self.cfg.agent_update_steps or self.cfg.feedback_frequency,
-                    self.total_steps - self.step)
-        metrics.update(agent_update_phase(
-            self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
-            query_pool=self.pool, reset_critic=True, reset_updates=self.cfg.reset_updates,
-            progress=self.progress, postproc=self._unique_traj_ids, on_batch=self._on_env_batch,
-            update_fn=self.agent_step))
-        self._end_phase()
-        self.logger.log(metrics, self.step)
+        if self.cfg.suboptimal_source == "random":
+            return stored[prior].select("observation", "action", TRAJ_KEY)
+        n = int(prior.sum())
+        fake = fake_transitions(self.env, n, seed=self.seed).data
+        # The fake rows are i.i.d., so any run of them is as good a segment as another: one
+        # trajectory id lets the segment-sum form draw segments (each row alone is too short).
+        fake.set(TRAJ_KEY, torch.zeros(n, dtype=torch.long))
+        return fake.select("observation", "action", TRAJ_KEY)
+
+    def run_sdp_phases(self) -> dict[str, Any]:
+        """Phase 3: SDP's reward pre-training and agent update phase (each can be ablated)."""
+        cfg = self.cfg
+        metrics: dict[str, Any] = {}
+        if cfg.sdp_pretrain and cfg.pretrain_init == "zero":
+            if self.r_min != 0.0:
+                raise ValueError(f"A zero-weight model outputs 0, not this task's r_min "
+                                 f"{self.r_min}; pretrain_init='zero' needs r_min = 0.")
+            self.reward_model.zero_init_()
+            metrics["reward_model/pretrain_zero_init"] = 1.0
+        elif cfg.sdp_pretrain:
+            metrics.update(pretrain_reward_model(
+                self.reward_model, self.pretraining_inputs(), self.r_min, form=cfg.pretrain_form,
+                activation=cfg.pretrain_activation, max_epochs=cfg.pretrain_max_epochs,
+                segment_length=cfg.segment_length, seed=self.seed, progress=self.progress))
+        start_feedback_phase(self.reward_model, cfg.feedback_activation)
+        if cfg.sdp_agent_update:
+            steps = min(cfg.agent_update_steps or cfg.feedback_frequency,
+                        self.total_steps - self.step)
+            # Without pre-training the model has learned nothing about the prior rows: they
+            # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
+            metrics.update(agent_update_phase(
+                self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
+                query_pool=self.pool, reset_critic=True, reset_updates=cfg.reset_updates,
+                freeze_prior=not (cfg.relabel_prior and cfg.sdp_pretrain),
+                prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
+                on_batch=self._on_env_batch, update_fn=self.agent_step))
+            self._end_phase()
+        if metrics:
+            self.logger.log(metrics, self.step)
         return metrics
 
     def feedback_session(self) -> dict[str, float]:
@@ -406,7 +447,7 @@ class HumanInTheLoopTrainer:
                                 time_taken_s=time.time() - asked)
         self.after_answers(queries, answers)
         metrics = self.fit_reward()
-        relabel_buffer_(self.buffer, self.reward_model)
+        self._relabel()
         metrics.update({
             "feedback/labels": self.store.num_labels(),
             "feedback/sessions": self.sessions,
@@ -524,7 +565,7 @@ class HumanInTheLoopTrainer:
             self.after_answers(queries, answers)
         if self.store.num_labels() != state["labels"]:
             self.fit_reward()
-            relabel_buffer_(self.buffer, self.reward_model)
+            self._relabel()
         self._end_phase()  # the next collector's trajectory ids start past the stored ones
         self._last_save_step = self.step
         print(f"[loop] resumed at env step {self.step} with {self.store.num_labels()} labels")
@@ -558,9 +599,11 @@ class HumanInTheLoopTrainer:
         self.explore_unsupervised()
         if self.cfg.sdp:
             self.run_sdp_phases()
+        if self.cfg.sdp and self.cfg.sdp_agent_update:
             self.feedback_session()
         else:
-            # PEBBLE: first session at the end of exploration, then critic reset.
+            # PEBBLE: first session at the end of exploration (or of SDP's pre-training, when
+            # its agent update phase is ablated), then critic reset.
             self.feedback_session()
             self.agent.reset_critic()
             for _ in range(self.cfg.reset_updates):

@@ -1,0 +1,37 @@
+# Ablation: the amount of sub-optimal data, 5k / 15k / 50k random transitions (sec:Ablation,
+# fig:sensitivity_ablation_plots rightmost: Walker-walk, SDP + R-PEBBLE;
+# fig:cheetah_run_prior_data_ablation: Cheetah-run, preferences). SDP only, as the figures.
+#
+#   python recipes/pebble.py --config-dir experiments --config-name ablation_data_amount -m
+# Runs land in runs/experiments/<name>/<scale>/<variant>/...: one folder per variant.
+#
+# scale=cpu keeps these tasks (the cpu presets shorten the schedule and the SAC networks,
+# not the task); for a short check on 2 CPU cores sweep cartpole instead:
+#   python recipes/pebble.py --config-dir experiments --config-name ablation_data_amount -m scale=cpu task=cartpole_scalar
+# Budget 1000: tab:reward_model_hyperparameters, "Feedback Budgets in Ablations" (Cheetah-run,
+# Walker-walk). Walker-walk's 500k steps hold 25 sessions of 20, so at most 500 labels are
+# asked there; fb.budget=null takes the main tables' presets instead.
+defaults:
+  - pebble
+  - _self_
+  - task: walker_scalar  # task/*.yaml: env_id and feedback
+  - variant: sdp  # variant/*.yaml: the SDP switches of one arm (after _self_, so they win)
+  - override hydra/launcher: joblib
+
+scale: paper
+threads: 1
+progress: false
+fb:
+  budget: 1000
+run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${hydra:runtime.choices.variant}/data${fb.random_steps}/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
+
+hydra:
+  launcher:
+    n_jobs: ${oc.env:SDP_JOBS,2}
+  sweeper:
+    params:
+      task: walker_scalar,cheetah_preference
+      fb.random_steps: 5000,15000,50000
+      seed: range(5)
+  sweep:
+    dir: runs/experiments/${hydra:job.config_name}/hydra

@@ -1,0 +1,36 @@
+# Baseline: Yu et al. (2022)'s use of sub-optimal data (sec:sdp_component_studies, Walker-walk,
+# PEBBLE afterwards): r_min labels in the agent buffer only, no pre-training, no agent update
+# phase, never relabelled. The paper reports 104.32 +- 46.12 (95% CI), about 1/4 of SDP.
+#
+#   python recipes/pebble.py --config-dir experiments --config-name ablation_yu2022 -m
+# Runs land in runs/experiments/<name>/<scale>/<variant>/...: one folder per variant.
+#
+# scale=cpu keeps these tasks (the cpu presets shorten the schedule and the SAC networks,
+# not the task); for a short check on 2 CPU cores sweep cartpole instead:
+#   python recipes/pebble.py --config-dir experiments --config-name ablation_yu2022 -m scale=cpu task=cartpole_preference
+# Budget 1000: tab:reward_model_hyperparameters, "Feedback Budgets in Ablations" (Cheetah-run,
+# Walker-walk). Walker-walk's 500k steps hold 25 sessions of 20, so at most 500 labels are
+# asked there; fb.budget=null takes the main tables' presets instead.
+defaults:
+  - pebble
+  - _self_
+  - task: walker_preference  # task/*.yaml: env_id and feedback
+  - variant: sdp  # variant/*.yaml: the SDP switches of one arm (after _self_, so they win)
+  - override hydra/launcher: joblib
+
+scale: paper
+threads: 1
+progress: false
+fb:
+  budget: 1000
+run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${hydra:runtime.choices.variant}/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
+
+hydra:
+  launcher:
+    n_jobs: ${oc.env:SDP_JOBS,2}
+  sweeper:
+    params:
+      variant: sdp,yu2022,baseline
+      seed: range(5)
+  sweep:
+    dir: runs/experiments/${hydra:job.config_name}/hydra

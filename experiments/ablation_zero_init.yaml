@@ -1,0 +1,37 @@
+# Ablation: zero-weight initialisation of the reward model in place of pre-training
+# (sec:zero_weight_study, fig:extra_method_ablation_and_fake_input_ablation_walker_walk right:
+# Walker-walk). The paper does not say which feedback; scalar (SDP + R-PEBBLE, as every
+# Walker-walk ablation of sec:Ablation and the weight figure) is chosen.
+#
+#   python recipes/pebble.py --config-dir experiments --config-name ablation_zero_init -m
+# Runs land in runs/experiments/<name>/<scale>/<variant>/...: one folder per variant.
+#
+# scale=cpu keeps these tasks (the cpu presets shorten the schedule and the SAC networks,
+# not the task); for a short check on 2 CPU cores sweep cartpole instead:
+#   python recipes/pebble.py --config-dir experiments --config-name ablation_zero_init -m scale=cpu task=cartpole_scalar
+# Budget 1000: tab:reward_model_hyperparameters, "Feedback Budgets in Ablations" (Cheetah-run,
+# Walker-walk). Walker-walk's 500k steps hold 25 sessions of 20, so at most 500 labels are
+# asked there; fb.budget=null takes the main tables' presets instead.
+defaults:
+  - pebble
+  - _self_
+  - task: walker_scalar  # task/*.yaml: env_id and feedback
+  - variant: sdp  # variant/*.yaml: the SDP switches of one arm (after _self_, so they win)
+  - override hydra/launcher: joblib
+
+scale: paper
+threads: 1
+progress: false
+fb:
+  budget: 1000
+run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${hydra:runtime.choices.variant}/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
+
+hydra:
+  launcher:
+    n_jobs: ${oc.env:SDP_JOBS,2}
+  sweeper:
+    params:
+      variant: sdp,zero_init,baseline
+      seed: range(5)
+  sweep:
+    dir: runs/experiments/${hydra:job.config_name}/hydra

@@ -1,0 +1,135 @@
+"""The appendix's non-learning-curve figures for one task, from a short SDP start.
+
+    python experiments/figures.py --env dmc:walker-walk --feedback scalar       # cpu preset
+    python experiments/figures.py --env dmc:cartpole-swingup --random-steps 5000 \\
+        --agent-update-steps 2000 --out results/figures
+
+Runs the first phases of SDP (random steps, optional unsupervised exploration, reward
+pre-training, the agent update phase) with the cpu presets and writes, under
+``<out>/<task>/``:
+
+- ``true_reward_random.png``: the true reward of the random-policy data, ``r_min`` marked
+  (``fig:true_reward_random_data``);
+- ``reward_weights.png``: the reward model's weights per layer after pre-training
+  (``fig:SDP_model_weights``);
+- ``state_distributions.png``: states of deterministic policy rollouts before the agent
+  update phase (the policy is that of the end of pre-training: pre-training does not touch
+  the agent) and after it (``fig:changing_state_distr``);
+- ``figures.json``: the numbers drawn, and the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from sdp_torchrl.agents import sac_preset  # noqa: E402
+from sdp_torchrl.analysis import (  # noqa: E402
+    plot_state_distributions,
+    plot_true_reward_distribution,
+    plot_weight_histograms,
+)
+from sdp_torchrl.data import PRIOR_KEY  # noqa: E402
+from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset  # noqa: E402
+from sdp_torchrl.training import RunLogger  # noqa: E402
+from sdp_torchrl.utils import slug  # noqa: E402
+
+
+@torch.no_grad()
+def rollout_states(trainer: HumanInTheLoopTrainer, episodes: int, max_steps: int) -> torch.Tensor:
+    """Observations of ``episodes`` deterministic rollouts of the trainer's actor."""
+    steps = min(max_steps, trainer.task.episode_length)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        trajs = [trainer.eval_env.rollout(steps, trainer.agent.actor, break_when_any_done=True)
+                 for _ in range(episodes)]
+    return torch.cat([t.get("observation").reshape(-1, t.get("observation").shape[-1])
+                      for t in trajs])
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="dmc:cartpole-swingup")
+    parser.add_argument("--feedback", default="preference", choices=["preference", "scalar"])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--random-steps", type=int, default=10_000)
+    parser.add_argument("--unsup-steps", type=int, default=0)
+    parser.add_argument("--agent-update-steps", type=int, default=5_000)
+    parser.add_argument("--pretrain-epochs", type=int, default=50)
+    parser.add_argument("--rollout-episodes", type=int, default=2)
+    parser.add_argument("--rollout-steps", type=int, default=1_000,
+                        help="steps per rollout at most (the episode length caps it)")
+    parser.add_argument("--hidden", type=int, nargs="+", default=None,
+                        help="hidden sizes of the reward model and SAC (default: the presets')")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "figures")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+
+    out = args.out / slug(args.env)
+    out.mkdir(parents=True, exist_ok=True)
+    fb = feedback_preset(args.env, args.feedback, sdp=True, scale="cpu").override(
+        random_steps=args.random_steps, unsup_steps=args.unsup_steps,
+        agent_update_steps=args.agent_update_steps, pretrain_max_epochs=args.pretrain_epochs)
+    sac = sac_preset(args.env, args.feedback, "cpu")
+    if args.hidden:
+        fb = fb.override(hidden_sizes=tuple(args.hidden))
+        sac = sac.override(hidden_sizes=tuple(args.hidden))
+    total = args.random_steps + args.unsup_steps + args.agent_update_steps
+    logger = RunLogger(out / "run", {}, wandb_mode="disabled")
+    # The evaluation schedule is pushed past the run: these figures need no curve.
+    trainer = HumanInTheLoopTrainer(args.env, sac, fb, out / "run", logger, seed=args.seed,
+                                    total_steps=total, eval_every=total + 1, progress=False)
+
+    # -- random steps (and exploration): the sub-optimal data, with their true rewards
+    trainer.collect_random()
+    stored = trainer.buffer.storage._storage[: len(trainer.buffer)]
+    random_rewards = stored.get(("next", "reward"))[stored.get(PRIOR_KEY).reshape(-1)]
+    trainer.explore_unsupervised()
+    reward_fig = plot_true_reward_distribution(
+        random_rewards, trainer.r_min, out / "true_reward_random.png",
+        title=f"{args.env}: true reward of {len(random_rewards)} random-policy transitions")
+
+    # -- SDP: pre-training, then the agent update phase, with rollouts on either side
+    before = rollout_states(trainer, args.rollout_episodes, args.rollout_steps)
+    trainer.cfg = trainer.cfg.override(sdp_agent_update=False)
+    trainer.run_sdp_phases()
+    weight_fig = plot_weight_histograms(trainer.reward_model, out / "reward_weights.png",
+                                        title=f"{args.env}: reward model after pre-training")
+    # The second call runs only the agent update phase (pre-training is done), which then
+    # writes r_min to the prior rows instead of r̂ ≈ r_min (pre-training's fit, MSE < 1e-3).
+    trainer.cfg = trainer.cfg.override(sdp_agent_update=True, sdp_pretrain=False)
+    trainer.run_sdp_phases()
+    after = rollout_states(trainer, args.rollout_episodes, args.rollout_steps)
+    state_fig = plot_state_distributions(
+        before, after, out / "state_distributions.png",
+        labels=("after reward pre-training", "after agent update phase"),
+        title=f"{args.env}: states of policy rollouts")
+    logger.close()
+
+    summary = {
+        "command": "python experiments/figures.py " + " ".join(
+            argv if argv is not None else sys.argv[1:]),
+        "env_id": args.env, "r_min": trainer.r_min,
+        "true_reward_mean": float(reward_fig.values["mean"]),
+        "true_reward_mean_abs_gap": float(reward_fig.values["mean_abs_gap"]),
+        "weight_fraction_zero": {k.split("/")[0]: float(v) for k, v in weight_fig.values.items()
+                                 if k.endswith("/fraction_zero")},
+        "state_features_drawn": state_fig.values["features"].tolist(),
+        "state_mean_shift": (after.mean(0) - before.mean(0)).abs().max().item(),
+        "figures": [str(f.path) for f in (reward_fig, weight_fig, state_fig)],
+    }
+    (out / "figures.json").write_text(json.dumps(summary, indent=2))
+    print(json.dumps(summary, indent=2))
+    return summary
+
+
+if __name__ == "__main__":
+    main()

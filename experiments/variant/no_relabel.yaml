@@ -1,0 +1,5 @@
+# @package _global_
+# The prior rows stay at r_min in every relabel (sec:effect_relabel_replay_buffer).
+sdp: true
+fb:
+  relabel_prior: false

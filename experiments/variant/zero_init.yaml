@@ -1,0 +1,5 @@
+# @package _global_
+# Zero-weight initialisation in place of pre-training (sec:zero_weight_study).
+sdp: true
+fb:
+  pretrain_init: zero

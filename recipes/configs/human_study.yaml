@@ -1,0 +1,26 @@
+# The paper's user study for one participant (Appendix, Human Subject Study Details): an
+# SDP + PEBBLE run and a PEBBLE run, one after the other, in an order drawn per participant
+# and written to <study_dir>/study.json before the first run. The runs are named run_A and
+# run_B by position only. Every key is read by recipes/human_study.py.
+#   .venv/bin/python recipes/human_study.py participant=p01 env_id=dmc:cartpole-swingup
+# Re-running the same command resumes: a finished run is skipped by the pebble recipe.
+participant: ???            # the participant's pseudonym (letters, digits, _ and -)
+env_id: dmc:cartpole-swingup
+seed: 0                     # the training seed of both runs (one seed of each algorithm)
+# Draws the order with the participant id (SHA-256); keep it secret from participants and
+# change it for a new cohort. A study on disk must be resumed with its recorded salt.
+salt: sdp-human-study
+# Overrides for both runs of the pebble recipe's `human` config, e.g.
+# 'overrides=[scale=paper,human.port=8770,human.open_browser=true]'.
+overrides: []
+# After both runs: serve the optional demographic survey (participant.json, apart from
+# the labels) and wait until it is submitted or Ctrl-C.
+form: true
+form_port: 8766             # port of the survey page (0 picks a free one)
+study_dir: runs/human_study/${participant}
+
+hydra:
+  run:
+    dir: ${study_dir}
+  job:
+    chdir: false

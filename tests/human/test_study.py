@@ -1,0 +1,125 @@
+"""The study's design: a recorded, reproducible, blinded order of the two runs."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from sdp_torchrl.human import ARMS, StudyPlan, arm_order
+
+RECIPES = Path(__file__).resolve().parents[2] / "recipes"
+
+
+@pytest.fixture(scope="module")
+def human_study():
+    sys.path.insert(0, str(RECIPES))
+    try:
+        import human_study
+    finally:
+        sys.path.remove(str(RECIPES))
+    return human_study
+
+
+def study_cfg(tmp_path, participant="p01", **changes):
+    return OmegaConf.create({"participant": participant, "env_id": "dmc:cartpole-swingup",
+                             "seed": 0, "salt": "sdp-human-study", "form": False,
+                             "form_port": 0, "study_dir": str(tmp_path / participant),
+                             "overrides": ["human.port=0"], **changes})
+
+
+def test_the_order_is_reproducible_per_participant_and_varies_across_them():
+    orders = {p: arm_order(p) for p in (f"p{i:02d}" for i in range(20))}
+    assert all(sorted(order) == sorted(ARMS) for order in orders.values())
+    assert {order[0] for order in orders.values()} == set(ARMS)  # both arms come first
+    assert orders == {p: arm_order(p) for p in orders}
+    assert any(arm_order(p, salt="cohort 2") != orders[p] for p in orders)
+
+
+@pytest.mark.parametrize("bad", ["", "p 01", "../p01", "a" * 65, "p01;rm"])
+def test_unsafe_participant_ids_are_refused(bad):
+    with pytest.raises(ValueError, match="participant"):
+        arm_order(bad)
+
+
+def test_the_plan_is_written_once_and_a_different_study_is_refused(tmp_path):
+    plan = StudyPlan.load_or_create(tmp_path, "p03", "dmc:cartpole-swingup", seed=1)
+    recorded = json.loads((tmp_path / "study.json").read_text())
+    assert recorded["order"] == list(arm_order("p03"))
+    assert recorded["runs"] == {"run_A": plan.order[0], "run_B": plan.order[1]}
+    again = StudyPlan.load_or_create(tmp_path, "p03", "dmc:cartpole-swingup", seed=1)
+    assert again == plan
+    with pytest.raises(ValueError, match="env_id: recorded"):
+        StudyPlan.load_or_create(tmp_path, "p03", "dmc:pendulum-swingup", seed=1)
+    (tmp_path / "study.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not a readable study file"):
+        StudyPlan.load_or_create(tmp_path, "p03", "dmc:cartpole-swingup", seed=1)
+
+
+def test_a_hand_edited_order_is_refused(tmp_path):
+    StudyPlan.new("p04", "dmc:cartpole-swingup").save(tmp_path / "study.json")
+    data = json.loads((tmp_path / "study.json").read_text())
+    data["order"] = ["pebble", "pebble"]
+    (tmp_path / "study.json").write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="once each"):
+        StudyPlan.load(tmp_path / "study.json")
+
+
+@pytest.mark.parametrize("participant", ["p01", "p02", "p05"])
+def test_the_runner_runs_both_arms_in_the_recorded_order_under_neutral_names(
+        human_study, tmp_path, participant):
+    seen = []
+    plan = human_study.run(study_cfg(tmp_path, participant), run_one=seen.append)
+    assert [Path(c.run_dir).name for c in seen] == ["run_A", "run_B"]
+    assert [c.sdp for c in seen] == [ARMS[arm] for arm in arm_order(participant)]
+    assert [c.human.practice_pairs for c in seen] == [2, 0]  # practice before run A only
+    for c in seen:
+        assert c.fb.teacher == "human" and c.method == "pebble"
+        assert c.human.participant == participant and c.human.port == 0
+        # Nothing the participant sees (folders, the page's state) names the method.
+        assert not {"sdp", "pebble", "base"} & set(Path(c.run_dir).parts[-2:])
+    study = json.loads((tmp_path / participant / "study.json").read_text())
+    assert tuple(study["order"]) == plan.order == arm_order(participant)
+
+
+def test_resuming_reuses_the_recorded_order_and_finished_runs_are_skipped(
+        human_study, tmp_path):
+    cfg = study_cfg(tmp_path, "p06")
+    first = human_study.run(cfg, run_one=lambda c: None)
+    for name in ("run_A", "run_B"):
+        (tmp_path / "p06" / name).mkdir(parents=True)
+        (tmp_path / "p06" / name / "summary.json").write_text(json.dumps({"name": name}))
+    # The real recipe: a run with a summary.json is finished, so nothing trains.
+    assert human_study.run(cfg).order == first.order
+    with pytest.raises(ValueError, match="records another study"):
+        human_study.run(study_cfg(tmp_path, "p06", seed=3), run_one=lambda c: None)
+
+
+def test_every_key_of_the_study_config_is_read_and_it_composes(human_study):
+    import re
+
+    import yaml
+    from hydra import compose, initialize_config_dir
+
+    config = yaml.safe_load((RECIPES / "configs" / "human_study.yaml").read_text())
+    source = (RECIPES / "human_study.py").read_text()
+    for key in set(config) - {"hydra"}:
+        assert re.search(rf"cfg\.{key}\b", source), f"{key} is never read"
+    with initialize_config_dir(str(RECIPES / "configs"), version_base="1.3"):
+        cfg = compose("human_study", overrides=["participant=p09"])
+    assert cfg.study_dir == "runs/human_study/p09" and cfg.form
+
+
+def test_both_runs_share_one_page_token(tmp_path):
+    from sdp_torchrl.human._study import StudyPlan
+
+    plan = StudyPlan.new("p07", "dmc:cartpole-swingup")
+    tokens = [[o for o in plan.overrides(name, tmp_path) if o.startswith("human.token=")]
+              for name, _ in plan.runs()]
+    assert tokens[0] == tokens[1] and len(tokens[0]) == 1
+    plan.save(tmp_path / "study.json")
+    assert StudyPlan.load(tmp_path / "study.json").token == plan.token
+    assert StudyPlan.new("p07", "dmc:cartpole-swingup").token != plan.token
