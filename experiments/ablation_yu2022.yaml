@@ -23,6 +23,8 @@ threads: 1
 progress: false
 fb:
   budget: 1000
+# The arm name experiments/report.py groups and labels runs by.
+variant_name: ${hydra:runtime.choices.variant}
 run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${hydra:runtime.choices.variant}/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
 
 hydra:

@@ -30,8 +30,36 @@ from sdp_torchrl.analysis import (  # noqa: E402
 )
 
 
+def _baseline_variant(variant: str) -> str:
+    """The variant an ablation arm is compared with: ``baseline``, keeping a ``_data<N>``
+    suffix (the data-amount ablation compares at equal amounts)."""
+    _, sep, amount = variant.partition("_data")
+    return f"baseline{sep}{amount}"
+
+
+def ablation_comparisons(runs):
+    """Rows of an ablation grid: within a variant, SDP against no SDP where both ran (the
+    budget ablation); otherwise every variant against its ``baseline`` variant."""
+    rows = []
+    for env_id in sorted({r.env_id for r in runs}):
+        arms = {r.arm for r in runs if r.env_id == env_id}
+        for arm in sorted(arms, key=str):
+            method, feedback, sdp, variant = arm
+            if (method, feedback, False, variant) in arms and (method, feedback, True, variant) in arms:
+                if sdp:
+                    rows.append(compare(runs, env_id, (method, feedback, False, variant), arm))
+                continue
+            base = next((a for a in arms if a[:2] == (method, feedback)
+                         and a[3] == _baseline_variant(variant)), None)
+            if base is not None and base != arm:
+                rows.append(compare(runs, env_id, base, arm))
+    return rows
+
+
 def comparisons(runs):
     """Every baseline/SDP pair present in ``runs``, per task."""
+    if any(r.variant for r in runs):
+        return ablation_comparisons(runs)
     rows = []
     for env_id in sorted({r.env_id for r in runs}):
         arms = {r.arm for r in runs if r.env_id == env_id}

@@ -101,3 +101,28 @@ def test_metaworld_rows_say_percent(tmp_path):
                   ("pebble", "preference", True))
     assert "metaworld:hammer %" in to_markdown([row])
     assert r"hammer (\%)" in to_latex([row])
+
+
+def test_ablation_variants_are_arms_of_their_own(tmp_path):
+    import sys
+    from pathlib import Path
+
+    for seed in range(2):
+        for variant, sdp, final in (("baseline", False, 1.0), ("sdp", True, 5.0),
+                                    ("zero_init", True, 3.0)):
+            run = _write_run(tmp_path, f"{variant}{seed}", [0.0, final + seed], sdp=sdp,
+                             seed=seed, feedback="scalar")
+            cfg = yaml.safe_load((run / "config.yaml").read_text())
+            (run / "config.yaml").write_text(yaml.safe_dump({**cfg, "variant_name": variant}))
+    runs = load_runs(tmp_path)
+    assert {r.arm for r in runs} == {("pebble", "scalar", False, "baseline"),
+                                     ("pebble", "scalar", True, "sdp"),
+                                     ("pebble", "scalar", True, "zero_init")}
+    assert arm_title(("pebble", "scalar", True, "zero_init")) == "SDP + R-PEBBLE [zero_init]"
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
+    import report
+
+    rows = report.comparisons(runs)
+    assert [(r.baseline[3], r.treatment[3]) for r in rows] == [("baseline", "sdp"),
+                                                               ("baseline", "zero_init")]
+    assert rows[1].final["treatment"][0] == pytest.approx(3.5)

@@ -25,6 +25,7 @@ class RunRecord:
         steps: env steps of the evaluations.
         scores: evaluation scores (return, or success rate in % for Meta-World).
         finished: the run wrote its ``summary.json``.
+        variant: the ablation variant (an experiment config's ``variant_name``), or ``""``.
     """
 
     run_dir: Path
@@ -36,11 +37,14 @@ class RunRecord:
     steps: np.ndarray
     scores: np.ndarray
     finished: bool
+    variant: str = ""
 
     @property
-    def arm(self) -> tuple[str, str, bool]:
-        """What a table groups seeds by: ``(method, feedback, sdp)``."""
-        return self.method, self.feedback, self.sdp
+    def arm(self) -> tuple:
+        """What a table groups seeds by: ``(method, feedback, sdp)``, with the variant
+        appended for ablation runs."""
+        base = (self.method, self.feedback, self.sdp)
+        return (*base, self.variant) if self.variant else base
 
 
 def read_run(run_dir: str | Path) -> RunRecord:
@@ -65,7 +69,8 @@ def read_run(run_dir: str | Path) -> RunRecord:
         method="sac" if oracle else cfg.get("method", "pebble"),
         feedback="oracle" if oracle else cfg["feedback"],
         sdp=bool(cfg.get("sdp", False)), seed=int(cfg["seed"]),
-        steps=steps, scores=scores, finished=(run_dir / "summary.json").exists())
+        steps=steps, scores=scores, finished=(run_dir / "summary.json").exists(),
+        variant=str(cfg.get("variant_name") or ""))
 
 
 def load_runs(root: str | Path, *, finished_only: bool = True) -> list[RunRecord]:

@@ -11,17 +11,19 @@ from sdp_torchrl.analysis._runs import RunRecord
 from sdp_torchrl.analysis._stats import Alternative, auc, ci95, final_score, welch_test
 from sdp_torchrl.envs import get_task
 
-Arm = tuple[str, str, bool]  # (method, feedback, sdp)
+Arm = tuple  # (method, feedback, sdp), plus the ablation variant for ablation runs
 
 _TITLES = {"pebble": "PEBBLE", "rune": "RUNE", "surf": "SURF", "mrn": "MRN",
            "deep_tamer": "Deep TAMER", "sac": "SAC"}
 
 
 def arm_title(arm: Arm) -> str:
-    """``("pebble", "scalar", True)`` -> ``"SDP + R-PEBBLE"``."""
-    method, feedback, sdp = arm
+    """``("pebble", "scalar", True)`` -> ``"SDP + R-PEBBLE"``; a variant is appended in
+    brackets (``"SDP + PEBBLE [zero_init]"``)."""
+    method, feedback, sdp = arm[:3]
     title = "R-PEBBLE" if (method, feedback) == ("pebble", "scalar") else _TITLES.get(method, method)
-    return f"SDP + {title}" if sdp else title
+    title = f"SDP + {title}" if sdp else title
+    return f"{title} [{arm[3]}]" if len(arm) > 3 else title
 
 
 @dataclass(frozen=True)
