@@ -26,7 +26,7 @@ test: setup
 	$(PY) -m pytest -q
 
 lint: setup
-	$(PY) -m ruff check src tests recipes benchmarks examples
+	$(PY) -m ruff check src tests recipes benchmarks examples experiments
 
 clean-runs:
 	rm -rf runs outputs multirun
