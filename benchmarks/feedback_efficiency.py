@@ -111,6 +111,14 @@ def _launch(args, results: Path) -> None:
                            check=False)
 
 
+RANDOM_STEPS = 50_000  # the presets' random steps (the sub-optimal data)
+
+
+def _learning_auc(runs: list[dict]) -> list[float]:
+    return [float(sum(v for step, v in zip(r["steps"], r["scores"], strict=True)
+                      if step > RANDOM_STEPS)) for r in runs]
+
+
 def _report(args, results: Path, command: str) -> None:
     runs = {m: [json.loads(p.read_text()) for p in sorted(results.glob(f"{m}_seed*.json"))]
             for m in (_method(args, False), _method(args, True))}
@@ -135,6 +143,13 @@ def _report(args, results: Path, command: str) -> None:
             lines.append("")
             lines.append(f"{what}: Welch one-sided p (SDP > base) = {welch_test(a, b):.3f}; "
                          f"two-sided p = {welch_test(a, b, 'two-sided'):.3f}")
+        # Not the paper's AUC: the evaluations during the random steps are the same for
+        # both arms of a seed (the actor has not been trained), so they only add noise.
+        a, b = _learning_auc(sdp), _learning_auc(base)
+        lines += ["", f"Secondary, not a paper statistic: AUC over the evaluations after the "
+                  f"{RANDOM_STEPS:,} random steps: {np.mean(b):.0f} ± {ci95(b):.0f} (base) vs "
+                  f"{np.mean(a):.0f} ± {ci95(a):.0f} (SDP); Welch one-sided p = "
+                  f"{welch_test(a, b):.3f}, two-sided p = {welch_test(a, b, 'two-sided'):.3f}."]
     else:
         lines += ["", "Too few finished seeds for a test yet."]
     lines += ["", "Per seed:", "", "| method | seed file | final | AUC | labels | wall (min) |",
