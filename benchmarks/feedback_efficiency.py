@@ -29,7 +29,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from sdp_torchrl.analysis import auc, ci95, final_score, welch_test  # noqa: E402
+from sdp_torchrl.analysis import (  # noqa: E402
+    RunRecord,
+    auc,
+    ci95,
+    final_score,
+    plot_curves,
+    welch_test,
+)
 from sdp_torchrl.training import read_metrics  # noqa: E402
 from sdp_torchrl.utils import slug  # noqa: E402
 
@@ -161,28 +168,14 @@ def _report(args, results: Path, command: str) -> None:
                          f"{r['labels']} | {r['wall_time_s'] / 60:.1f} |")
     report = results.parent / f"{_name(args)}.md"
     report.write_text("\n".join(lines) + "\n")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for method, rs in runs.items():
-        if not rs:
-            continue
-        length = min(len(r["scores"]) for r in rs)
-        curves = np.array([r["scores"][:length] for r in rs])
-        steps = np.array(rs[0]["steps"][:length])
-        mean = curves.mean(0)
-        half = 1.96 * curves.std(0, ddof=0) / np.sqrt(len(rs))
-        ax.plot(steps, mean, label=f"{method} (n={len(rs)})")
-        ax.fill_between(steps, mean - half, mean + half, alpha=0.2)
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("eval return (true reward)")
-    ax.set_title(f"{args.env_id}, {args.budget} labels, cpu preset")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(report.with_suffix(".png"), dpi=110)
+    records = [RunRecord(run_dir=results, env_id=args.env_id, method=method,
+                         feedback=args.feedback, sdp=sdp, seed=i,
+                         steps=np.array(r["steps"]), scores=np.array(r["scores"]),
+                         finished=True)
+               for (method, sdp, _), rs in zip(_arms(args), runs.values(), strict=True)
+               for i, r in enumerate(rs)]
+    plot_curves(records, args.env_id, [(m, args.feedback, sdp) for m, sdp, _ in _arms(args)],
+                report.with_suffix(".png"), title=f"{args.env_id}, {args.budget} labels, cpu preset")
     print(report.read_text())
 
 

@@ -451,7 +451,7 @@ class HumanInTheLoopTrainer:
         metrics.update({
             "feedback/labels": self.store.num_labels(),
             "feedback/sessions": self.sessions,
-            "feedback/skipped": int((~answers.get("mask", torch.ones(len(answers), dtype=torch.bool))).sum()),
+            "feedback/skipped": int((~answers.get("mask")).sum()),
             "reward_model/true_corr": self.reward_correlation(),
             "time/feedback_session": time.time() - start,
         })

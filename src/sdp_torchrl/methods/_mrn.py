@@ -23,7 +23,7 @@ from torchrl.objectives.sac import compute_rsample_log_prob
 
 from sdp_torchrl.envs import get_task
 from sdp_torchrl.loop import HumanInTheLoopTrainer
-from sdp_torchrl.rewards import BradleyTerryLoss, relabel_buffer_
+from sdp_torchrl.rewards import BradleyTerryLoss
 from sdp_torchrl.utils import override_fields
 
 QReduction = Literal["mean", "min"]
@@ -340,8 +340,9 @@ class MRNTrainer(HumanInTheLoopTrainer):
         metrics = meta_update(self.agent.loss, self.reward_model, self.reward_optim,
                               self.buffer.sample(), pairs, inner_lr=inner_lr,
                               q_reduction=cfg.q_reduction)
-        # The stored learned rewards came from the model before this step.
-        relabel_buffer_(self.buffer, self.reward_model)
+        # The stored learned rewards came from the model before this step; the trainer's
+        # relabel keeps the prior rows at r_min where an ablation says so.
+        self._relabel()
         self.meta_updates += 1
         self.timings["mrn"] = self.timings.get("mrn", 0.0) + time.time() - start
         self.logger.log({"mrn/outer_loss": metrics["outer_loss"],

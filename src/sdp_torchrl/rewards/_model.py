@@ -53,8 +53,9 @@ class _EnsembleLinear(nn.Module):
     """``M`` independent linear layers stored as one stacked weight ``[M, in, out]``.
 
     Input ``[M, N, in]`` (or ``[N, in]``, shared by all members), output ``[M, N, out]``,
-    computed by a single ``baddbmm``, so the ensemble costs one kernel per layer rather than
-    one per member.
+    computed by a single ``baddbmm`` (a shared input: one ``addmm`` against all members'
+    weights side by side), so the ensemble costs one kernel per layer rather than one per
+    member.
     """
 
     def __init__(self, num_members: int, in_features: int, out_features: int) -> None:
