@@ -34,7 +34,7 @@ _spec.loader.exec_module(_shared)
 PAIRS = {"walker": "dmc:walker-stand -> dmc:walker-walk",
          "quadruped": "dmc:quadruped-walk -> dmc:quadruped-run",
          "drawer": "metaworld:drawer-open -> metaworld:door-open"}
-ARMS = {"pebble": False, "sdp+pebble": True}
+ARMS = _shared.ARMS
 
 
 def main() -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import datetime as _dt
 import fcntl
 import json
 import math
@@ -11,6 +10,8 @@ import threading
 import warnings
 from pathlib import Path
 from typing import Any
+
+from sdp_torchrl.feedback._store import _now_iso
 
 # Keys a participant presses map to these (1 = segment_1 preferred, as in the store).
 CHOICES: dict[str, float | None] = {"first": 0.0, "second": 1.0, "equal": 0.5, "skip": None}
@@ -48,8 +49,8 @@ def lock_folder(folder: str | os.PathLike) -> Any:
     return handle
 
 
-def now_iso() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+# The feedback store's clock: answers in the journal and the store carry the same format.
+now_iso = _now_iso
 
 
 def _parse(path: Path) -> tuple[dict[int, dict[str, Any]], int, bool]:

@@ -6,7 +6,7 @@ import json
 import os
 import time
 import webbrowser
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -17,6 +17,7 @@ from sdp_torchrl.human._clips import DEFAULT_FPS, ClipRenderer, write_mp4
 from sdp_torchrl.human._journal import AnswerJournal, lock_folder, now_iso
 from sdp_torchrl.human._server import LabelServer, _Item
 from sdp_torchrl.human._texts import study_texts
+from sdp_torchrl.utils import override_fields
 
 JOURNAL_FILE = "answers.jsonl"
 SESSIONS_FILE = "sessions.jsonl"
@@ -51,8 +52,8 @@ class HumanTeacherConfig:
     timeout_s: float | None = None  # give up on a session after this long (None: wait)
 
     def override(self, **changes) -> HumanTeacherConfig:
-        """A copy with ``changes`` applied (unknown names raise ``TypeError``)."""
-        return replace(self, **changes)
+        """A copy with ``changes`` applied; unknown names raise a clear error."""
+        return override_fields(self, "human teacher config", changes)
 
 
 class HumanTeacher:
