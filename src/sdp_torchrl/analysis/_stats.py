@@ -50,16 +50,57 @@ def welch_test(treatment: Sequence[float], baseline: Sequence[float],
 
 
 def welch_from_ci_rows(mean_t: float, ci_t: float, mean_b: float, ci_b: float, n: int,
-                       alternative: Alternative = "greater") -> float:
+                       alternative: Alternative = "greater", *, n_b: int | None = None) -> float:
     """Welch p-value from two ``mean ± CI`` rows of the paper (n seeds each).
 
     Inverts the interval (std(ddof=0) = CI·√n / 1.96), converts to the sample std
     (×√(n/(n−1))) that a test on the raw values uses, and runs scipy's
     ``ttest_ind_from_stats``. Reproduces the paper's p-values.
-    """
-    def sample_std(ci: float) -> float:
-        return ci * math.sqrt(n) / 1.96 * math.sqrt(n / (n - 1))
 
-    return float(stats.ttest_ind_from_stats(mean_t, sample_std(ci_t), n, mean_b,
-                                            sample_std(ci_b), n, equal_var=False,
+    Args:
+        mean_t: the treatment row's mean.
+        ci_t: the treatment row's 95% half-width.
+        mean_b: the baseline row's mean.
+        ci_b: the baseline row's 95% half-width.
+        n: the treatment row's size (and the baseline's unless ``n_b`` is given).
+        alternative: ``"greater"`` tests treatment > baseline.
+        n_b: the baseline row's size when it differs (the human study's demographic
+            groups); None: ``n``.
+    """
+    n_b = n if n_b is None else n_b
+
+    def sample_std(ci: float, size: int) -> float:
+        return ci * math.sqrt(size) / 1.96 * math.sqrt(size / (size - 1))
+
+    return float(stats.ttest_ind_from_stats(mean_t, sample_std(ci_t, n), n, mean_b,
+                                            sample_std(ci_b, n_b), n_b, equal_var=False,
                                             alternative=alternative).pvalue)
+
+
+def paired_test(treatment: Sequence[float], baseline: Sequence[float],
+                alternative: Alternative = "greater") -> float:
+    """Paired t-test p-value (scipy's ``ttest_rel``) of treatment > baseline by default.
+
+    For designs where each unit gives both values, as the human study's participants each
+    label an SDP + PEBBLE and a PEBBLE run: the test runs on the per-unit differences, so
+    what differs between participants cancels. NaN with fewer than 2 pairs.
+
+    Args:
+        treatment: one value per unit.
+        baseline: the same units' values, in the same order.
+        alternative: ``"greater"``, ``"two-sided"`` or ``"less"``.
+
+    Raises:
+        ValueError: if the two sequences differ in length.
+
+    Examples:
+        >>> round(paired_test([2.0, 3.0, 5.0], [1.0, 1.5, 2.0]), 4)
+        0.0464
+    """
+    t, b = np.asarray(treatment, float), np.asarray(baseline, float)
+    if t.shape != b.shape:
+        raise ValueError(f"a paired test needs one baseline value per treatment value; got "
+                         f"{len(t)} and {len(b)}.")
+    if len(t) < 2:
+        return float("nan")
+    return float(stats.ttest_rel(t, b, alternative=alternative).pvalue)

@@ -46,6 +46,7 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import RandomPolicy
 
 from sdp_torchrl.agents import SACAgent, SACConfig
+from sdp_torchrl.agents._sac import adam
 from sdp_torchrl.algos import StateEntropyBonus
 from sdp_torchrl.data import PRIOR_KEY, fake_transitions, make_agent_buffer
 from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset, check_compatible
@@ -168,7 +169,7 @@ class HumanInTheLoopTrainer:
             raise ValueError(f"A {teacher.kind} teacher cannot answer {kind} queries.")
         self.teacher = teacher
         self.reward_loss = self.make_reward_loss()
-        self.reward_optim = torch.optim.Adam(self.reward_model.parameters(), lr=fb_cfg.reward_lr)
+        self.reward_optim = adam(self.reward_model.parameters(), fb_cfg.reward_lr, (0.9, 0.999))
         self.bonus = StateEntropyBonus()
         self.generator = torch.Generator().manual_seed(seed)
         self.step = 0

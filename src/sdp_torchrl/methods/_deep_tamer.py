@@ -27,7 +27,7 @@ from torchrl.data import TensorSpec
 from torchrl.modules.distributions.utils import rsample_and_log_prob
 
 from sdp_torchrl.agents import SACAgent, SACConfig
-from sdp_torchrl.agents._sac import make_actor
+from sdp_torchrl.agents._sac import adam, make_actor
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
 from sdp_torchrl.rewards import RewardEnsemble
@@ -311,10 +311,8 @@ class GreedyRewardAgent:
             self.actor(TensorDict(observation=torch.zeros(1, obs_dim), batch_size=[1]))
         self.target_entropy = -float(action_spec.shape[-1])
         self.log_alpha = torch.nn.Parameter(torch.tensor(math.log(cfg.init_temperature)))
-        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr,
-                                            betas=cfg.actor_betas)
-        self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr,
-                                            betas=cfg.alpha_betas)
+        self.actor_optim = adam(self.actor.parameters(), cfg.actor_lr, cfg.actor_betas)
+        self.alpha_optim = adam([self.log_alpha], cfg.alpha_lr, cfg.alpha_betas)
         self.num_updates = 0
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
