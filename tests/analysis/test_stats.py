@@ -2,7 +2,14 @@ import math
 
 import pytest
 
-from sdp_torchrl.analysis import auc, ci95, final_score, welch_from_ci_rows, welch_test
+from sdp_torchrl.analysis import (
+    auc,
+    ci95,
+    final_score,
+    paired_test,
+    welch_from_ci_rows,
+    welch_test,
+)
 
 
 def test_auc_is_the_sum_of_evaluations():
@@ -51,3 +58,47 @@ def test_ci_rows_round_trip_through_raw_values():
     p_raw = welch_test(values, other)
     p_rows = welch_from_ci_rows(mean(values), ci95(values), mean(other), ci95(other), n=5)
     assert p_raw == pytest.approx(p_rows, rel=1e-9)
+
+
+@pytest.mark.parametrize(("first", "second", "sizes", "paper_p"), [
+    # tab:AUC_demographics (AUC) and tab:cs_vs_non_cs; first row < second row, Welch.
+    # Sizes inferred (not printed): splits of cartpole's 12 / pendulum's 7 participants.
+    ((8720.03, 3185.4), (11770.22, 1669.96), (6, 6), 0.085),     # cartpole, female/male
+    ((8587.13, 2772.96), (10134.67, 4822.22), (3, 4), 0.331),    # pendulum, female/male
+    ((10109.54, 2370.61), (10923.05, 1292.83), (10, 2), 0.313),  # cartpole, age
+    ((8619.07, 3381.48), (10607.93, 5249.72), (4, 3), 0.318),    # pendulum, age
+    ((11044.55, 1783.25), (6247.99, 5186.47), (10, 2), 0.794),   # cartpole, education
+    ((10188.88, 3858.95), (7677.85, 3540.7), (5, 2), 0.742),     # pendulum, education
+    ((7677.84, 3540.70), (10188.70, 3858.94), (2, 5), 0.258),    # pendulum, Non-CS/CS AUC
+])
+def test_regenerates_the_papers_demographic_p_values(first, second, sizes, paper_p):
+    p = welch_from_ci_rows(*first, *second, n=sizes[0], n_b=sizes[1], alternative="less")
+    assert round(p, 3) == paper_p
+    # Neither the two-sided test nor the other direction gives the printed value.
+    for other in ("two-sided", "greater"):
+        assert round(welch_from_ci_rows(*first, *second, n=sizes[0], n_b=sizes[1],
+                                        alternative=other), 3) != paper_p
+
+
+def test_cartpole_cs_rows_come_near_but_not_to_the_digit():
+    # tab:cs_vs_non_cs, cartpole, Non-CS (2) vs CS (10): printed 0.183 (AUC) and 0.692.
+    auc_p = welch_from_ci_rows(8258.44, 1898.47, 10208.11, 2311.16, n=2, n_b=10,
+                               alternative="less")
+    final_p = welch_from_ci_rows(648.88, 35.17, 614.14, 114.81, n=2, n_b=10,
+                                 alternative="less")
+    assert round(auc_p, 3) == 0.184 and round(final_p, 3) == 0.693
+
+
+def test_paired_test_is_a_t_test_on_the_differences():
+    treatment, baseline = [5.0, 7.0, 6.0, 9.0], [4.0, 4.5, 5.5, 6.0]
+    d = [t - b for t, b in zip(treatment, baseline, strict=True)]  # 1, 2.5, 0.5, 3
+    mean = sum(d) / 4
+    sd = math.sqrt(sum((x - mean) ** 2 for x in d) / 3)
+    t = mean / (sd / 2)
+    from scipy import stats
+
+    assert paired_test(treatment, baseline) == pytest.approx(stats.t.sf(t, 3))
+    assert paired_test(treatment, baseline, "two-sided") == pytest.approx(2 * stats.t.sf(t, 3))
+    assert math.isnan(paired_test([1.0], [0.0]))
+    with pytest.raises(ValueError, match="one baseline value per treatment value"):
+        paired_test([1.0, 2.0], [1.0])

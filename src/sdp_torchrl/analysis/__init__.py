@@ -3,7 +3,10 @@
 Statistics (AUC, 95% intervals, Welch tests) in ``_stats``; reading run folders back
 (:func:`load_runs`); table rows (:func:`compare`) in Markdown or LaTeX; learning curves
 with 95% bands and bar charts; the appendix's other figures (state distributions around the
-agent update phase, true reward of random data, reward-model weights) in ``_figures``.
+agent update phase, true reward of random data, reward-model weights) in ``_figures``; the
+human study's participants (:func:`load_study`), its SDP + PEBBLE vs PEBBLE comparison with
+a paired test, and its demographic breakdowns in ``_human``, ``_human_stats`` and
+``_human_tables``.
 """
 
 from sdp_torchrl.analysis._figures import (
@@ -12,27 +15,68 @@ from sdp_torchrl.analysis._figures import (
     plot_true_reward_distribution,
     plot_weight_histograms,
 )
-from sdp_torchrl.analysis._plots import bar_chart, plot_curves
+from sdp_torchrl.analysis._human import (
+    ParticipantRecord,
+    load_participant,
+    load_study,
+    read_survey,
+)
+from sdp_torchrl.analysis._human_stats import (
+    Breakdown,
+    GroupStats,
+    StudyComparison,
+    compare_study,
+    demographic_breakdowns,
+)
+from sdp_torchrl.analysis._human_tables import (
+    breakdown_latex,
+    breakdown_markdown,
+    comparison_markdown,
+    participants_markdown,
+)
+from sdp_torchrl.analysis._plots import bar_chart, plot_curves, plot_paired
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
-from sdp_torchrl.analysis._stats import auc, ci95, final_score, welch_from_ci_rows, welch_test
+from sdp_torchrl.analysis._stats import (
+    auc,
+    ci95,
+    final_score,
+    paired_test,
+    welch_from_ci_rows,
+    welch_test,
+)
 from sdp_torchrl.analysis._tables import Comparison, arm_title, compare, to_latex, to_markdown
 
 __all__ = [
+    "Breakdown",
     "Comparison",
     "FigureData",
+    "GroupStats",
+    "ParticipantRecord",
     "RunRecord",
+    "StudyComparison",
     "arm_title",
     "auc",
     "bar_chart",
+    "breakdown_latex",
+    "breakdown_markdown",
     "ci95",
     "compare",
+    "compare_study",
+    "comparison_markdown",
+    "demographic_breakdowns",
     "final_score",
+    "load_participant",
     "load_runs",
+    "load_study",
+    "paired_test",
+    "participants_markdown",
     "plot_curves",
+    "plot_paired",
     "plot_state_distributions",
     "plot_true_reward_distribution",
     "plot_weight_histograms",
     "read_run",
+    "read_survey",
     "to_latex",
     "to_markdown",
     "welch_from_ci_rows",

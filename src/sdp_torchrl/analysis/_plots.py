@@ -1,4 +1,5 @@
-"""Learning curves with 95% bands, and bar charts like the paper's preference-results figure."""
+"""Learning curves with 95% bands, bar charts like the paper's preference-results figure, and
+the human study's per-participant pairs."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sdp_torchrl.analysis._human import PEBBLE_ARM, SDP_ARM
+from sdp_torchrl.analysis._human_stats import StudyComparison
 from sdp_torchrl.analysis._runs import RunRecord
 from sdp_torchrl.analysis._tables import Arm, Comparison, arm_title
 
@@ -72,4 +75,34 @@ def bar_chart(rows: Sequence[Comparison], path: str | Path, *, what: str = "fina
     ax.set_ylabel("final score" if what == "final" else "AUC")
     ax.set_title(title)
     ax.legend()
+    return _save(plt, fig, path)
+
+
+def plot_paired(comparison: StudyComparison, path: str | Path, *, title: str = "") -> Path:
+    """Each participant's PEBBLE and SDP + PEBBLE values joined by a line (final score and
+    AUC), with the means: the human study's within-participant design, one panel each.
+
+    Args:
+        comparison: one task's :func:`compare_study` result.
+        path: the image to write.
+        title: the figure's title; default: the task and the number of participants.
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(8, 4))
+    for ax, what, values in ((axes[0], "final score", comparison.final),
+                             (axes[1], f"AUC ({comparison.evaluations} evaluations)",
+                              comparison.auc)):
+        for i, name in enumerate(comparison.participants):
+            pair = (values[PEBBLE_ARM][i], values[SDP_ARM][i])
+            ax.plot((0, 1), pair, color="0.6", marker="o", lw=1)
+            ax.annotate(name, (1, pair[1]), xytext=(4, 0), textcoords="offset points",
+                        fontsize=7, va="center")
+        if comparison.participants:
+            ax.plot((0, 1), (np.mean(values[PEBBLE_ARM]), np.mean(values[SDP_ARM])),
+                    color="k", marker="s", lw=2, label="mean")
+            ax.legend(loc="best")
+        ax.set_xticks((0, 1), ("PEBBLE", "SDP + PEBBLE"))
+        ax.set_xlim(-0.3, 1.4)
+        ax.set_ylabel(what)
+    fig.suptitle(title or f"{comparison.env_id} (n = {len(comparison.participants)})")
     return _save(plt, fig, path)

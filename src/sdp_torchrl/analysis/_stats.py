@@ -7,7 +7,12 @@ Recomputing the paper's DMControl rows shows which definitions it used:
   (ddof=1), **one-sided** (SDP + X > X): cartpole PEBBLE gives 0.007 one-sided, the
   paper's value, against 0.013 two-sided;
 * AUC is the sum of the evaluation scores at the 10k-step evaluations;
-* Meta-World scores are success rates in %.
+* Meta-World scores are success rates in %;
+* the human study's demographic p-values (``tab:AUC_demographics``, ``tab:cs_vs_non_cs``)
+  are Welch's test too, one-sided with H1: first row < second row, on groups of unequal
+  size (``welch_from_ci_rows(..., n_b=...)``; ``analysis._human_stats`` says how).
+
+:func:`paired_test` is for the human study, where each participant labels both arms.
 """
 
 from __future__ import annotations
