@@ -3,10 +3,13 @@
     python experiments/figures.py --env dmc:walker-walk --feedback scalar       # cpu preset
     python experiments/figures.py --env dmc:cartpole-swingup --random-steps 5000 \\
         --agent-update-steps 2000 --out results/figures
+    python experiments/figures.py --paper-tasks                     # the paper's four tasks
+    python experiments/figures.py --paper-tasks --scale paper --random-steps 50000 \\
+        --unsup-steps 9000 --out results/figures/paper
 
 Runs the first phases of SDP (random steps, optional unsupervised exploration, reward
-pre-training, the agent update phase) with the cpu presets and writes, under
-``<out>/<task>/``:
+pre-training, the agent update phase) with the presets of ``--scale`` (cpu by default) and
+writes, under ``<out>/<task>/``:
 
 - ``true_reward_random.png``: the true reward of the random-policy data, ``r_min`` marked
   (``fig:true_reward_random_data``);
@@ -16,6 +19,10 @@ pre-training, the agent update phase) with the cpu presets and writes, under
   update phase (the policy is that of the end of pre-training: pre-training does not touch
   the agent) and after it (``fig:changing_state_distr``);
 - ``figures.json``: the numbers drawn, and the command.
+
+``--paper-tasks`` draws them for each task of :data:`PAPER_TASKS` in turn: the paper's
+figures are walker-walk, cheetah-run and quadruped-walk for the true reward, walker-walk
+(scalar feedback) for the weights, and door-open (preferences) for the state distributions.
 """
 
 from __future__ import annotations
@@ -42,6 +49,15 @@ from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset  # noqa: E40
 from sdp_torchrl.training import RunLogger  # noqa: E402
 from sdp_torchrl.utils import slug  # noqa: E402
 
+# The tasks of the appendix figures and the feedback of the run each comes from; the true
+# reward of random data does not depend on the feedback (preferences are chosen for it).
+PAPER_TASKS = {
+    "dmc:walker-walk": "scalar",  # fig:true_reward_random_data, fig:SDP_model_weights
+    "dmc:cheetah-run": "preference",  # fig:true_reward_random_data
+    "dmc:quadruped-walk": "preference",  # fig:true_reward_random_data
+    "metaworld:door-open": "preference",  # fig:changing_state_distr
+}
+
 
 @torch.no_grad()
 def rollout_states(trainer: HumanInTheLoopTrainer, episodes: int, max_steps: int) -> torch.Tensor:
@@ -54,15 +70,20 @@ def rollout_states(trainer: HumanInTheLoopTrainer, episodes: int, max_steps: int
                       for t in trajs])
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="dmc:cartpole-swingup")
     parser.add_argument("--feedback", default="preference", choices=["preference", "scalar"])
+    parser.add_argument("--paper-tasks", action="store_true",
+                        help="each task of PAPER_TASKS with its feedback, in place of --env")
+    parser.add_argument("--scale", default="cpu", choices=["cpu", "paper"],
+                        help="the reward-model and SAC presets' scale")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--random-steps", type=int, default=10_000)
     parser.add_argument("--unsup-steps", type=int, default=0)
-    parser.add_argument("--agent-update-steps", type=int, default=5_000)
+    parser.add_argument("--agent-update-steps", type=int, default=None,
+                        help="default: the preset's feedback frequency (the paper's choice)")
     parser.add_argument("--pretrain-epochs", type=int, default=50)
     parser.add_argument("--rollout-episodes", type=int, default=2)
     parser.add_argument("--rollout-steps", type=int, default=1_000,
@@ -72,20 +93,36 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "figures")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    command = "python experiments/figures.py " + " ".join(
+        argv if argv is not None else sys.argv[1:])
+    tasks = PAPER_TASKS.items() if args.paper_tasks else [(args.env, args.feedback)]
+    return [draw(args, env_id, feedback, command) for env_id, feedback in tasks]
 
-    out = args.out / slug(args.env)
+
+def draw(args: argparse.Namespace, env_id: str, feedback: str, command: str) -> dict:
+    """Draws the three figures of one task and returns what ``figures.json`` holds.
+
+    Args:
+        args: the options :func:`main` parsed (steps, scale, sizes, output folder).
+        env_id: the task.
+        feedback: the feedback whose presets the run takes.
+        command: the command line, recorded in ``figures.json``.
+    """
+    out = args.out / slug(env_id)
     out.mkdir(parents=True, exist_ok=True)
-    fb = feedback_preset(args.env, args.feedback, sdp=True, scale="cpu").override(
+    fb = feedback_preset(env_id, feedback, sdp=True, scale=args.scale)
+    fb = fb.override(
         random_steps=args.random_steps, unsup_steps=args.unsup_steps,
-        agent_update_steps=args.agent_update_steps, pretrain_max_epochs=args.pretrain_epochs)
-    sac = sac_preset(args.env, args.feedback, "cpu")
+        agent_update_steps=args.agent_update_steps or fb.agent_update_steps
+        or fb.feedback_frequency, pretrain_max_epochs=args.pretrain_epochs)
+    sac = sac_preset(env_id, feedback, args.scale)
     if args.hidden:
         fb = fb.override(hidden_sizes=tuple(args.hidden))
         sac = sac.override(hidden_sizes=tuple(args.hidden))
-    total = args.random_steps + args.unsup_steps + args.agent_update_steps
+    total = fb.random_steps + fb.unsup_steps + fb.agent_update_steps
     logger = RunLogger(out / "run", {}, wandb_mode="disabled")
     # The evaluation schedule is pushed past the run: these figures need no curve.
-    trainer = HumanInTheLoopTrainer(args.env, sac, fb, out / "run", logger, seed=args.seed,
+    trainer = HumanInTheLoopTrainer(env_id, sac, fb, out / "run", logger, seed=args.seed,
                                     total_steps=total, eval_every=total + 1, progress=False)
 
     # -- random steps (and exploration): the sub-optimal data, with their true rewards
@@ -95,14 +132,14 @@ def main(argv: list[str] | None = None) -> dict:
     trainer.explore_unsupervised()
     reward_fig = plot_true_reward_distribution(
         random_rewards, trainer.r_min, out / "true_reward_random.png",
-        title=f"{args.env}: true reward of {len(random_rewards)} random-policy transitions")
+        title=f"{env_id}: true reward of {len(random_rewards)} random-policy transitions")
 
     # -- SDP: pre-training, then the agent update phase, with rollouts on either side
     before = rollout_states(trainer, args.rollout_episodes, args.rollout_steps)
     trainer.cfg = trainer.cfg.override(sdp_agent_update=False)
     trainer.run_sdp_phases()
     weight_fig = plot_weight_histograms(trainer.reward_model, out / "reward_weights.png",
-                                        title=f"{args.env}: reward model after pre-training")
+                                        title=f"{env_id}: reward model after pre-training")
     # The second call runs only the agent update phase (pre-training is done), which then
     # writes r_min to the prior rows instead of r̂ ≈ r_min (pre-training's fit, MSE < 1e-3).
     trainer.cfg = trainer.cfg.override(sdp_agent_update=True, sdp_pretrain=False)
@@ -111,13 +148,11 @@ def main(argv: list[str] | None = None) -> dict:
     state_fig = plot_state_distributions(
         before, after, out / "state_distributions.png",
         labels=("after reward pre-training", "after agent update phase"),
-        title=f"{args.env}: states of policy rollouts")
+        title=f"{env_id}: states of policy rollouts")
     logger.close()
 
     summary = {
-        "command": "python experiments/figures.py " + " ".join(
-            argv if argv is not None else sys.argv[1:]),
-        "env_id": args.env, "r_min": trainer.r_min,
+        "command": command, "env_id": env_id, "r_min": trainer.r_min,
         "true_reward_mean": float(reward_fig.values["mean"]),
         "true_reward_mean_abs_gap": float(reward_fig.values["mean_abs_gap"]),
         "weight_fraction_zero": {k.split("/")[0]: float(v) for k, v in weight_fig.values.items()

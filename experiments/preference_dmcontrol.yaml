@@ -3,7 +3,10 @@
 #
 #   python recipes/pebble.py --config-dir experiments --config-name preference_dmcontrol -m
 #   python recipes/pebble.py --config-dir experiments --config-name preference_dmcontrol -m scale=cpu
-#   python experiments/report.py preference_dmcontrol
+#   python experiments/report.py preference_dmcontrol --join sac_oracle_preference
+#
+# The DMControl half of fig:preference_learning_exp (the report's AUC bars). --join adds
+# the SAC oracle's curves (experiments/sac_oracle_preference.yaml); the tables have no SAC rows.
 #
 # Re-running skips finished runs (their summary.json) and resumes crashed ones from their
 # checkpoints. hydra/launcher=submitit_slurm sends the same grid to a SLURM cluster.

@@ -3,12 +3,16 @@
     python experiments/report.py preference_dmcontrol            # paper scale
     python experiments/report.py preference_dmcontrol --scale cpu
     python experiments/report.py NAME --runs DIR --out DIR          # elsewhere
+    python experiments/report.py scalar_dmcontrol --join scalar_dmcontrol_deep_tamer sac_oracle_scalar
 
 Every (method, feedback) arm found with and without SDP becomes a row per task: final
 score and AUC as mean ± 1.96·std(ddof=0)/√n, Welch's one-sided p (SDP > baseline, the
 paper's test) and the two-sided p. Deep TAMER rows compare it against SDP + R-PEBBLE, as
-the paper does. Writes ``<out>/<name>_<scale>.md`` and ``.tex``, one learning-curve plot per
-task and a bar chart.
+the paper does. ``--join`` adds the runs of other grids at the same scale on this grid's
+tasks (Deep TAMER's column, the SAC oracle's curves). A transfer grid (``transfer_exp``)
+also compares SDP on prior-task data with SDP on target-task data. Writes
+``<out>/<name>_<scale>.md`` and ``.tex``, one learning-curve plot per task and bar charts of
+the final score and of the AUC (``fig:preference_learning_exp`` shows AUC).
 """
 
 from __future__ import annotations
@@ -56,8 +60,24 @@ def ablation_comparisons(runs):
     return rows
 
 
+def transfer_comparisons(runs):
+    """``fig:transfer_exp``'s rows: the ablation rows (PEBBLE against SDP on prior-task data
+    and on target-task data), then SDP on target-task data against SDP on prior-task data,
+    which the paper calls comparable (read the two-sided p)."""
+    rows = ablation_comparisons(runs)
+    for env_id in sorted({r.env_id for r in runs}):
+        arms = {r.arm for r in runs if r.env_id == env_id}
+        target = next((a for a in arms if a[2] and a[3] == "target_task"), None)
+        prior = next((a for a in arms if a[2] and a[3] == "prior_task"), None)
+        if target and prior:
+            rows.append(compare(runs, env_id, target, prior))
+    return rows
+
+
 def comparisons(runs):
     """Every baseline/SDP pair present in ``runs``, per task."""
+    if any(r.variant == "target_task" for r in runs):
+        return transfer_comparisons(runs)
     if any(r.variant for r in runs):
         return ablation_comparisons(runs)
     rows = []
@@ -85,18 +105,30 @@ def main(argv: list[str] | None = None) -> list:
     parser.add_argument("--runs", type=Path, default=None,
                         help="default: runs/experiments/<name>/<scale>")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "experiments")
+    parser.add_argument("--join", nargs="+", default=[], metavar="NAME",
+                        help="other grids whose runs on this grid's tasks join the report, "
+                             "read from runs/experiments/<NAME>/<scale> (or beside --runs)")
     args = parser.parse_args(argv)
     runs_dir = args.runs or ROOT / "runs" / "experiments" / args.name / args.scale
     runs = load_runs(runs_dir)
     if not runs:
         sys.exit(f"No finished runs under {runs_dir}; run the grid first (see "
                  f"experiments/{args.name}.yaml).")
+    tasks = {r.env_id for r in runs}
+    for name in args.join:
+        # A grid's folder is <root>/<name>/<scale>: the joined grid's lies beside it.
+        joined = runs_dir.parent.parent / name / args.scale
+        extra = [r for r in load_runs(joined) if r.env_id in tasks]
+        if not extra:
+            print(f"[report] no finished runs of {name} on these tasks under {joined}")
+        runs += extra
     rows = comparisons(runs)
     stem = args.out / f"{args.name}_{args.scale}"
     stem.parent.mkdir(parents=True, exist_ok=True)
     command = "python experiments/report.py " + " ".join(argv if argv is not None else sys.argv[1:])
     header = (f"# {args.name} ({args.scale} scale)\n\nCommand: `{command}`  \n"
-              f"Runs: `{runs_dir}` ({len(runs)} finished)\n\n")
+              f"Runs: `{runs_dir}`{' and ' + ', '.join(args.join) if args.join else ''} "
+              f"({len(runs)} finished)\n\n")
     stem.with_suffix(".md").write_text(header + to_markdown(rows))
     stem.with_suffix(".tex").write_text(to_latex(rows, caption=f"{args.name} ({args.scale})."))
     for env_id in sorted({r.env_id for r in runs}):
@@ -104,6 +136,7 @@ def main(argv: list[str] | None = None) -> list:
         plot_curves(runs, env_id, arms, f"{stem}_{env_id.replace(':', '_')}.png")
     if rows:
         bar_chart(rows, f"{stem}_bars.png", title=f"{args.name} ({args.scale})")
+        bar_chart(rows, f"{stem}_auc_bars.png", what="auc", title=f"{args.name} ({args.scale})")
     print(stem.with_suffix(".md").read_text())
     return rows
 

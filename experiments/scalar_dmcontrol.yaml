@@ -1,9 +1,13 @@
-# The scalar-feedback tables: R-PEBBLE with and without SDP, and Deep TAMER, on the
-# DMControl tasks, 5 seeds. Deep TAMER's teacher is a trained SAC agent per task (run
-# `python recipes/sac.py env_id=<task> experiment=scalar` first; see recipes/deep_tamer.py).
+# tab:scalar_feedback_dmc_final_performance and tab:scalar_feedback_dmc_auc (and
+# fig:dm_control_scalar_fb): R-PEBBLE with and without SDP on the DMControl tasks, 5 seeds.
+# The tables' tasks are walker-walk, cheetah-run and quadruped-walk; cartpole-swingup is an
+# extra row, the cheapest on a cpu. The Deep TAMER column and the SAC curves are grids of
+# their own (experiments/scalar_dmcontrol_deep_tamer.yaml, sac_oracle_scalar.yaml), joined
+# into this report:
 #
 #   python recipes/pebble.py --config-dir experiments --config-name scalar_dmcontrol -m
-#   python experiments/report.py scalar_dmcontrol
+#   python recipes/pebble.py --config-dir experiments --config-name scalar_dmcontrol -m scale=cpu
+#   python experiments/report.py scalar_dmcontrol --join scalar_dmcontrol_deep_tamer sac_oracle_scalar
 defaults:
   - pebble
   - override hydra/launcher: joblib

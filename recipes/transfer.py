@@ -15,6 +15,12 @@ Four stages, each skipped when its output exists (re-running the same command re
 3. collect ``num_transitions`` transitions of that policy on the prior task;
 4. SDP + PEBBLE (or PEBBLE) on the target task, with those transitions as D_sub in place of
    the random steps (the paper used no random-policy data here).
+
+``data=target`` skips stages 1-3: the target run takes ``num_transitions`` random-policy
+steps on the target task as D_sub instead, on the same schedule. That is
+``fig:transfer_exp``'s other curve, SDP with target-task data::
+
+    python recipes/transfer.py pair=walker data=target
 """
 
 from __future__ import annotations
@@ -74,18 +80,11 @@ def export_policy(prior_sac: SACConfig, env_id: str, sac_dir: Path, path: Path) 
     return save_policy(path, agent.actor, env_id, prior_sac, obs_dim=obs_dim)
 
 
-def run(cfg: DictConfig) -> dict[str, Any]:
-    """Runs the four stages for ``cfg.pair``; returns the target run's summary."""
-    if cfg.threads:
-        torch.set_num_threads(int(cfg.threads))
-    pair = cfg.pairs[cfg.pair]
-    run_dir = Path(cfg.run_dir)
-    summary_path = run_dir / "summary.json"
-    if summary_path.exists():
-        print(f"Run in {run_dir} already finished; nothing to do.")
-        return json.loads(summary_path.read_text())
-    run_dir.mkdir(parents=True, exist_ok=True)
-
+def prior_task_data(cfg: DictConfig, pair: DictConfig,
+                    run_dir: Path) -> tuple[SuboptimalDataset, dict[str, Any]]:
+    """Stages 1-3: the prior task's partial policy and ``num_transitions`` of its
+    transitions (each stage skipped when its output exists); returns the data and the prior
+    SAC run's summary."""
     # -- 1. partial policy on the prior task
     prior = train_prior_policy(cfg, pair, run_dir / "prior_sac")
     print(f"[transfer] prior {pair.prior_env_id}: score {prior['final_score']} after "
@@ -99,27 +98,52 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     # -- 3. its transitions on the prior task: the target run's D_sub
     data_path = run_dir / "prior_data"
     if data_path.exists():
-        prior_data = SuboptimalDataset.load(data_path)
-    else:
-        prior_data = collect_suboptimal(pair.prior_env_id, cfg.num_transitions,
-                                        policy=str(policy_path), seed=cfg.seed, path=data_path,
-                                        progress=cfg.progress)
+        return SuboptimalDataset.load(data_path), prior
+    return collect_suboptimal(pair.prior_env_id, cfg.num_transitions, policy=str(policy_path),
+                              seed=cfg.seed, path=data_path, progress=cfg.progress), prior
 
-    # -- 4. SDP + PEBBLE on the target (resumes from target/checkpoint)
-    target_dir = run_dir / "target"
+
+def run(cfg: DictConfig) -> dict[str, Any]:
+    """Runs the four stages for ``cfg.pair``; returns the target run's summary."""
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    if cfg.data not in ("prior", "target"):
+        raise ValueError(f"data must be 'prior' or 'target', not {cfg.data!r}.")
+    pair = cfg.pairs[cfg.pair]
+    run_dir = Path(cfg.run_dir)
+    summary_path = run_dir / "summary.json"
+    if summary_path.exists():
+        print(f"Run in {run_dir} already finished; nothing to do.")
+        return json.loads(summary_path.read_text())
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    # The target run's configs, written first so that the folder is a run folder from its
+    # start (readers then take prior_sac/ for a stage of it). D_sub holds num_transitions
+    # rows either way (with prior data, the random steps are not taken).
     sac_cfg = sac_preset(pair.target_env_id, "preference", cfg.scale).override(**_overrides(cfg.sac))
     fb_cfg = feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale,
-                             transfer=True).override(**_overrides(cfg.fb))
-    target_dir.mkdir(parents=True, exist_ok=True)
+                             transfer=True).override(random_steps=cfg.num_transitions,
+                                                     **_overrides(cfg.fb))
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
-    resolved["prior_data"] = {"path": str(data_path), **{k: prior_data.metadata.get(k) for k in
-                                                          ("env_id", "source", "count")}}
+    resolved["prior_data"] = None if cfg.data == "target" else {
+        "path": str(run_dir / "prior_data"), "env_id": pair.prior_env_id,
+        "count": cfg.num_transitions, "policy": str(run_dir / "prior_policy.pt")}
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
             print(f"[transfer] {note}")
+
+    # -- 1-3. D_sub: the prior task's partial policy (data=prior), or none (data=target:
+    # the target run's own random steps, as many as the prior data would have been)
+    prior_data, prior = None, None
+    if cfg.data == "prior":
+        prior_data, prior = prior_task_data(cfg, pair, run_dir)
+
+    # -- 4. SDP + PEBBLE on the target (resumes from target/checkpoint)
+    target_dir = run_dir / "target"
+    target_dir.mkdir(parents=True, exist_ok=True)
     logger = RunLogger(target_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     trainer = HumanInTheLoopTrainer(
         pair.target_env_id, sac_cfg, fb_cfg, target_dir, logger, seed=cfg.seed,
@@ -129,7 +153,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     logger.close()
     summary.update({"pair": cfg.pair, "prior_env_id": pair.prior_env_id,
                     "target_env_id": pair.target_env_id, "sdp": cfg.sdp, "seed": cfg.seed,
-                    "prior_score": prior["final_score"],
+                    "data": cfg.data,
+                    "prior_score": None if prior is None else prior["final_score"],
                     "paper_prior_score": pair.paper_prior_score, "run_dir": str(run_dir)})
     summary_path.write_text(json.dumps(summary, indent=2))
     print(f"[transfer] {pair.prior_env_id} -> {pair.target_env_id}: final eval score "

@@ -1,3 +1,4 @@
 # @package _global_
-# PEBBLE / R-PEBBLE with the same random data as seed steps (the paper's fairness rule).
+# PEBBLE / R-PEBBLE with the same sub-optimal data as seed steps (the paper's fairness rule):
+# the random data, or in transfer_exp the prior task's.
 sdp: false

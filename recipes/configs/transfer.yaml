@@ -26,7 +26,12 @@ pairs:
     prior_random_steps: 5000
     paper_prior_score: 14      # final success rate in %
 seed: 0
-# Transitions of the partial policy on the prior task: the target run's D_sub (paper: 50000).
+# D_sub of the target run: prior | target. prior: the partial policy's transitions on the
+# prior task (the paper's transfer arm); target: random-policy steps on the target task
+# instead, stages 1-3 skipped (fig:transfer_exp's "SDP with target task data" curve).
+data: prior
+# Transitions in D_sub (paper: 50000): the partial policy's (data=prior) or the target's
+# random steps (data=target).
 num_transitions: 50000
 # SDP + PEBBLE (true) or the PEBBLE baseline, which gets the same prior data as seed steps.
 sdp: true
@@ -63,9 +68,9 @@ eval_episodes: 10
 # torch threads; null leaves torch's default.
 threads: null
 progress: true
-# Stages write prior_sac/, prior_policy.pt, prior_data/ and target/ here; each is skipped
-# when its output exists, so re-running the same command resumes.
-run_dir: runs/transfer/${pair}/${sdp_name:${sdp}}/seed${seed}
+# Stages write prior_sac/, prior_policy.pt, prior_data/ (data=prior) and target/ here; each
+# is skipped when its output exists, so re-running the same command resumes.
+run_dir: runs/transfer/${pair}/${data}_data/${sdp_name:${sdp}}/seed${seed}
 wandb:
   mode: offline   # offline | online | disabled
   project: sdp_torchrl

@@ -126,3 +126,36 @@ def test_ablation_variants_are_arms_of_their_own(tmp_path):
     assert [(r.baseline[3], r.treatment[3]) for r in rows] == [("baseline", "sdp"),
                                                                ("baseline", "zero_init")]
     assert rows[1].final["treatment"][0] == pytest.approx(3.5)
+
+
+def _write_transfer_run(root, name, scores, *, sdp, variant, seed=0, finished=True):
+    """A recipes/transfer.py folder: config at the top, the target's curve in target/, and
+    the prior task's SAC run (a run folder of its own) in prior_sac/."""
+    run = root / name
+    (run / "target").mkdir(parents=True)
+    cfg = {"pair": "walker", "seed": seed, "sdp": sdp, "variant_name": variant,
+           "pairs": {"walker": {"prior_env_id": "dmc:walker-stand",
+                                "target_env_id": "dmc:walker-walk"}}}
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    rows = ["step,key,value,wall_time"]
+    rows += [f"{10_000 * (i + 1)},eval/score,{s},0" for i, s in enumerate(scores)]
+    (run / "target" / "metrics.csv").write_text("\n".join(rows) + "\n")
+    _write_run(run, "prior_sac", [190.0], env_id="dmc:walker-stand", oracle=True, seed=seed)
+    if finished:
+        (run / "summary.json").write_text("{}")
+    return run
+
+
+def test_transfer_runs_are_read_from_their_target_folder_without_their_prior_stage(tmp_path):
+    _write_transfer_run(tmp_path, "sdp", [10.0, 40.0], sdp=True, variant="prior_task")
+    _write_transfer_run(tmp_path, "pebble", [10.0, 20.0], sdp=False, variant="baseline")
+    _write_transfer_run(tmp_path, "running", [5.0], sdp=True, variant="target_task",
+                        finished=False)
+    runs = load_runs(tmp_path)
+    assert [(r.run_dir.name, r.env_id, r.arm) for r in runs] == [
+        ("pebble", "dmc:walker-walk", ("pebble", "preference", False, "baseline")),
+        ("sdp", "dmc:walker-walk", ("pebble", "preference", True, "prior_task"))]
+    assert runs[1].scores.tolist() == [10.0, 40.0]
+    # The unfinished run is read too, and its prior SAC run never is.
+    assert {r.env_id for r in load_runs(tmp_path, finished_only=False)} == {"dmc:walker-walk"}
+    assert read_run(tmp_path / "sdp" / "prior_sac").env_id == "dmc:walker-stand"

@@ -95,9 +95,9 @@ def test_figures_script_writes_the_three_figures(tmp_path):
     sys.path.insert(0, str(ROOT / "experiments"))
     import figures
 
-    summary = figures.main(["--random-steps", "300", "--agent-update-steps", "50",
-                            "--pretrain-epochs", "1", "--rollout-episodes", "1",
-                            "--rollout-steps", "50", "--hidden", "8", "--out", str(tmp_path)])
+    [summary] = figures.main(["--random-steps", "300", "--agent-update-steps", "50",
+                              "--pretrain-epochs", "1", "--rollout-episodes", "1",
+                              "--rollout-steps", "50", "--hidden", "8", "--out", str(tmp_path)])
     for path in summary["figures"]:
         assert Path(path).read_bytes()[:4] == b"\x89PNG"
     saved = json.loads((tmp_path / "dmc_cartpole-swingup" / "figures.json").read_text())

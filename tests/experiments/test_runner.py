@@ -57,4 +57,5 @@ def test_every_experiment_config_composes(name):
     assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
     assert cfg.threads == 1
     assert set(cfg.hydra.sweeper.params) <= {"method", "sdp", "env_id", "seed", "fb.budget",
-                                             "feedback", "variant", "task", "fb.random_steps"}
+                                             "feedback", "variant", "task", "fb.random_steps",
+                                             "pair"}

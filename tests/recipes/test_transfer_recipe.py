@@ -2,6 +2,7 @@ import json
 import re
 import shutil
 
+import pytest
 import yaml
 
 from sdp_torchrl.data import SuboptimalDataset, load_policy
@@ -44,6 +45,22 @@ def test_smoke_run_trains_the_prior_policy_collects_and_transfers(tmp_path):
     shutil.rmtree(tmp_path / "target")
     assert transfer.run(cfg)["steps"] == 900
     assert (tmp_path / "prior_data" / "metadata.json").stat().st_mtime_ns == created
+
+
+def test_target_data_arm_skips_the_prior_stages_and_takes_random_steps(tmp_path):
+    transfer = load_recipe("transfer")
+    cfg = compose_config("transfer", [*TINY, "data=target", "num_transitions=200",
+                                      f"run_dir={tmp_path}"])
+    summary = transfer.run(cfg)
+    assert summary["steps"] == 900 and summary["data"] == "target"
+    assert summary["prior_score"] is None
+    for stage in ("prior_sac", "prior_policy.pt", "prior_data"):
+        assert not (tmp_path / stage).exists()
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    # D_sub is num_transitions random steps on the target task.
+    assert saved["prior_data"] is None and saved["resolved_feedback"]["random_steps"] == 200
+    with pytest.raises(ValueError, match="data must be"):
+        transfer.run(compose_config("transfer", [*TINY, "data=other", f"run_dir={tmp_path}/x"]))
 
 
 def test_every_config_key_is_read_by_the_recipe():

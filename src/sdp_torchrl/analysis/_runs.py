@@ -50,19 +50,28 @@ class RunRecord:
 def read_run(run_dir: str | Path) -> RunRecord:
     """Reads one run folder (``config.yaml`` and ``metrics.csv``, as every recipe writes).
 
+    A ``recipes/transfer.py`` folder keeps its target run's ``metrics.csv`` in ``target/``;
+    its record is PEBBLE (or SDP + PEBBLE) with preferences on the pair's target task.
+
     Raises:
         FileNotFoundError: if the folder holds no ``config.yaml`` or ``metrics.csv``.
         ValueError: if the run logged no ``eval/score``.
     """
     run_dir = Path(run_dir)
-    for name in ("config.yaml", "metrics.csv"):
-        if not (run_dir / name).exists():
-            raise FileNotFoundError(f"{run_dir} holds no {name}; is it a recipe's run folder?")
+    if not (run_dir / "config.yaml").exists():
+        raise FileNotFoundError(f"{run_dir} holds no config.yaml; is it a recipe's run folder?")
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
-    metrics = read_metrics(run_dir)
+    transfer = "pair" in cfg
+    metrics_dir = run_dir / "target" if transfer else run_dir
+    if not (metrics_dir / "metrics.csv").exists():
+        raise FileNotFoundError(f"{metrics_dir} holds no metrics.csv; has the run started?")
+    metrics = read_metrics(metrics_dir)
     if "eval/score" not in metrics:
-        raise ValueError(f"{run_dir}/metrics.csv has no eval/score rows yet.")
+        raise ValueError(f"{metrics_dir}/metrics.csv has no eval/score rows yet.")
     steps, scores = metrics["eval/score"]
+    if transfer:
+        cfg = {**cfg, "env_id": cfg["pairs"][cfg["pair"]]["target_env_id"],
+               "method": "pebble", "feedback": "preference"}
     oracle = "feedback" not in cfg  # recipes/sac.py: SAC on the true reward
     return RunRecord(
         run_dir=run_dir, env_id=cfg["env_id"],
@@ -77,16 +86,17 @@ def load_runs(root: str | Path, *, finished_only: bool = True) -> list[RunRecord
     """Every run folder under ``root`` (any depth), sorted by path.
 
     Folders without an evaluation yet are left out; so are unfinished runs unless
-    ``finished_only=False``.
+    ``finished_only=False``, and run folders inside another run's folder: they are its
+    stages (the transfer recipe's prior-task SAC run in ``prior_sac/``).
     """
+    folders = {config.parent for config in Path(root).rglob("config.yaml")}
     runs = []
-    for config in sorted(Path(root).rglob("config.yaml")):
-        run_dir = config.parent
-        if not (run_dir / "metrics.csv").exists():
+    for run_dir in sorted(folders):
+        if any(parent in folders for parent in run_dir.parents):
             continue
         try:
             record = read_run(run_dir)
-        except ValueError:
+        except (FileNotFoundError, ValueError):
             continue
         if record.finished or not finished_only:
             runs.append(record)
