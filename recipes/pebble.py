@@ -5,6 +5,7 @@ Run::
     python recipes/pebble.py env_id=dmc:cartpole-swingup sdp=true scale=cpu
     python recipes/pebble.py env_id=dmc:walker-walk feedback=scalar sdp=false scale=paper
     python recipes/pebble.py method=rune sdp=true     # or recipes/rune.py sdp=true
+    python recipes/pebble.py scale=paper device=cuda  # the paper's sizes, on a GPU
 
 ``method=`` swaps in RUNE, SURF, MRN or Deep TAMER (``sdp_torchrl.methods``): the loop and
 every phase stay the same; each method overrides only what it adds.
@@ -30,7 +31,7 @@ from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
 from sdp_torchrl.training import RunLogger
-from sdp_torchrl.utils import plot_curve, register_resolvers
+from sdp_torchrl.utils import plot_curve, register_resolvers, resolve_device
 
 register_resolvers()
 
@@ -60,13 +61,15 @@ def make_prior_data(cfg: DictConfig, num: int, run_dir: Path) -> SuboptimalDatas
     if path.exists():
         return SuboptimalDataset.load(path)
     return collect_suboptimal(cfg.env_id, num, policy=str(cfg.prior_policy), seed=cfg.seed,
-                              path=path, source="high-quality", progress=cfg.progress)
+                              path=path, source="high-quality", progress=cfg.progress,
+                              device=cfg.device)
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
     """Trains SAC from a scripted teacher's feedback; returns the run's summary."""
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
+    device = resolve_device(cfg.device)  # device=cuda without a GPU fails here, first
     run_dir = Path(cfg.run_dir)
     summary_path = run_dir / "summary.json"
     if summary_path.exists():
@@ -82,6 +85,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    resolved["resolved_device"] = str(device)
     if method_cfg is not None:
         resolved["resolved_method"] = {k: getattr(method_cfg, k)
                                        for k in method_cfg.__dataclass_fields__}
@@ -89,13 +93,15 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
             print(f"[pebble] {note}")
+    print(f"[pebble] training on {device}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None
     prior_data = make_prior_data(cfg, fb_cfg.random_steps, run_dir)
     trainer = make_trainer(
         cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
         teacher=teacher, seed=cfg.seed, total_steps=cfg.total_steps, eval_every=cfg.eval_every,
-        eval_episodes=cfg.eval_episodes, progress=cfg.progress, prior_data=prior_data)
+        eval_episodes=cfg.eval_episodes, progress=cfg.progress, prior_data=prior_data,
+        device=device)
     summary = trainer.train()
     summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "method": cfg.method,
                     "feedback": cfg.feedback, "sdp": cfg.sdp, "run_dir": str(run_dir)})

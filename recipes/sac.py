@@ -4,10 +4,12 @@ Run::
 
     python recipes/sac.py env_id=dmc:cartpole-swingup scale=cpu seed=0
     python recipes/sac.py env_id=dmc:walker-walk scale=paper wandb.mode=online
+    python recipes/sac.py env_id=dmc:walker-walk scale=paper device=cuda
 
 Re-running the same command resumes from ``run_dir/checkpoint`` (the env restarts at an
 episode boundary; the replay buffer, networks, optimisers, RNG states and step count are
-restored).
+restored). The env steps on the CPU; the networks, the replay buffer and the updates live
+on ``device`` (``auto``: a GPU where torch sees one). A checkpoint resumes on any device.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl._utils import timeit
-from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
 from sdp_torchrl import make_env
@@ -33,11 +34,12 @@ from sdp_torchrl.training import (
     RunLogger,
     evaluate,
     load_checkpoint,
+    make_collector,
     rng_state,
     save_checkpoint,
     set_rng_state,
 )
-from sdp_torchrl.utils import register_resolvers
+from sdp_torchrl.utils import register_resolvers, resolve_device
 
 register_resolvers()
 
@@ -46,6 +48,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     """Trains and evaluates SAC on the true reward; returns a summary of the run."""
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
+    device = resolve_device(cfg.device)  # device=cuda without a GPU fails here, first
     overrides = {k: v for k, v in OmegaConf.to_container(cfg.sac).items() if v is not None}
     sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**overrides)
     total_steps = int(cfg.total_steps or sac_cfg.total_steps)
@@ -66,14 +69,16 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
+    resolved["resolved_device"] = str(device)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
     if sac_cfg.note:
         print(f"[sac] {sac_cfg.note}")
+    print(f"[sac] training on {device}")
 
     env = make_env(cfg.env_id, seed=cfg.seed)
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, render_size=cfg.video_size)
     obs_dim = env.observation_spec["observation"].shape[-1]
-    agent = SACAgent(sac_cfg, obs_dim, env.action_spec, reward_key="reward")
+    agent = SACAgent(sac_cfg, obs_dim, env.action_spec, reward_key="reward", device=device)
     capacity = int(cfg.buffer_capacity or total_steps)
     if state is not None and state["buffer_capacity"] != capacity:
         # The stored buffer can only be loaded into storage of its own size.
@@ -82,7 +87,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     # Scratch files of a crashed process; a resumed buffer is reloaded from the checkpoint.
     shutil.rmtree(run_dir / "buffer_storage", ignore_errors=True)
     buffer = make_agent_buffer(capacity, sac_cfg.batch_size,
-                               scratch_dir=run_dir / "buffer_storage")
+                               scratch_dir=run_dir / "buffer_storage", device=device)
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project,
                        resume_id=state["wandb_id"] if state else None)
 
@@ -94,11 +99,13 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         done_steps = state["done_steps"]
         print(f"[sac] resumed at env step {done_steps} from {ckpt_dir}")
 
-    collector = Collector(
+    # The env steps on the CPU; the actor runs, and batches arrive, on `device`.
+    collector = make_collector(
         env,
         agent.actor,
         frames_per_batch=cfg.frames_per_batch,
         total_frames=total_steps - done_steps,
+        device=device,
         init_random_frames=max(0, cfg.random_steps - done_steps),
     )
 

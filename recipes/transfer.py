@@ -5,6 +5,7 @@ Run::
     python recipes/transfer.py pair=walker scale=cpu        # walker-stand -> walker-walk
     python recipes/transfer.py pair=quadruped scale=paper   # quadruped-walk -> quadruped-run
     python recipes/transfer.py pair=drawer sdp=false        # drawer-open -> door-open, PEBBLE
+    python recipes/transfer.py pair=quadruped scale=paper device=cuda
 
 Four stages, each skipped when its output exists (re-running the same command resumes):
 
@@ -39,7 +40,7 @@ from sdp_torchrl.agents import SACAgent, SACConfig, sac_preset
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, save_policy
 from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
 from sdp_torchrl.training import RunLogger, load_checkpoint
-from sdp_torchrl.utils import register_resolvers
+from sdp_torchrl.utils import register_resolvers, resolve_device
 
 register_resolvers()
 _CONFIGS = Path(__file__).resolve().parent / "configs"
@@ -64,7 +65,7 @@ def train_prior_policy(cfg: DictConfig, pair: DictConfig, run_dir: Path) -> dict
         "env_id": pair.prior_env_id, "seed": cfg.seed, "scale": cfg.scale,
         "experiment": "preference", "total_steps": pair.prior_steps,
         "random_steps": pair.prior_random_steps, "eval_every": cfg.eval_every,
-        "eval_episodes": cfg.eval_episodes, "threads": cfg.threads,
+        "eval_episodes": cfg.eval_episodes, "threads": cfg.threads, "device": cfg.device,
         "sac": _overrides(cfg.prior_sac), "run_dir": str(run_dir), "wandb": cfg.wandb,
     })
     return _sac_recipe().run(sac_cfg)
@@ -100,13 +101,15 @@ def prior_task_data(cfg: DictConfig, pair: DictConfig,
     if data_path.exists():
         return SuboptimalDataset.load(data_path), prior
     return collect_suboptimal(pair.prior_env_id, cfg.num_transitions, policy=str(policy_path),
-                              seed=cfg.seed, path=data_path, progress=cfg.progress), prior
+                              seed=cfg.seed, path=data_path, progress=cfg.progress,
+                              device=cfg.device), prior
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
     """Runs the four stages for ``cfg.pair``; returns the target run's summary."""
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
+    device = resolve_device(cfg.device)  # device=cuda without a GPU fails here, first
     if cfg.data not in ("prior", "target"):
         raise ValueError(f"data must be 'prior' or 'target', not {cfg.data!r}.")
     pair = cfg.pairs[cfg.pair]
@@ -127,6 +130,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    resolved["resolved_device"] = str(device)
     resolved["prior_data"] = None if cfg.data == "target" else {
         "path": str(run_dir / "prior_data"), "env_id": pair.prior_env_id,
         "count": cfg.num_transitions, "policy": str(run_dir / "prior_policy.pt")}
@@ -148,7 +152,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     trainer = HumanInTheLoopTrainer(
         pair.target_env_id, sac_cfg, fb_cfg, target_dir, logger, seed=cfg.seed,
         total_steps=cfg.total_steps, eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes,
-        progress=cfg.progress, prior_data=prior_data)
+        progress=cfg.progress, prior_data=prior_data, device=device)
     summary = trainer.train()
     logger.close()
     summary.update({"pair": cfg.pair, "prior_env_id": pair.prior_env_id,

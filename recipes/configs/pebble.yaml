@@ -16,6 +16,10 @@ sdp: true
 # paper: the paper's tables (GPU). cpu: compressed schedule and small SAC for 2 CPU cores
 # (the presets' notes, printed at start and stored in config.yaml, say how).
 scale: cpu
+# Where the agent, the reward model, the replay buffer and all updates run: auto (a GPU
+# where torch sees one, else the CPU) | cpu | cuda | cuda:<index>. Envs, the query pool
+# and the feedback store stay on the CPU. device=cuda without a GPU fails at start.
+device: auto
 # Which SAC table applies: preference | scalar | human.
 experiment: ${feedback}
 # Env steps of the run; null takes the SAC preset's.

@@ -5,6 +5,10 @@ seed: 0
 # paper: the paper's SAC tables exactly (GPU). cpu: scaled down for 2 CPU cores; the
 # preset's note, printed at start and stored in config.yaml, says how.
 scale: cpu
+# Where the networks, the replay buffer and the updates run: auto (a GPU where torch sees
+# one, else the CPU) | cpu | cuda | cuda:<index>. The env always steps on the CPU.
+# scale=paper needs a GPU in practice; device=cuda without one fails at start.
+device: auto
 # Which of the paper's SAC tables to follow: preference | scalar | human.
 experiment: preference
 # Overrides of single SACConfig fields (sdp_torchrl.agents.SACConfig documents each);

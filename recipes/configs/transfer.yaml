@@ -37,6 +37,9 @@ num_transitions: 50000
 sdp: true
 # paper: the paper's tables (GPU). cpu: the cpu presets (their notes say how).
 scale: cpu
+# Where the networks, buffers and updates of all stages run: auto (a GPU where torch sees
+# one, else the CPU) | cpu | cuda | cuda:<index>. Envs always step on the CPU.
+device: auto
 # Env steps of the target run; null takes the target's SAC preset.
 total_steps: null
 # Overrides of single SACConfig fields of the prior-task SAC; null keeps the preset's value.

@@ -19,7 +19,6 @@ from typing import Any, Literal, Protocol
 
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from tqdm.auto import tqdm
 
@@ -27,6 +26,7 @@ from sdp_torchrl.agents import SACAgent
 from sdp_torchrl.data import AgentReplayBuffer, SuboptimalDataset
 from sdp_torchrl.data._suboptimal import TRAJ_KEY
 from sdp_torchrl.rewards import PretrainMSELoss, RewardEnsemble, relabel_buffer_
+from sdp_torchrl.training import make_collector
 
 log = logging.getLogger("sdp_torchrl.sdp")
 
@@ -64,7 +64,8 @@ def _full_data_mse(pred: torch.Tensor, r_min: float, starts: torch.Tensor | None
     """
     if starts is None:
         return float((pred - r_min).pow(2).mean())
-    csum = torch.cat([torch.zeros(1, pred.shape[1]), pred.double().cumsum(0)])
+    csum = torch.cat([torch.zeros(1, pred.shape[1], dtype=torch.float64, device=pred.device),
+                      pred.double().cumsum(0)])
     sums = csum[starts + length] - csum[starts]
     return float(((sums - length * r_min) / length).pow(2).mean())
 
@@ -97,6 +98,9 @@ def pretrain_reward_model(
     segments) as the data has transitions. The authors' code instead stops its segment-sum loss below
     0.03 and retrains on the growing buffer every 128 steps (its cost grows quadratically
     with the data); training once on the collected data is the paper's Algorithm 1.
+
+    Runs on the reward model's device: the inputs are copied there once; the shuffling is
+    drawn on the CPU (``seed``) and indexes them there.
 
     Args:
         reward_model: the ensemble to pre-train (in place).
@@ -133,9 +137,11 @@ def pretrain_reward_model(
     data = dataset.data if isinstance(dataset, SuboptimalDataset) else dataset
     obs_key, act_key = reward_model.in_keys
     # Pre-training reads only (s, a): the labels are the constant r_min, never the stored
-    # true reward. Load the two inputs once (out of a memmap, if that is where they live).
-    obs = data.get(obs_key).float().clone()
-    act = data.get(act_key).float().clone()
+    # true reward. Load the two inputs once (out of a memmap, if that is where they live),
+    # onto the model's device.
+    device = next(reward_model.parameters()).device
+    obs = data.get(obs_key).to(device=device, dtype=torch.float32, copy=True)
+    act = data.get(act_key).to(device=device, dtype=torch.float32, copy=True)
     for name, value in (("observation", obs), ("action", act)):
         if not torch.isfinite(value).all():
             raise ValueError(f"The sub-optimal data's {name} holds NaN or inf; "
@@ -146,7 +152,8 @@ def pretrain_reward_model(
 
     if form == "segment_sum":
         traj = data.get(TRAJ_KEY) if TRAJ_KEY in data.keys(True) else torch.zeros(len(obs), dtype=torch.long)
-        starts = _segment_starts(traj.reshape(-1), segment_length)
+        # Segment starts are indices: computed on the CPU, like the shuffling.
+        starts = _segment_starts(traj.reshape(-1).cpu(), segment_length)
         if len(starts) == 0:
             raise ValueError(f"No trajectory of the data is {segment_length} steps long; "
                              "lower segment_length or use form='per_transition'.")
@@ -166,6 +173,7 @@ def pretrain_reward_model(
             order = chosen[:, None] + offsets  # [S, T] row indices
         else:
             order = torch.randperm(len(obs), generator=gen)
+        order = order.to(device)
         running = 0.0
         for step in range(steps_per_epoch):
             idx = order[step * batch_size:(step + 1) * batch_size]
@@ -174,8 +182,8 @@ def pretrain_reward_model(
             optim.zero_grad(set_to_none=True)
             loss.backward()
             optim.step()
-            running += loss.item()
-        loss_value = running / steps_per_epoch
+            running = running + loss.detach()  # summed on the device: no sync per step
+        loss_value = float(running) / steps_per_epoch
         pred = _predictions(reward_model, obs, act)
         pred_mean = float(pred.mean())
         mse = _full_data_mse(pred, r_min, starts, segment_length)
@@ -262,7 +270,10 @@ def agent_update_phase(
         prior_value: with ``freeze_prior``, the value written to the prior rows (their
             ``r_min`` pseudo-label); None keeps what they hold, which for rows collected
             through the env's LearnedReward transform is the untrained model's output.
-        frames_per_batch: env steps per collector batch; updates follow each batch.
+        frames_per_batch: env steps per collector batch; updates follow each batch. The
+            collector runs the actor on the agent's ``device`` (the CPU for an agent without
+            one) and stores its batches there (:func:`~sdp_torchrl.training.make_collector`);
+            the env steps on the CPU.
         chunk_size: rows per model call when relabelling.
         progress: show a progress bar.
         postproc: applied to each collected batch before it is stored (the Collector's
@@ -289,8 +300,9 @@ def agent_update_phase(
         agent.reset_critic()
         for _ in range(reset_updates):
             out = update(buffer.sample())
-    collector = Collector(env, agent.actor, frames_per_batch=frames_per_batch,
-                          total_frames=num_steps, postproc=postproc)
+    collector = make_collector(env, agent.actor, frames_per_batch=frames_per_batch,
+                               total_frames=num_steps, device=getattr(agent, "device", None),
+                               postproc=postproc)
     bar = _progress(total=num_steps, desc="SDP agent update", unit="step", disable=not progress)
     done = 0
     out = None

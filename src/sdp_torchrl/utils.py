@@ -6,6 +6,7 @@ import re
 from dataclasses import fields, replace
 from typing import Any, TypeVar
 
+import torch
 from omegaconf import OmegaConf
 
 T = TypeVar("T")
@@ -23,6 +24,64 @@ def override_fields(config: T, what: str, changes: dict[str, Any]) -> T:
         raise ValueError(f"Unknown {what} field(s) {unknown}. Known fields: {sorted(known)}")
     fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
     return replace(config, **fixed)
+
+
+DEVICE_CHOICES = ("auto", "cpu", "cuda", "cuda:<index>")
+
+
+def resolve_device(device: str | torch.device | None = "auto") -> torch.device:
+    """The torch device a run trains on, from the recipes' ``device=`` value.
+
+    ``"auto"`` is the first CUDA device when torch sees one, else the CPU; ``None`` is the
+    CPU (torch's own default for modules and tensors). CUDA devices come back with their
+    index (``cuda`` -> ``cuda:0``), the form parameters and TorchRL's collectors report, so
+    device comparisons hold. Asking for CUDA where torch sees none fails here, before
+    anything is built, rather than deep inside the first forward pass.
+
+    Args:
+        device: ``"auto"``, ``"cpu"``, ``"cuda"``, ``"cuda:<index>"``, a ``torch.device``,
+            or None.
+
+    Returns:
+        The resolved device.
+
+    Raises:
+        ValueError: for a CUDA device torch cannot see (the message names the fix:
+            ``device=cpu`` or ``device=auto``), or for another device type.
+
+    Examples:
+        >>> resolve_device("cpu")
+        device(type='cpu')
+        >>> resolve_device("auto").type in ("cpu", "cuda")
+        True
+    """
+    if device is None:
+        return torch.device("cpu")
+    if isinstance(device, str) and device.strip().lower() == "auto":
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        device = torch.device(device)
+    except (RuntimeError, TypeError) as err:
+        raise ValueError(f"Unknown device {device!r}; choose one of {list(DEVICE_CHOICES)}.") from err
+    if device.type == "cpu":
+        return torch.device("cpu")
+    if device.type != "cuda":
+        # Other accelerators (mps, xpu, ...) are untested with this library's fused Adam
+        # and collectors; refuse them rather than fail half-way through a run.
+        raise ValueError(f"Device {str(device)!r} is not supported; choose one of "
+                         f"{list(DEVICE_CHOICES)}.")
+    if not torch.cuda.is_available():
+        raise ValueError(
+            f"device={str(device)!r} was asked for, but torch sees no CUDA device (torch "
+            f"{torch.__version__}, CUDA build: {torch.version.cuda or 'none'}). Run with "
+            "device=cpu, or device=auto to take a GPU only where there is one; for a GPU, "
+            "install a CUDA build of torch (CONTRIBUTING.md, Set up).")
+    index = torch.cuda.current_device() if device.index is None else device.index
+    if index >= torch.cuda.device_count():
+        raise ValueError(f"device={str(device)!r} was asked for, but torch sees "
+                         f"{torch.cuda.device_count()} CUDA device(s); use device=cuda:0 .. "
+                         f"cuda:{torch.cuda.device_count() - 1}, device=cpu or device=auto.")
+    return torch.device("cuda", index)
 
 
 def slug(text: str) -> str:

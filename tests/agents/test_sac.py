@@ -4,6 +4,8 @@ from tensordict import TensorDict
 from sdp_torchrl import make_env
 from sdp_torchrl.agents import SACAgent, SACConfig
 
+from ..conftest import requires_cuda
+
 
 def _diff(a, b) -> float:
     """Total absolute difference between two parameter TensorDicts."""
@@ -91,3 +93,80 @@ def test_reward_key_is_what_the_critic_reads():
     torch.manual_seed(0)
     oracle = agent.loss(changed)["loss_qvalue"]
     assert not torch.allclose(out_a, oracle)
+
+
+# ----------------------------------------------------------------------- device placement
+def _on(device):
+    env = make_env("dmc:pendulum-swingup", seed=0)
+    agent = SACAgent(SACConfig(hidden_sizes=(32, 32), batch_size=16), 3, env.action_spec,
+                     device=device)
+    with torch.no_grad():  # the env steps on the CPU; the rollout casts to the actor's device
+        batch = env.rollout(32, agent.actor, auto_cast_to_device=True)
+    return agent, batch.reshape(-1).exclude("loc", "scale").to(device)
+
+
+def _all_tensors(agent) -> dict[str, torch.Tensor]:
+    """Every tensor the agent trains or keeps: the loss's parameters and buffers (actor,
+    critics, targets, log_alpha, target entropy, gamma) and each optimiser's state."""
+    out = {**dict(agent.loss.named_parameters()), **dict(agent.loss.named_buffers())}
+    out.update({f"actor.{n}": p for n, p in agent.actor.named_parameters()})
+    for name in ("actor_optim", "critic_optim", "alpha_optim"):
+        for i, state in enumerate(getattr(agent, name).state.values()):
+            out.update({f"{name}.{i}.{k}": v for k, v in state.items() if torch.is_tensor(v)})
+    return out
+
+
+def test_every_tensor_of_the_agent_is_on_its_device(device):
+    agent, batch = _on(device)
+    agent.update(batch)
+    tensors = _all_tensors(agent)
+    assert agent.device == device
+    assert "log_alpha" in tensors and "_value_estimator.gamma" in tensors
+    assert any(k.startswith("alpha_optim.") for k in tensors)  # the optimisers have stepped
+    wrong = {k: str(v.device) for k, v in tensors.items() if v.device != device}
+    assert not wrong, wrong
+    agent.reset_critic()  # fresh critics are built on the agent's device too
+    for params in (agent.loss.qvalue_network_params, agent.loss.target_qvalue_network_params):
+        assert {v.device for v in params.values(True, True)} == {device}
+
+
+def test_a_checkpoint_resumes_in_a_fresh_agent_with_map_location(device, tmp_path):
+    from sdp_torchrl.training import load_checkpoint, save_checkpoint
+
+    agent, batch = _on(device)
+    for _ in range(3):
+        agent.update(batch)
+    save_checkpoint(tmp_path / "state.pt", {"agent": agent.state_dict()})
+    # Loaded onto the CPU (every machine has one), then copied onto the fresh agent's device.
+    state = load_checkpoint(tmp_path / "state.pt")
+    assert all(v.device.type == "cpu" for v in state["agent"]["loss"].values())
+    fresh, _ = _on(device)
+    fresh.load_state_dict(state["agent"])
+    assert fresh.num_updates == 3
+    assert _diff(fresh.loss.qvalue_network_params, agent.loss.qvalue_network_params) == 0
+    assert all(v.device == device for v in _all_tensors(fresh).values())
+    # Same weights, same optimiser moments, same draw: the next step is the same step.
+    torch.manual_seed(1)
+    agent.update(batch)
+    torch.manual_seed(1)
+    fresh.update(batch)
+    assert _diff(fresh.loss.actor_network_params, agent.loss.actor_network_params) < 1e-5
+
+
+@requires_cuda
+def test_a_cuda_checkpoint_resumes_on_the_cpu_and_back(tmp_path):
+    from sdp_torchrl.training import load_checkpoint, save_checkpoint
+
+    gpu, batch = _on("cuda")
+    gpu.update(batch)
+    save_checkpoint(tmp_path / "gpu.pt", {"agent": gpu.state_dict()})
+    cpu, cpu_batch = _on("cpu")
+    cpu.load_state_dict(load_checkpoint(tmp_path / "gpu.pt")["agent"])
+    assert all(v.device.type == "cpu" for v in _all_tensors(cpu).values())
+    cpu.update(cpu_batch)  # the fused Adam steps with its state now on the CPU
+    save_checkpoint(tmp_path / "cpu.pt", {"agent": cpu.state_dict()})
+    back, _ = _on("cuda")
+    back.load_state_dict(load_checkpoint(tmp_path / "cpu.pt", map_location="cuda")["agent"])
+    assert back.num_updates == 2
+    assert all(v.device.type == "cuda" for v in _all_tensors(back).values())
+    back.update(batch)

@@ -80,3 +80,26 @@ def test_large_capacity_uses_memmap_storage(tmp_path):
     assert isinstance(buffer.storage, LazyMemmapStorage)
     buffer.extend(_rows(10))
     assert len(buffer) == 10
+
+
+def test_storage_lives_on_the_requested_device_and_samples_there(device):
+    buffer = make_agent_buffer(100, 8, prefill=_rows(10), device=device)
+    assert buffer.device == device and buffer.storage.device == device
+    buffer.extend(_rows(5, start=50))  # CPU rows (a prior dataset, a CPU collector) move there
+    assert {v.device for v in buffer.storage._storage.values(True, True)} == {device}
+    sample = buffer.sample()
+    assert sample.device == device and sample["observation"].device == device
+
+
+def test_a_large_buffer_is_memory_mapped_only_on_the_cpu(monkeypatch, tmp_path, device):
+    from torchrl.data import LazyMemmapStorage, LazyTensorStorage
+
+    import sdp_torchrl.data._buffers as buffers
+
+    monkeypatch.setattr(buffers, "MEMMAP_ABOVE", 50)
+    buffer = make_agent_buffer(100, 8, scratch_dir=tmp_path, device=device)
+    expected = LazyMemmapStorage if device.type == "cpu" else LazyTensorStorage
+    assert type(buffer.storage) is expected
+    if device.type != "cpu":
+        with pytest.raises(ValueError, match="memmap=True keeps the buffer on the CPU"):
+            make_agent_buffer(100, 8, memmap=True, device=device)

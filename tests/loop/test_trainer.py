@@ -1,4 +1,5 @@
-"""The trainer's external prior-data seam (the transfer experiment's D_sub)."""
+"""The trainer's external prior-data seam (the transfer experiment's D_sub), and where it
+puts its learners (the device)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,9 @@ from sdp_torchrl.data import PRIOR_KEY, DatasetMismatchError, collect_suboptimal
 from sdp_torchrl.data._suboptimal import TRAJ_KEY
 from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
 from sdp_torchrl.training import RunLogger
+from sdp_torchrl.utils import resolve_device
+
+from ..conftest import requires_cuda
 
 SAC = SACConfig(hidden_sizes=(16, 16), batch_size=16)
 
@@ -64,3 +68,92 @@ def test_another_robots_data_is_rejected_before_training(tmp_path):
     cheetah = collect_suboptimal("dmc:cheetah-run", 50, progress=False)
     with pytest.raises(DatasetMismatchError, match=r"robot cheetah.*robot walker.*same robot"):
         _trainer(tmp_path, "dmc:walker-walk", cheetah)
+
+
+# ----------------------------------------------------------------------- device placement
+def _learner_tensors(trainer) -> dict[str, torch.Tensor]:
+    """The agent's and the reward model's parameters and buffers, and the optimiser states."""
+    agent = trainer.agent
+    out = {f"agent.{k}": v for k, v in [*agent.loss.named_parameters(),
+                                        *agent.loss.named_buffers()]}
+    out.update({f"reward.{k}": v for k, v in trainer.reward_model.named_parameters()})
+    for name, optim in (("critic", agent.critic_optim), ("actor", agent.actor_optim),
+                        ("alpha", agent.alpha_optim), ("reward", trainer.reward_optim)):
+        for i, state in enumerate(optim.state.values()):
+            out.update({f"{name}_optim.{i}.{k}": v for k, v in state.items() if torch.is_tensor(v)})
+    return out
+
+
+def _off_device(trainer, device) -> dict[str, str]:
+    stored = trainer.buffer.storage._storage
+    tensors = {**_learner_tensors(trainer),
+               **{f"buffer.{k}": v for k, v in stored.items(True, True)}}
+    return {k: str(v.device) for k, v in tensors.items() if v.device != device}
+
+
+def _tiny(tmp_path, device, method="pebble", total_steps=300):
+    from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config
+
+    fb = FeedbackConfig(sdp=True, budget=4, random_steps=100, unsup_steps=50,
+                        agent_update_steps=50, feedback_frequency=50, queries_per_session=2,
+                        pretrain_max_epochs=1, reward_epochs=2, hidden_sizes=(16,),
+                        num_members=2, reset_updates=2, segment_length=10, pool_episodes=1)
+    extra = {"mrn": {"meta_steps": 50}, "surf": {"crop_min": 8, "crop_max": 10}}.get(method, {})
+    method_cfg = method_config(method, "dmc:pendulum-swingup", "cpu", extra)
+    fb = method_feedback_config(method, fb, method_cfg).override(segment_length=10)
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    return make_trainer(method, "dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                        method_cfg=method_cfg, total_steps=total_steps, eval_every=10_000,
+                        eval_episodes=1, progress=False, device=device)
+
+
+def test_the_trainer_builds_every_learner_on_its_device(tmp_path, device):
+    trainer = _tiny(tmp_path, device)
+    assert trainer.device == device and trainer.agent.device == device
+    assert trainer.reward_model.device == device and trainer.buffer.device == device
+    trainer.collect_random()  # CPU env steps, stored on the device
+    assert len(trainer.buffer) == 100
+    assert not _off_device(trainer, device)
+    # The query pool stays on the CPU: teachers and the feedback store read it.
+    assert trainer.pool._buffer.storage.device == torch.device("cpu")
+
+
+def test_an_explicit_cuda_device_without_a_gpu_fails_before_any_env_is_built(tmp_path,
+                                                                              monkeypatch):
+    import sdp_torchrl.loop._trainer as trainer_module
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    monkeypatch.setattr(trainer_module, "make_env", lambda *a, **k: pytest.fail("env built"))
+    with pytest.raises(ValueError, match=r"device=cpu.*device=auto"):
+        _tiny(tmp_path, "cuda")
+
+
+def _run_on(tmp_path, device, method, resume_on=None):
+    """A whole tiny run on ``device``; with ``resume_on``, phases 1-3 and the first session
+    on ``device``, then the rest resumed from that checkpoint on ``resume_on``."""
+    trainer = _tiny(tmp_path, device, method)
+    if resume_on is None:
+        return trainer, trainer.train()
+    trainer._start()
+    trainer.save()
+    assert not _off_device(trainer, resolve_device(device))
+    resumed = _tiny(tmp_path, resume_on, method)
+    summary = resumed.train()
+    assert resumed.step == summary["steps"] and resumed.sessions > trainer.sessions
+    return resumed, summary
+
+
+@requires_cuda
+@pytest.mark.parametrize("method", ["pebble", "rune", "surf", "mrn"])
+def test_a_tiny_run_trains_on_cuda_and_resumes_on_the_cpu(tmp_path, method):
+    cuda = resolve_device("cuda")
+    trainer, summary = _run_on(tmp_path / "gpu", "cuda", method)
+    assert summary["steps"] == 300 and summary["labels"] == 4
+    assert not _off_device(trainer, cuda)
+    if method == "surf":
+        assert trainer.unlabeled["segment_0", "observation"].device == cuda
+    # A GPU checkpoint resumes on a CPU (and a CPU one on a GPU).
+    for first, then in (("cuda", "cpu"), ("cpu", "cuda")):
+        trainer, summary = _run_on(tmp_path / f"{first}_{then}", first, method, resume_on=then)
+        assert summary["steps"] == 300 and summary["labels"] == 4
+        assert not _off_device(trainer, resolve_device(then))

@@ -7,6 +7,7 @@ import yaml
 
 from sdp_torchrl.feedback import FeedbackStore
 
+from ..conftest import requires_cuda
 from .conftest import compose_config, load_recipe
 from .test_pebble_recipe import TINY
 
@@ -67,3 +68,22 @@ def test_method_configs_set_only_known_options(method):
     assert cfg.method == method
     fields = _load(get_method(method).config).__dataclass_fields__
     assert set(cfg.method_args) <= set(fields)
+
+
+@requires_cuda
+@pytest.mark.parametrize("device", ["cpu", "cuda"])
+def test_deep_tamer_across_cpu_and_cuda(tmp_path, device):
+    """An oracle trained on the GPU teaches a CPU run, and one trained on the CPU a GPU run."""
+    oracle_device = "cpu" if device == "cuda" else "cuda"
+    oracle = tmp_path / "oracle"
+    load_recipe("sac").run(compose_config("sac", [
+        "env_id=dmc:cartpole-swingup", "experiment=scalar", "sac.hidden_sizes=[16,16]",
+        "sac.batch_size=16", "total_steps=100", "random_steps=50", "eval_every=100",
+        "eval_episodes=1", "checkpoint_every=100", "log_every=100", "wandb.mode=disabled",
+        f"device={oracle_device}", f"run_dir={oracle}"]))
+    tiny = [o for o in TINY if not o.startswith("fb.unsup_steps")]
+    cfg = compose_config("deep_tamer", [
+        *tiny, "sdp=false", "fb.budget=40", "fb.queries_per_session=8", f"device={device}",
+        f"method_args.teacher_checkpoint={oracle}", f"run_dir={tmp_path / 'run'}"])
+    summary = load_recipe("deep_tamer").run(cfg)
+    assert summary["steps"] == 1600 and summary["labels"] == 40

@@ -7,6 +7,7 @@ import yaml
 from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.training import read_metrics
 
+from ..conftest import requires_cuda
 from .conftest import RECIPES, compose_config, load_recipe
 
 TINY = ["total_steps=1600", "fb.random_steps=600", "fb.unsup_steps=200",
@@ -124,3 +125,16 @@ def test_a_crashed_run_resumes_without_losing_or_repeating_labels(pebble, tmp_pa
     assert store.num_queries == 10 and not store.pending()
     steps, _ = read_metrics(tmp_path)["eval/score"]
     assert steps[-1] == 1600
+
+
+@requires_cuda
+def test_smoke_run_on_cuda(pebble, tmp_path):
+    cfg = compose_config("pebble", [*TINY, "device=cuda", f"run_dir={tmp_path}"])
+    summary = pebble.run(cfg)
+    assert summary["steps"] == 1600 and summary["labels"] == 10
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert saved["resolved_device"].startswith("cuda:")
+    # The feedback store on disk holds CPU tensors only, whatever device trained.
+    store = FeedbackStore(tmp_path / "feedback")
+    pairs = store.training_set("preference")
+    assert {v.device.type for v in pairs.values(True, True)} == {"cpu"}

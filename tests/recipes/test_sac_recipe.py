@@ -6,7 +6,9 @@ import pytest
 import yaml
 
 from sdp_torchrl.training import read_metrics
+from sdp_torchrl.utils import resolve_device
 
+from ..conftest import requires_cuda
 from .conftest import RECIPES, compose_config, load_recipe
 
 TINY = ["sac.hidden_sizes=[32,32]", "sac.batch_size=32", "total_steps=300", "random_steps=100",
@@ -32,6 +34,7 @@ def test_smoke_run_writes_csv_wandb_checkpoint_and_video(sac, tmp_path):
     assert list((tmp_path / "videos").glob("*.mp4"))
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
     assert saved["resolved_sac"]["batch_size"] == 32
+    assert saved["device"] == "auto" and saved["resolved_device"] == str(resolve_device("auto"))
     assert json.loads((tmp_path / "summary.json").read_text())["final_score"] == pytest.approx(scores[-1], rel=1e-5)
 
 
@@ -90,3 +93,32 @@ def test_unknown_env_id_fails_before_any_work(sac, tmp_path):
     with pytest.raises(UnknownEnvError, match="Known ids"):
         sac.run(cfg)
     assert not Path(tmp_path, "metrics.csv").exists()
+
+
+def test_cuda_without_a_gpu_fails_before_anything_is_written(sac, tmp_path, monkeypatch):
+    import torch
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    cfg = compose_config("sac", [*TINY, "device=cuda", f"run_dir={tmp_path / 'run'}",
+                                 "wandb.mode=disabled"])
+    with pytest.raises(ValueError, match=r"no CUDA device.*device=cpu"):
+        sac.run(cfg)
+    assert not (tmp_path / "run").exists()
+
+
+@requires_cuda
+def test_a_cuda_run_resumes_on_the_cpu(sac, tmp_path):
+    import torch
+
+    first = compose_config("sac", [*TINY, "total_steps=200", "device=cuda",
+                                   f"run_dir={tmp_path}", "wandb.mode=disabled"])
+    sac.run(first)
+    assert yaml.safe_load((tmp_path / "config.yaml").read_text())["resolved_device"].startswith("cuda")
+    state = torch.load(tmp_path / "checkpoint" / "state.pt", map_location="cpu", weights_only=False)
+    (tmp_path / "summary.json").unlink()
+    second = compose_config("sac", [*TINY, "total_steps=400", "device=cpu",
+                                    f"run_dir={tmp_path}", "wandb.mode=disabled"])
+    assert sac.run(second)["steps"] == 400
+    after = torch.load(tmp_path / "checkpoint" / "state.pt", weights_only=False)
+    assert after["agent"]["num_updates"] == state["agent"]["num_updates"] + 200
+    assert after["agent"]["loss"]["log_alpha"].device.type == "cpu"

@@ -182,3 +182,18 @@ def test_ensemble_mean_std_matches_torch():
     mean, std = ensemble_mean_std(members)
     torch.testing.assert_close(mean, members.mean(0))
     torch.testing.assert_close(std, members.std(0, unbiased=False))
+
+
+def test_weights_are_built_on_the_requested_device_and_load_onto_another(device, tmp_path):
+    model = RewardEnsemble(OBS, ACT, hidden_sizes=(8,), device=device)
+    assert model.device == device
+    assert {p.device for p in model.parameters()} == {device}
+    obs, act = torch.randn(4, OBS, device=device), torch.randn(4, ACT, device=device)
+    assert model.member_rewards(obs, act).device == device
+    model.save(tmp_path / "rm.pt")
+    # Whatever it was saved from, the model is rebuilt where map_location says.
+    on_cpu = RewardEnsemble.load(tmp_path / "rm.pt", map_location="cpu")
+    assert {p.device for p in on_cpu.parameters()} == {torch.device("cpu")}
+    back = RewardEnsemble.load(tmp_path / "rm.pt", map_location=device)
+    assert {p.device for p in back.parameters()} == {device}
+    torch.testing.assert_close(back.member_rewards(obs, act), model.member_rewards(obs, act))

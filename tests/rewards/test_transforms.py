@@ -139,3 +139,32 @@ def test_changing_the_true_reward_leaves_the_feedback_sac_loss_unchanged():
     moved["next", "learned_reward"] = moved["next", "learned_reward"] + 5
     torch.manual_seed(1)
     assert not torch.equal(agent.loss(moved)["loss_qvalue"], loss_a["loss_qvalue"])
+
+
+def test_moving_the_env_leaves_the_reward_model_where_its_owner_put_it():
+    # A Collector calls env.to(env_device), which moves every transform; the reward model
+    # (trained by the trainer on its own device) must not move with it. A dtype move shows
+    # it on a CPU-only machine; the CUDA case is the end-to-end trainer test.
+    model = _model()
+    env = make_env("dmc:pendulum-swingup")
+    env.append_transform(LearnedReward(model))
+    env.to("cpu")
+    env.transform.to(torch.float64)
+    assert {p.dtype for p in model.parameters()} == {torch.float32}
+    assert env.rollout(3)["next", "learned_reward"].dtype == torch.float32
+
+
+def test_relabel_runs_on_the_model_device_for_a_storage_anywhere(device):
+    model = _model().to(device)
+    buffer = make_agent_buffer(60, 8, prefill=_rows(20, start=1), device=device)
+    buffer.extend(_rows(30, start=2))  # CPU rows land on the storage's device
+    store = buffer.storage._storage
+    assert {v.device for v in store.values(True, True)} == {device}
+    assert relabel_buffer_(buffer, model, chunk_size=16) == 50
+    mean, _ = _direct(model.cpu(), store["observation"][:50].cpu(), store["action"][:50].cpu())
+    torch.testing.assert_close(store["next", "learned_reward"][:50].cpu(), mean)
+    # A CPU storage with a model elsewhere: chunks go to the model and come back.
+    cpu_buffer = make_agent_buffer(60, 8, prefill=_rows(20, start=1))
+    assert relabel_buffer_(cpu_buffer, model.to(device), chunk_size=16) == 20
+    assert cpu_buffer.storage._storage["next", "learned_reward"].device.type == "cpu"
+    assert buffer.sample()["observation"].device == device

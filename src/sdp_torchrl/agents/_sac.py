@@ -13,6 +13,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from sdp_torchrl.agents._config import SACConfig
+from sdp_torchrl.utils import resolve_device
 
 
 def adam(params, lr: float, betas: tuple[float, float]) -> torch.optim.Adam:
@@ -39,30 +40,38 @@ class BoundedNormalParams(nn.Module):
         return loc, log_std.exp()
 
 
-def make_actor(cfg: SACConfig, obs_dim: int, action_spec: TensorSpec) -> ProbabilisticActor:
-    """A tanh-Gaussian actor reading ``"observation"`` and writing ``"action"``."""
+def make_actor(cfg: SACConfig, obs_dim: int, action_spec: TensorSpec,
+               device: str | torch.device | None = None) -> ProbabilisticActor:
+    """A tanh-Gaussian actor reading ``"observation"`` and writing ``"action"``, on
+    ``device`` (None: the CPU)."""
+    device = resolve_device(device)
     act_dim = action_spec.shape[-1]
     net = nn.Sequential(
         MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(cfg.hidden_sizes),
-            activation_class=nn.ReLU),
+            activation_class=nn.ReLU, device=device),
         BoundedNormalParams(*cfg.log_std_bounds),
     )
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
+    # The bounds are plain distribution kwargs, not buffers, so a later .to() would not move
+    # them: put them on the actor's device now (TanhNormal would otherwise copy them there
+    # at every call).
+    space = action_spec.space
     return ProbabilisticActor(
         module,
         in_keys=["loc", "scale"],
         spec=action_spec,
         distribution_class=TanhNormal,
-        distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high,
+        distribution_kwargs={"low": space.low.to(device), "high": space.high.to(device),
                              "tanh_loc": False},
         return_log_prob=False,
     )
 
 
-def make_qvalue(cfg: SACConfig, obs_dim: int, act_dim: int) -> ValueOperator:
-    """A Q(s, a) critic reading ``("observation", "action")``."""
+def make_qvalue(cfg: SACConfig, obs_dim: int, act_dim: int,
+                device: str | torch.device | None = None) -> ValueOperator:
+    """A Q(s, a) critic reading ``("observation", "action")``, on ``device`` (None: the CPU)."""
     net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(cfg.hidden_sizes),
-              activation_class=nn.ReLU)
+              activation_class=nn.ReLU, device=resolve_device(device))
     return ValueOperator(net, in_keys=["observation", "action"])
 
 
@@ -81,6 +90,10 @@ class SACAgent:
             ``"reward"`` for the oracle, ``"learned_reward"`` for feedback runs.
         autocast_bf16: run the forward passes under bfloat16 autocast (about 1.3x on CPUs
             with AVX-512 BF16; off by default).
+        device: where the networks, the temperature, the targets and the optimiser states
+            live (:func:`~sdp_torchrl.utils.resolve_device`: ``"auto"``, ``"cpu"``,
+            ``"cuda"``...; None: the CPU). Batches given to :meth:`update` must be there
+            too: a replay buffer built with the same device samples them there.
 
     Examples:
         >>> from sdp_torchrl import make_env
@@ -100,18 +113,23 @@ class SACAgent:
         *,
         reward_key: str = "reward",
         autocast_bf16: bool = False,
+        device: str | torch.device | None = None,
     ) -> None:
         self.cfg = cfg
         self.obs_dim = obs_dim
         self.action_spec = action_spec
         self.autocast_bf16 = autocast_bf16
-        self.actor = make_actor(cfg, obs_dim, action_spec)
-        self.qvalue = make_qvalue(cfg, obs_dim, action_spec.shape[-1])
+        self.device = resolve_device(device)
+        self.actor = make_actor(cfg, obs_dim, action_spec, self.device)
+        self.qvalue = make_qvalue(cfg, obs_dim, action_spec.shape[-1], self.device)
         # Initialise lazy shapes and check the modules once on a fake input.
         with torch.no_grad():
-            fake = TensorDict({"observation": torch.zeros(1, obs_dim)}, [1])
+            fake = TensorDict({"observation": torch.zeros(1, obs_dim)}, [1], device=self.device)
             self.actor(fake)
             self.qvalue(fake)
+        # SACLoss places log_alpha, alpha_init and the target entropy on the device of the
+        # networks' parameters, so every optimiser below holds parameters of one device (the
+        # fused Adam kernel needs that).
         self.loss = SACLoss(
             self.actor,
             self.qvalue,
@@ -121,7 +139,8 @@ class SACAgent:
             action_spec=action_spec,
             delay_qvalue=True,
         )
-        self.loss.make_value_estimator(gamma=cfg.gamma)
+        # device: the estimator's gamma buffer is made on torch's default device otherwise.
+        self.loss.make_value_estimator(gamma=cfg.gamma, device=self.device)
         self.reward_key = reward_key
         self.loss.set_keys(reward=reward_key)
         self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
@@ -134,7 +153,7 @@ class SACAgent:
 
     def _autocast(self):
         if self.autocast_bf16:
-            return torch.autocast("cpu", dtype=torch.bfloat16)
+            return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
@@ -174,18 +193,23 @@ class SACAgent:
         params = self.loss.qvalue_network_params
         act_dim = self.action_spec.shape[-1]
         fake = TensorDict({"observation": torch.zeros(1, self.obs_dim),
-                           "action": torch.zeros(1, act_dim)}, [1])
+                           "action": torch.zeros(1, act_dim)}, [1], device=self.device)
         with torch.no_grad():
             # One fresh network per critic, so the critics stay independent draws.
             for i in range(params.batch_size[0]):
-                member = make_qvalue(self.cfg, self.obs_dim, act_dim)
+                member = make_qvalue(self.cfg, self.obs_dim, act_dim, self.device)
                 member(fake)
                 params[i].update_(TensorDict.from_module(member))
             self.loss.target_qvalue_network_params.update_(params)
         self.critic_optim.state.clear()
 
     def state_dict(self) -> dict:
-        """Everything needed to resume: networks, temperature, optimisers, update count."""
+        """Everything needed to resume: networks, temperature, optimisers, update count.
+
+        Tensors stay on the agent's device; :meth:`load_state_dict` copies them onto the
+        loading agent's device, so a state saved on a GPU resumes on a CPU and vice versa
+        (load the file with ``torch.load(..., map_location="cpu")`` where there is no GPU).
+        """
         return {
             "loss": self.loss.state_dict(),
             "actor_optim": self.actor_optim.state_dict(),
@@ -195,6 +219,15 @@ class SACAgent:
         }
 
     def load_state_dict(self, state: dict) -> None:
+        """Restores what :meth:`state_dict` returned, whatever device it was saved from.
+
+        Module weights are copied into this agent's parameters and optimiser states are
+        cast to their parameters' device (torch's ``Optimizer.load_state_dict``), so
+        nothing leaves :attr:`device`.
+
+        Args:
+            state: a :meth:`state_dict`, possibly loaded onto another device.
+        """
         self.loss.load_state_dict(state["loss"])
         self.actor_optim.load_state_dict(state["actor_optim"])
         self.critic_optim.load_state_dict(state["critic_optim"])

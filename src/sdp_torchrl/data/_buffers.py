@@ -12,6 +12,7 @@ from torchrl.data.replay_buffers.samplers import RandomSampler
 from torchrl.data.replay_buffers.writers import RoundRobinWriter
 
 from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset
+from sdp_torchrl.utils import resolve_device
 
 PRIOR_KEY = "is_prior"
 # Above this many transitions the storage is memory-mapped on disk rather than held in RAM,
@@ -58,6 +59,9 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
     rows from :meth:`extend` False. Prior trajectories get negative ids in
     ``("collector", "traj_ids")`` (``-(id + 1)``), so they never collide with the collector's
     ids and segment samplers never join prior and online data.
+
+    Data written to a storage with a device (``LazyTensorStorage(device=...)``) is moved
+    there first, so CPU-side prior data and collector batches land on a GPU storage alike.
     """
 
     def __init__(self, *args, **kwargs) -> None:
@@ -65,13 +69,26 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
         self.num_prior = 0
         self._stored_keys: frozenset | None = None  # the storage's fields, read once
 
+    @property
+    def device(self) -> torch.device | None:
+        """The storage's device (where rows are kept and samples come back), if it has one."""
+        device = getattr(self.storage, "device", None)
+        return device if isinstance(device, torch.device) else None
+
+    def _on_storage_device(self, data: TensorDictBase) -> TensorDictBase:
+        device = self.device
+        if device is not None and data.device != device:
+            data = data.to(device)
+        return data
+
     def prefill(self, dataset: SuboptimalDataset | TensorDictBase) -> torch.Tensor:
         """Writes the prior data first, marked and with its own trajectory ids."""
         if len(self) > 0:
             raise RuntimeError("prefill must come before any other data is added.")
         data = dataset.data if isinstance(dataset, SuboptimalDataset) else dataset
         data = data.clone()  # never write into a dataset's memory-mapped files
-        data.set(PRIOR_KEY, torch.ones(*data.batch_size, 1, dtype=torch.bool))
+        data = self._on_storage_device(data)
+        data.set(PRIOR_KEY, torch.ones(*data.batch_size, 1, dtype=torch.bool, device=data.device))
         if TRAJ_KEY in data.keys(True):
             data.set(TRAJ_KEY, -(data.get(TRAJ_KEY) + 1))
         index = super().extend(data)
@@ -80,9 +97,11 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
 
     def extend(self, data: TensorDictBase, *args, **kwargs) -> torch.Tensor:
         """Adds online transitions (marked ``is_prior=False``)."""
+        data = self._on_storage_device(data)
         if PRIOR_KEY not in data.keys():
             data = data.clone(False)
-            data.set(PRIOR_KEY, torch.zeros(*data.batch_size, 1, dtype=torch.bool))
+            data.set(PRIOR_KEY, torch.zeros(*data.batch_size, 1, dtype=torch.bool,
+                                            device=data.device))
         if len(self) > 0:
             # The storage's fields are fixed once it exists: list them once, not per step.
             if self._stored_keys is None:
@@ -105,6 +124,7 @@ def make_agent_buffer(
     scratch_dir: str | Path | None = None,
     memmap: bool | None = None,
     transform=None,
+    device: str | torch.device | None = None,
 ) -> AgentReplayBuffer:
     """The agent's uniform replay buffer, optionally started with prior data (SDP phase 2).
 
@@ -122,6 +142,11 @@ def make_agent_buffer(
             used above ``MEMMAP_ABOVE`` transitions.
         transform: an optional buffer transform, e.g. :class:`~sdp_torchrl.rewards.LearnedReward`
             to label each sampled batch lazily.
+        device: where the rows live and samples come back
+            (:func:`~sdp_torchrl.utils.resolve_device`; None: the CPU). Memory-mapped
+            storage is CPU-only, so another device always gets in-memory storage on it (a
+            1M-transition buffer of the largest task takes well under 1 GiB of GPU memory).
+            Indices are drawn on the storage's device with torch's default generator there.
 
     Examples:
         >>> buffer = make_agent_buffer(1000, 32)
@@ -132,11 +157,17 @@ def make_agent_buffer(
     if num_prior >= capacity and on_wrap == "keep":
         raise ValueError(f"capacity {capacity} leaves no room for online data after "
                          f"{num_prior} prior transitions; raise the capacity.")
-    use_memmap = capacity > MEMMAP_ABOVE if memmap is None else memmap
+    device = resolve_device(device)
+    on_cpu = device.type == "cpu"
+    if memmap and not on_cpu:
+        raise ValueError(f"memmap=True keeps the buffer on the CPU; it cannot live on {device}. "
+                         "Pass memmap=None (in-memory storage on the device) or device='cpu'.")
+    # MEMMAP_ABOVE guards CPU RAM; a device buffer is held in that device's memory.
+    use_memmap = (capacity > MEMMAP_ABOVE and on_cpu) if memmap is None else memmap
     if use_memmap:
         storage = LazyMemmapStorage(capacity, scratch_dir=None if scratch_dir is None else str(scratch_dir))
     else:
-        storage = LazyTensorStorage(capacity)
+        storage = LazyTensorStorage(capacity, device=device)
     writer = KeepPrefixWriter(num_prior) if on_wrap == "keep" else RoundRobinWriter()
     buffer = AgentReplayBuffer(storage=storage, sampler=RandomSampler(), writer=writer,
                                batch_size=batch_size, transform=transform)

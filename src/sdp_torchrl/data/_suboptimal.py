@@ -31,13 +31,15 @@ from typing import Any
 import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase
 from torch import nn
-from torchrl.collectors import Collector, RandomPolicy
+from torchrl.collectors import RandomPolicy
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
 from tqdm.auto import tqdm
 
 from sdp_torchrl.agents import SACConfig, make_actor
-from sdp_torchrl.envs import get_task, make_env
+from sdp_torchrl.envs import ENV_DEVICE, get_task, make_env
+from sdp_torchrl.training import make_collector
+from sdp_torchrl.utils import resolve_device
 
 __all__ = [
     "LEARNED_REWARD_KEY",
@@ -413,7 +415,8 @@ def save_policy(
     The file holds the actor's state dict, the :class:`~sdp_torchrl.agents.SACConfig`
     fields it was built from, its observation and action sizes and the env id it was
     trained on: enough for :func:`load_policy` to rebuild it, and for
-    :func:`collect_suboptimal` to record it as a dataset's source. Written to a temporary
+    :func:`collect_suboptimal` to record it as a dataset's source. The weights are saved
+    as CPU copies, so an actor trained on a GPU loads anywhere. Written to a temporary
     file and renamed, so a crash never leaves a truncated checkpoint.
 
     Args:
@@ -448,7 +451,7 @@ def save_policy(
         # The actor's head emits (loc, log_std) per action dimension.
         "action_dim": linears[-1].out_features // 2,
         "sac_config": dataclasses.asdict(sac_cfg),
-        "state_dict": actor.state_dict(),
+        "state_dict": {k: v.detach().cpu() for k, v in actor.state_dict().items()},
         "library_version": _library_version(),
     }
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -462,7 +465,9 @@ def _read_policy(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"No policy checkpoint at {path}.")
     try:
-        state = torch.load(path, weights_only=True)
+        # map_location: checkpoints written before save_policy kept CPU copies may hold
+        # GPU tensors.
+        state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several types for a corrupt file
         raise ValueError(
             f"Policy checkpoint {path} could not be read ({type(err).__name__}: {err}); it may "
@@ -473,7 +478,8 @@ def _read_policy(path: Path) -> dict[str, Any]:
     return state
 
 
-def load_policy(path: str | os.PathLike, env: EnvBase) -> nn.Module:
+def load_policy(path: str | os.PathLike, env: EnvBase,
+                device: str | torch.device | None = None) -> nn.Module:
     """Rebuilds an actor saved by :func:`save_policy`, for use in ``env``.
 
     A checkpoint trained on another task of the same robot is accepted (the transfer
@@ -482,6 +488,7 @@ def load_policy(path: str | os.PathLike, env: EnvBase) -> nn.Module:
     Args:
         path: the checkpoint file.
         env: the env the actor will act in; its action spec bounds the actor.
+        device: where the actor is built (None: the CPU).
 
     Returns:
         The actor (a TorchRL ``ProbabilisticActor`` reading ``"observation"``).
@@ -507,7 +514,7 @@ def load_policy(path: str | os.PathLike, env: EnvBase) -> nn.Module:
             f"{act_dim}."
         )
     cfg = SACConfig().override(**state["sac_config"])
-    actor = make_actor(cfg, obs_dim, env.action_spec)
+    actor = make_actor(cfg, obs_dim, env.action_spec, device)
     actor.load_state_dict(state["state_dict"])
     return actor
 
@@ -516,7 +523,7 @@ PolicyLike = Callable[[TensorDictBase], TensorDictBase] | str | os.PathLike
 
 
 def _resolve_policy(
-    policy: PolicyLike | None, env: EnvBase, source: str | None
+    policy: PolicyLike | None, env: EnvBase, source: str | None, device: torch.device
 ) -> tuple[Callable[[TensorDictBase], TensorDictBase], str, str | None]:
     """The policy to run, its source description and its checkpoint path (if any)."""
     if policy is None:
@@ -525,7 +532,7 @@ def _resolve_policy(
         ckpt = str(policy)
         # A named source on a checkpoint ("high-quality") keeps the path: the label says why,
         # the path says which policy.
-        return load_policy(policy, env), (f"{source}: {ckpt}" if source else ckpt), ckpt
+        return load_policy(policy, env, device), (f"{source}: {ckpt}" if source else ckpt), ckpt
     if not callable(policy):
         raise TypeError(f"policy must be None, a checkpoint path or a callable, got {type(policy)}")
     return policy, source or f"callable: {type(policy).__name__}", None
@@ -576,6 +583,7 @@ def collect_suboptimal(
     path: str | os.PathLike | None = None,
     source: str | None = None,
     progress: bool = True,
+    device: str | torch.device | None = None,
 ) -> SuboptimalDataset:
     """Collects sub-optimal transitions with a TorchRL :class:`~torchrl.collectors.Collector`.
 
@@ -605,6 +613,9 @@ def collect_suboptimal(
         path: if given, the dataset is saved there (see :meth:`SuboptimalDataset.save`).
         source: a label for the source (see above); defaults to a description of ``policy``.
         progress: show a tqdm progress bar.
+        device: where the policy runs (a checkpoint is loaded there; a callable must
+            already be there); None: the CPU. The env steps on the CPU and the dataset is
+            kept on the CPU either way, bound for disk.
 
     Returns:
         The dataset, unlabelled (``r_min`` is ``None``): call :func:`pseudo_label` next.
@@ -616,22 +627,25 @@ def collect_suboptimal(
     """
     if num_transitions < 1:
         raise ValueError(f"num_transitions must be positive, got {num_transitions}.")
+    device = resolve_device(device)
     owns_env = isinstance(env_id_or_env, str)
     env = make_env(env_id_or_env, seed=seed) if owns_env else env_id_or_env
     if not owns_env:
         env.set_seed(seed)
     try:
-        actor, description, checkpoint = _resolve_policy(policy, env, source)
+        actor, description, checkpoint = _resolve_policy(policy, env, source, device)
         keys = _transition_keys(env)
         frames_per_batch = min(num_transitions, _FRAMES_PER_BATCH)
         batches, collected = [], 0
-        with torch.random.fork_rng(devices=[]):
+        # A GPU policy samples with that GPU's generator: fork it too.
+        forked = [device.index] if device.type == "cuda" else []
+        with torch.random.fork_rng(devices=forked):
             torch.manual_seed(seed)
             # total_frames=-1 and our own stop: a Collector that reaches total_frames closes
             # the env, which would close an env the caller passed in and still uses.
-            collector = Collector(
-                env, actor, frames_per_batch=frames_per_batch, total_frames=-1,
-                exploration_type=ExplorationType.RANDOM,
+            collector = make_collector(
+                env, actor, frames_per_batch=frames_per_batch, total_frames=-1, device=device,
+                storing_device=ENV_DEVICE, exploration_type=ExplorationType.RANDOM,
             )
             try:
                 desc = f"collect {getattr(_env_task(env), 'env_id', 'env')} ({description})"

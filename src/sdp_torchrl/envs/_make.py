@@ -37,9 +37,15 @@ class _SuccessAsArray(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+# Both suites are CPU simulators: every env lives on the CPU, whatever device the networks
+# train on. A declared device (rather than None) is what lets TorchRL's collectors and
+# ``rollout(auto_cast_to_device=True)`` move data between the env and a GPU policy.
+ENV_DEVICE = torch.device("cpu")
+
+
 def _base_dmc(task: TaskSpec, seed: int, render_size: int) -> EnvBase:
     domain, name = task.native_name
-    env = DMControlEnv(domain, name, from_pixels=False)
+    env = DMControlEnv(domain, name, from_pixels=False, device=ENV_DEVICE)
     env.set_seed(seed)
     return env
 
@@ -54,7 +60,7 @@ def _base_metaworld(task: TaskSpec, seed: int, render_size: int) -> EnvBase:
         width=render_size,
         height=render_size,
     )
-    env = GymWrapper(_SuccessAsArray(gym_env))
+    env = GymWrapper(_SuccessAsArray(gym_env), device=ENV_DEVICE)
     # Meta-World v3 declares the goal coordinates (the last 3 entries) with bounds [0, 0]
     # but fills them in, so the Box spec is wrong; declare the observation unbounded.
     obs_spec = env.observation_spec["observation"]
@@ -82,7 +88,8 @@ def make_env(
 ) -> TransformedEnv:
     """Builds a TorchRL env for one of the paper's tasks.
 
-    The env yields a single float32 ``"observation"`` (the suite's observation entries
+    The env runs on the CPU (:data:`ENV_DEVICE`; both suites are CPU simulators) and yields
+    a single float32 ``"observation"`` (the suite's observation entries
     concatenated), counts steps up to the suite's episode length (``"step_count"``,
     truncation at 1000 steps for DMControl, 500 for Meta-World), marks episode starts
     (``"is_init"``) and keeps the running true return (``"episode_reward"``). Meta-World envs

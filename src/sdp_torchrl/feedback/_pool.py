@@ -37,6 +37,11 @@ class QueryPool:
     learner never does), ``("next", "done")``, the trajectory ids, and ``extra_keys``
     (e.g. a simulator state to re-render a clip for a human later).
 
+    The pool lives on the CPU whatever device the agent trains on: its segments go to
+    teachers (a browser, a scripted oracle) and to the feedback store on disk, and query
+    selection sends them to the reward model's device itself. Batches from a GPU collector
+    are copied here as they arrive.
+
     Args:
         capacity: number of transitions kept (the oldest are overwritten first). PEBBLE's
             setting is ``100 * episode_length``; see :meth:`for_episodes`.
@@ -81,7 +86,8 @@ class QueryPool:
         self._num_written = 0  # rows handed to the writer: its cursor is this % capacity
         self._num_offered = 0  # rows given to extend; above capacity, old data was lost
         self._buffer = TensorDictReplayBuffer(
-            storage=LazyTensorStorage(self.capacity),
+            # The CPU generator above draws the slices; indices and storage share its device.
+            storage=LazyTensorStorage(self.capacity, device="cpu"),
             sampler=SliceSampler(
                 slice_len=self.segment_length,
                 traj_key=TRAJ_KEY,
@@ -132,7 +138,8 @@ class QueryPool:
         if missing:
             raise KeyError(f"QueryPool.extend: the batch lacks {missing}; it holds "
                            f"{sorted(map(str, present))}.")
-        data = batch.select(*self._keys).clone()
+        # to("cpu") is a no-op for CPU tensors, so clone: the pool never aliases the batch.
+        data = batch.select(*self._keys).to("cpu").clone()
         if len(data) == 0:
             return
         self._num_offered += len(data)
@@ -276,6 +283,6 @@ def load_pool(pool: QueryPool, path) -> None:
 
     path = Path(path)
     pool._buffer.loads(str(path / "buffer"))
-    state = torch.load(path / "state.pt", weights_only=False)
+    state = torch.load(path / "state.pt", map_location="cpu", weights_only=False)
     pool._num_written, pool._num_offered = state["num_written"], state["num_offered"]
     pool._generator.set_state(state["generator"])

@@ -169,6 +169,16 @@ def _uniform(num_candidates: int, num_queries: int,
     return torch.randperm(num_candidates, generator=generator, device=device)[:num_queries]
 
 
+def _on_candidates(index: torch.Tensor, candidates: TensorDictBase) -> torch.Tensor:
+    """``index`` on the candidates' device, so ``candidates[index]`` works; scores may come
+    from a reward model on another device (a pool on the CPU, a model on a GPU)."""
+    device = candidates.device
+    if device is None:  # a TensorDict without a device: its leaves say where it is
+        leaf = next(iter(candidates.values(True, True)), None)
+        device = leaf.device if leaf is not None else None
+    return index if device is None else index.to(device)
+
+
 def _top(scores: torch.Tensor, num_queries: int) -> torch.Tensor:
     # Stable sort: ties go to the lower candidate index, so selection is deterministic.
     return torch.argsort(scores, descending=True, stable=True)[:num_queries]
@@ -197,8 +207,8 @@ def select_preference_queries(
         generator: randomness of ``"uniform"``; the global generator when ``None``.
 
     Returns:
-        int64 indices into ``candidates``, shape ``[num_queries]``, distinct, on
-        ``candidates.device``.
+        int64 indices into ``candidates``, shape ``[num_queries]``, distinct, on the
+        candidates' device (that of their leaves if ``candidates.device`` is None).
 
     Examples:
         >>> import torch
@@ -219,7 +229,7 @@ def select_preference_queries(
         index = _uniform(num_candidates, num_queries, generator)
     else:
         index = _top(preference_query_scores(candidates, reward_model, scheme), num_queries)
-    return index.to(candidates.device) if candidates.device is not None else index
+    return _on_candidates(index, candidates)
 
 
 def select_scalar_queries(
@@ -244,7 +254,8 @@ def select_scalar_queries(
         generator: randomness of ``"uniform"``; the global generator when ``None``.
 
     Returns:
-        int64 indices into ``candidates``, shape ``[num_queries]``, distinct.
+        int64 indices into ``candidates``, shape ``[num_queries]``, distinct, on the
+        candidates' device.
 
     Examples:
         >>> import torch
@@ -264,4 +275,4 @@ def select_scalar_queries(
         index = _uniform(num_candidates, num_queries, generator)
     else:
         index = _top(scalar_query_scores(candidates, reward_model), num_queries)
-    return index.to(candidates.device) if candidates.device is not None else index
+    return _on_candidates(index, candidates)

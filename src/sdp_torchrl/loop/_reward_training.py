@@ -18,6 +18,7 @@ def fit_reward_model(
     batch_size: int = 128,
     stop_accuracy: float | None = 0.97,
     generator: torch.Generator | None = None,
+    device: str | torch.device | None = None,
 ) -> dict[str, float]:
     """Trains on every label so far, for up to ``max_epochs`` passes.
 
@@ -34,7 +35,10 @@ def fit_reward_model(
         max_epochs: upper bound on passes.
         batch_size: queries per step.
         stop_accuracy: early-stop threshold; None disables it.
-        generator: for the shuffling.
+        generator: for the shuffling, a CPU generator: the order is drawn on the CPU and
+            indexes the labelled set wherever it lives.
+        device: the reward model's device; the labelled set (the feedback store keeps it
+            on the CPU) is moved there once, before the first epoch. None: left where it is.
 
     Returns:
         ``reward_model/loss``, ``reward_model/accuracy`` (NaN for ratings) and
@@ -44,10 +48,14 @@ def fit_reward_model(
     if n == 0:
         return {"reward_model/loss": float("nan"), "reward_model/accuracy": float("nan"),
                 "reward_model/epochs": 0}
+    if device is not None:
+        dataset = dataset.to(device)
     steps = math.ceil(n / batch_size)
     loss_value, accuracy, epoch = float("nan"), float("nan"), 0
     for epoch in range(1, max_epochs + 1):  # noqa: B007 (the last epoch is reported)
         order = torch.randperm(n, generator=generator)
+        if device is not None:
+            order = order.to(device)  # one copy per epoch, not one per leaf and batch
         total, correct, counted = 0.0, 0.0, 0
         for step in range(steps):
             idx = order[step * batch_size:(step + 1) * batch_size]

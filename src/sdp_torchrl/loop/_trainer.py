@@ -80,10 +80,12 @@ from sdp_torchrl.training import (
     RunLogger,
     evaluate,
     load_checkpoint,
+    make_collector,
     rng_state,
     save_checkpoint,
     set_rng_state,
 )
+from sdp_torchrl.utils import resolve_device
 
 
 class HumanInTheLoopTrainer:
@@ -109,6 +111,10 @@ class HumanInTheLoopTrainer:
             partially-trained-policy data of another task of the same robot). It takes the
             place of the random steps: the paper's transfer runs use no random-policy data.
             See :meth:`collect_random`.
+        device: where the agent, the reward model and the agent buffer live, and where
+            the collectors run the actor and store their batches
+            (:func:`~sdp_torchrl.utils.resolve_device`: ``"auto"``, ``"cpu"``, ``"cuda"``...;
+            None: the CPU). The envs, the query pool and the feedback store stay on the CPU.
     """
 
     def __init__(
@@ -127,7 +133,10 @@ class HumanInTheLoopTrainer:
         checkpoint_every: int = 10_000,
         progress: bool = True,
         prior_data: SuboptimalDataset | None = None,
+        device: str | torch.device | None = None,
     ) -> None:
+        # First: a CUDA device that is not there fails before any env or network is built.
+        self.device = resolve_device(device)
         torch.manual_seed(seed)
         self.seed = seed
         self.cfg, self.sac_cfg = fb_cfg, sac_cfg
@@ -149,7 +158,8 @@ class HumanInTheLoopTrainer:
         start_activation = fb_cfg.pretrain_activation if fb_cfg.sdp else fb_cfg.feedback_activation
         self.reward_model = RewardEnsemble(obs_dim, act_dim, num_members=fb_cfg.num_members,
                                            hidden_sizes=fb_cfg.hidden_sizes,
-                                           output_activation=start_activation)
+                                           output_activation=start_activation,
+                                           device=self.device)
         # Every online transition carries r̂(s, a) from the step it was taken.
         self.env.append_transform(LearnedReward(self.reward_model))
         self.agent = self.make_agent(sac_cfg, obs_dim, self.env.action_spec)
@@ -157,7 +167,8 @@ class HumanInTheLoopTrainer:
         # from its checkpoint, so files left by a crashed process are removed first.
         shutil.rmtree(self.run_dir / "buffer_storage", ignore_errors=True)
         self.buffer = make_agent_buffer(self.total_steps, sac_cfg.batch_size,
-                                        scratch_dir=self.run_dir / "buffer_storage")
+                                        scratch_dir=self.run_dir / "buffer_storage",
+                                        device=self.device)
         self.pool = QueryPool(fb_cfg.pool_episodes * self.task.episode_length,
                               segment_length=fb_cfg.segment_length, seed=seed)
         self.store = FeedbackStore(self.run_dir / "feedback")
@@ -183,8 +194,9 @@ class HumanInTheLoopTrainer:
 
     # ----------------------------------------------------------------- seams
     def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> SACAgent:
-        """The policy learner; its critic reads the learned reward."""
-        return SACAgent(sac_cfg, obs_dim, action_spec, reward_key="learned_reward")
+        """The policy learner, on :attr:`device`; its critic reads the learned reward."""
+        return SACAgent(sac_cfg, obs_dim, action_spec, reward_key="learned_reward",
+                        device=self.device)
 
     def agent_step(self, sample: TensorDictBase) -> TensorDictBase:
         """One agent gradient step on a batch sampled from the agent buffer."""
@@ -249,8 +261,8 @@ class HumanInTheLoopTrainer:
         # Random steps need no update between env steps: collect them in large batches,
         # sized to divide the count exactly (a Collector rounds up to whole batches).
         batch = math.gcd(steps, 1000) if random else 1
-        return Collector(self.env, policy, frames_per_batch=batch, total_frames=steps,
-                         postproc=self._unique_traj_ids)
+        return make_collector(self.env, policy, frames_per_batch=batch, total_frames=steps,
+                              device=self.device, postproc=self._unique_traj_ids)
 
     @property
     def _suboptimal_in_pool(self) -> bool:
@@ -268,7 +280,8 @@ class HumanInTheLoopTrainer:
 
     def _store(self, batch: TensorDictBase, *, prior: bool, to_pool: bool) -> None:
         batch = batch.reshape(-1).exclude("loc", "scale")
-        batch.set(PRIOR_KEY, torch.full((*batch.batch_size, 1), prior, dtype=torch.bool))
+        batch.set(PRIOR_KEY, torch.full((*batch.batch_size, 1), prior, dtype=torch.bool,
+                                        device=batch.device))
         self.buffer.extend(batch)
         if to_pool:
             self.pool.extend(batch)
@@ -467,7 +480,7 @@ class HumanInTheLoopTrainer:
             self.reward_loss, self.reward_optim, self.store.training_set(cfg.feedback),
             max_epochs=cfg.reward_epochs, batch_size=cfg.reward_batch_size,
             stop_accuracy=cfg.reward_stop_accuracy if cfg.feedback == "preference" else None,
-            generator=self.generator)
+            generator=self.generator, device=self.device)
 
     @torch.no_grad()
     def reward_correlation(self) -> float:

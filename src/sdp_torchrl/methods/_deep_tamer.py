@@ -32,7 +32,7 @@ from sdp_torchrl.envs import make_env
 from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
 from sdp_torchrl.rewards import RewardEnsemble
 from sdp_torchrl.rewards._transforms import LEARNED_REWARD
-from sdp_torchrl.utils import override_fields
+from sdp_torchrl.utils import override_fields, resolve_device
 
 __all__ = [
     "DeepTAMERConfig",
@@ -72,6 +72,7 @@ def load_sac_agent(
     env_id: str | None = None,
     obs_dim: int | None = None,
     action_spec: TensorSpec | None = None,
+    device: str | torch.device | None = None,
 ) -> SACAgent:
     """Rebuilds the SAC agent an oracle run of ``recipes/sac.py`` checkpointed.
 
@@ -84,9 +85,11 @@ def load_sac_agent(
         env_id: if given, the task the caller needs; a checkpoint of another task fails.
         obs_dim: observation size; with ``action_spec`` it avoids building the task's env.
         action_spec: the env's action spec (the actor's tanh bounds).
+        device: where the agent is rebuilt (None: the CPU), whatever device the oracle
+            trained on.
 
     Returns:
-        The agent, on CPU, with the checkpoint's actor, critics and temperature.
+        The agent, on ``device``, with the checkpoint's actor, critics and temperature.
 
     Raises:
         FileNotFoundError: the path holds no oracle checkpoint (the message says how to
@@ -108,8 +111,9 @@ def load_sac_agent(
         obs_dim = env.observation_spec["observation"].shape[-1]
         action_spec = env.action_spec
         env.close()
-    agent = SACAgent(sac_cfg, obs_dim, action_spec, reward_key="reward")
-    # map_location: an oracle trained on a GPU still teaches a CPU run.
+    agent = SACAgent(sac_cfg, obs_dim, action_spec, reward_key="reward", device=device)
+    # map_location: an oracle trained on a GPU still teaches a CPU run (and a CPU oracle a
+    # GPU run); load_state_dict copies onto the agent's device.
     state = torch.load(state_path, map_location="cpu", weights_only=False)
     agent.load_state_dict(state["agent"])
     return agent
@@ -123,7 +127,8 @@ class QValueTeacher:
     critics; ``reduce="mean"`` (default) averages them, the estimate of the return under the
     oracle's policy with neither critic's bias favoured; ``"min"`` takes the pessimistic
     value that SAC's own target uses. The paper does not say which. Every query is answered
-    (``mask`` all True) and the rating is deterministic.
+    (``mask`` all True) and the rating is deterministic. The critics run on the agent's
+    device; ratings come back on the segments' device.
 
     Args:
         agent_or_checkpoint_path: a trained :class:`~sdp_torchrl.agents.SACAgent`, or an
@@ -181,8 +186,10 @@ class QValueTeacher:
             action: ``[*batch, act_dim]``.
         """
         loss = self.agent.loss
-        td = TensorDict(observation=observation.float(), action=action.float(),
-                        batch_size=observation.shape[:-1])
+        device = self.agent.device
+        td = TensorDict(observation=observation.to(device=device, dtype=torch.float32),
+                        action=action.to(device=device, dtype=torch.float32),
+                        batch_size=observation.shape[:-1], device=device)
         values = []
         params = loss.qvalue_network_params
         for i in range(params.batch_size[0]):
@@ -208,9 +215,10 @@ class QValueTeacher:
         segment = queries.get("segment")
         if segment.batch_dims != 2:
             raise ValueError(f"segment must have batch [B, T], got {tuple(segment.batch_size)}.")
-        q = self.q_values(segment.get("observation").cpu(), segment.get("action").cpu())
+        observation = segment.get("observation")
+        q = self.q_values(observation, segment.get("action"))
         q = q.mean(-1) if self.reduce == "mean" else q.amin(-1)
-        rating = q.sum(-1).float().to(queries.device)
+        rating = q.sum(-1).float().to(queries.device or observation.device)
         return TensorDict(rating=rating, mask=torch.ones_like(rating, dtype=torch.bool),
                           batch_size=queries.batch_size, device=queries.device)
 
@@ -267,7 +275,7 @@ class GreedyRewardAgent:
 
     It offers what :class:`~sdp_torchrl.loop.HumanInTheLoopTrainer` uses of an agent:
     ``actor``, ``update``, ``reset_critic`` (a no-op), ``set_reward_key``, ``reward_key``,
-    ``cfg`` and ``state_dict``/``load_state_dict``.
+    ``cfg``, ``device`` and ``state_dict``/``load_state_dict``.
 
     Args:
         cfg: SAC hyperparameters; read are ``hidden_sizes``, ``log_std_bounds``,
@@ -277,6 +285,8 @@ class GreedyRewardAgent:
         action_spec: the env's action spec (bounds of the tanh squashing).
         reward_model: the learned reward, read through ``member_rewards(obs, act).mean(-1)``.
         entropy: keep the learnable-temperature entropy term (False: α = 0, pure greedy).
+        device: where the actor and α live (None: the CPU); the reward model must be there
+            too.
 
     Examples:
         >>> import torch
@@ -299,18 +309,23 @@ class GreedyRewardAgent:
         reward_model: RewardEnsemble,
         *,
         entropy: bool = True,
+        device: str | torch.device | None = None,
     ) -> None:
         self.cfg = cfg
+        self.device = resolve_device(device)
         self.obs_dim = obs_dim
         self.action_spec = action_spec
         self.reward_model = reward_model
         self.entropy = entropy
         self.reward_key = LEARNED_REWARD
-        self.actor = make_actor(cfg, obs_dim, action_spec)
+        self.actor = make_actor(cfg, obs_dim, action_spec, self.device)
         with torch.no_grad():
-            self.actor(TensorDict(observation=torch.zeros(1, obs_dim), batch_size=[1]))
+            self.actor(TensorDict(observation=torch.zeros(1, obs_dim, device=self.device),
+                                  batch_size=[1]))
         self.target_entropy = -float(action_spec.shape[-1])
-        self.log_alpha = torch.nn.Parameter(torch.tensor(math.log(cfg.init_temperature)))
+        # On the actor's device: one device per fused Adam.
+        self.log_alpha = torch.nn.Parameter(torch.tensor(math.log(cfg.init_temperature),
+                                                         device=self.device))
         self.actor_optim = adam(self.actor.parameters(), cfg.actor_lr, cfg.actor_betas)
         self.alpha_optim = adam([self.log_alpha], cfg.alpha_lr, cfg.alpha_betas)
         self.num_updates = 0
@@ -342,7 +357,8 @@ class GreedyRewardAgent:
         if log_prob.shape != obs.shape[:-1]:
             log_prob = log_prob.reshape(obs.shape[:-1])
         reward = self.reward_model.member_rewards(obs, action).mean(-1)
-        alpha = self.log_alpha.exp().detach() if self.entropy else torch.zeros(())
+        alpha = (self.log_alpha.exp().detach() if self.entropy
+                 else torch.zeros((), device=self.device))
         loss_actor = (alpha * log_prob - reward).mean()
         actor_params = [p for p in self.actor.parameters() if p.requires_grad]
         self.actor_optim.zero_grad(set_to_none=True)
@@ -391,7 +407,7 @@ class GreedyRewardAgent:
         """
         self.actor.load_state_dict(state["actor"])
         with torch.no_grad():
-            self.log_alpha.copy_(state["log_alpha"])
+            self.log_alpha.copy_(state["log_alpha"])  # copy_: onto this agent's device
         self.actor_optim.load_state_dict(state["actor_optim"])
         self.alpha_optim.load_state_dict(state["alpha_optim"])
         self.num_updates = state["num_updates"]
@@ -430,7 +446,8 @@ class DeepTAMERTrainer(HumanInTheLoopTrainer):
         *args, **kwargs: as :class:`~sdp_torchrl.loop.HumanInTheLoopTrainer`; a ``teacher``
             given there (e.g. a :class:`QValueTeacher`) is used as is.
         method_cfg: Deep TAMER's options; without a ``teacher``, its ``teacher_checkpoint``
-            is loaded into a :class:`QValueTeacher` on the trainer env's specs.
+            is loaded into a :class:`QValueTeacher` on the trainer env's specs and the
+            trainer's device (from whatever device the oracle trained on).
 
     Raises:
         ValueError: if neither a teacher nor a ``teacher_checkpoint`` is given, if the
@@ -454,7 +471,7 @@ class DeepTAMERTrainer(HumanInTheLoopTrainer):
         if build_teacher:
             agent = load_sac_agent(checkpoint, env_id=self.task.env_id,
                                    obs_dim=self.env.observation_spec["observation"].shape[-1],
-                                   action_spec=self.env.action_spec)
+                                   action_spec=self.env.action_spec, device=self.device)
             self.teacher = QValueTeacher(agent)
 
     def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> GreedyRewardAgent:
@@ -466,4 +483,5 @@ class DeepTAMERTrainer(HumanInTheLoopTrainer):
                 f"Deep TAMER has no unsupervised exploration (got unsup_steps="
                 f"{self.cfg.unsup_steps}): its greedy actor cannot follow the state-entropy "
                 "reward. Set fb.unsup_steps=0 (deep_tamer_feedback does).")
-        return GreedyRewardAgent(sac_cfg, obs_dim, action_spec, self.reward_model)
+        return GreedyRewardAgent(sac_cfg, obs_dim, action_spec, self.reward_model,
+                                 device=self.device)

@@ -335,7 +335,8 @@ class MRNTrainer(HumanInTheLoopTrainer):
         start = time.time()
         cfg = self.method_cfg
         size = min(len(pairs), cfg.outer_batch_size or self.cfg.reward_batch_size)
-        pairs = pairs[torch.randperm(len(pairs), generator=self.generator)[:size]]
+        # The store keeps labels on the CPU; the critics and r̂ run on the trainer's device.
+        pairs = pairs[torch.randperm(len(pairs), generator=self.generator)[:size]].to(self.device)
         inner_lr = self.sac_cfg.critic_lr if cfg.inner_lr is None else cfg.inner_lr
         metrics = meta_update(self.agent.loss, self.reward_model, self.reward_optim,
                               self.buffer.sample(), pairs, inner_lr=inner_lr,

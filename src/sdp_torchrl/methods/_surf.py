@@ -294,8 +294,9 @@ class SURFTrainer(HumanInTheLoopTrainer):
     """PEBBLE (or SDP + PEBBLE) whose reward model trains with SURF's loss.
 
     :meth:`after_answers` keeps ``unlabeled_ratio`` unlabeled pairs per answered query,
-    drawn from the query pool (observation and action only). They never enter the feedback
-    store and never count toward the budget; they are saved with each checkpoint.
+    drawn from the query pool (observation and action only) and kept on the trainer's
+    device. They never enter the feedback store and never count toward the budget; they
+    are saved with each checkpoint.
     :meth:`make_reward_loss` returns a :class:`SURFLoss` reading them. The trainer's
     ``segment_length`` must be at least ``crop_max`` (the paper collects 60 steps).
 
@@ -325,7 +326,9 @@ class SURFTrainer(HumanInTheLoopTrainer):
         if n <= 0:
             return
         fresh = self.pool.sample_pairs(n)
-        fresh = _pairs_from_state(_pairs_to_state(fresh))  # observation/action only
+        # observation/action only, on the reward model's device (the pool is on the CPU):
+        # moved once here rather than at every reward-model step.
+        fresh = _pairs_from_state(_pairs_to_state(fresh)).to(self.device)
         self.unlabeled = fresh if self.unlabeled is None else torch.cat([self.unlabeled, fresh])
         self.reward_loss.unlabeled = self.unlabeled
 
@@ -335,7 +338,7 @@ class SURFTrainer(HumanInTheLoopTrainer):
 
     def load_extra_state(self, state: dict[str, Any]) -> None:
         pairs = state.get("unlabeled")
-        self.unlabeled = None if pairs is None else _pairs_from_state(pairs)
+        self.unlabeled = None if pairs is None else _pairs_from_state(pairs).to(self.device)
         self.reward_loss.unlabeled = self.unlabeled
         if "loss_generator" in state:
             self.reward_loss.generator.set_state(state["loss_generator"])

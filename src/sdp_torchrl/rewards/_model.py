@@ -15,6 +15,8 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 from torch import nn
 
+from sdp_torchrl.utils import resolve_device
+
 logger = logging.getLogger("sdp_torchrl.rewards")
 
 # PEBBLE's reward nets use torch's default LeakyReLU slope.
@@ -58,13 +60,15 @@ class _EnsembleLinear(nn.Module):
     member.
     """
 
-    def __init__(self, num_members: int, in_features: int, out_features: int) -> None:
+    def __init__(self, num_members: int, in_features: int, out_features: int,
+                 device: torch.device | str | None = None) -> None:
         super().__init__()
         self.num_members = num_members
         self.in_features = in_features
         self.out_features = out_features
-        self.weight = nn.Parameter(torch.empty(num_members, in_features, out_features))
-        self.bias = nn.Parameter(torch.empty(num_members, 1, out_features))
+        self.weight = nn.Parameter(torch.empty(num_members, in_features, out_features,
+                                               device=device))
+        self.bias = nn.Parameter(torch.empty(num_members, 1, out_features, device=device))
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -144,6 +148,9 @@ class RewardEnsemble(TensorDictModuleBase):
             ``"identity"``, ``"sigmoid"``.
         in_keys: the observation and action keys, in that order.
         out_keys: keys for the mean, std and per-member rewards (1 to 3 of them, by position).
+        device: where the weights are created (:func:`~sdp_torchrl.utils.resolve_device`;
+            None: the CPU). Inputs must be on it; :func:`~sdp_torchrl.rewards.predict_reward`
+            and :class:`~sdp_torchrl.rewards.LearnedReward` move them there.
 
     Examples:
         >>> import torch
@@ -172,6 +179,7 @@ class RewardEnsemble(TensorDictModuleBase):
         in_keys: Sequence[NestedKey] = ("observation", "action"),
         out_keys: Sequence[NestedKey] = (
             "learned_reward", "learned_reward_std", "learned_reward_members"),
+        device: torch.device | str | None = None,
     ) -> None:
         super().__init__()
         if num_members < 1:
@@ -197,9 +205,16 @@ class RewardEnsemble(TensorDictModuleBase):
         self.cpu_inference_per_member = True
 
         sizes = (obs_dim + action_dim, *self.hidden_sizes, 1)
+        device = resolve_device(device)
         self.layers = nn.ModuleList(
-            _EnsembleLinear(num_members, n_in, n_out) for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
+            _EnsembleLinear(num_members, n_in, n_out, device)
+            for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
         )
+
+    @property
+    def device(self) -> torch.device:
+        """The device of the weights (where inputs must be)."""
+        return self.layers[0].weight.device
 
     # ------------------------------------------------------------------ activations
     @property
@@ -369,11 +384,18 @@ class RewardEnsemble(TensorDictModuleBase):
     @classmethod
     def load(cls, path: str | os.PathLike,
              map_location: str | torch.device | None = "cpu") -> RewardEnsemble:
-        """Rebuilds a model written by :meth:`save`, history and current activation included."""
-        blob = torch.load(path, map_location=map_location, weights_only=True)
+        """Rebuilds a model written by :meth:`save`, history and current activation included.
+
+        Args:
+            path: the file.
+            map_location: the device the model is rebuilt on (``"auto"`` allowed), whatever
+                device it was saved from; None: the CPU.
+        """
+        device = resolve_device(map_location)
+        blob = torch.load(path, map_location=device, weights_only=True)
         if blob.get("format") != _SAVE_FORMAT:
             raise ValueError(f"{path} is not a RewardEnsemble file (format {blob.get('format')}).")
-        model = cls(**blob["kwargs"])
+        model = cls(**blob["kwargs"], device=device)
         model.load_state_dict(blob["state_dict"])
         model._output_activation = blob["output_activation"]
         model.activation_history = [tuple(entry) for entry in blob["activation_history"]]

@@ -15,8 +15,15 @@ LEARNED_REWARD = "learned_reward"
 LEARNED_REWARD_STD = "learned_reward_std"
 
 
-def _autocast(bf16: bool):
-    return torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
+def _autocast(bf16: bool, device_type: str):
+    return torch.autocast(device_type, dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
+
+
+def _model_device(reward_model: RewardEnsemble) -> torch.device:
+    device = getattr(reward_model, "device", None)
+    if isinstance(device, torch.device):
+        return device
+    return next(reward_model.parameters()).device
 
 
 @torch.no_grad()
@@ -27,15 +34,22 @@ def predict_reward(
     *,
     bf16: bool = False,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """The ensemble-mean reward and the std across members, each ``[*batch, 1]`` float32."""
+    """The ensemble-mean reward and the std across members, each ``[*batch, 1]`` float32.
+
+    The model runs on its own device: inputs are moved there and the results come back on
+    the inputs' device (a CPU env step labelled by a GPU model gets CPU rewards). Both are
+    no-ops when the inputs are already on the model's device.
+    """
+    source, device = observation.device, _model_device(reward_model)
     # On an env path the action may still be float64 (DoubleToFloat converts it back for
     # the simulator before later transforms' _step sees it); a no-op for float32 inputs.
-    observation, action = observation.float(), action.float()
-    with _autocast(bf16):
+    observation = observation.to(device=device, dtype=torch.float32)
+    action = action.to(device=device, dtype=torch.float32)
+    with _autocast(bf16, device.type):
         members = reward_model.member_rewards_first(observation, action).float()
     mean, std = ensemble_mean_std(members)
     batch = observation.shape[:-1]
-    return mean.reshape(*batch, 1), std.reshape(*batch, 1)
+    return mean.reshape(*batch, 1).to(source), std.reshape(*batch, 1).to(source)
 
 
 class LearnedReward(Transform):
@@ -51,6 +65,11 @@ class LearnedReward(Transform):
     - On a replay buffer (``TensorDictReplayBuffer(transform=LearnedReward(model))``), it
       labels every sampled batch with the current model (``forward``), so no relabelling
       pass is ever needed; :func:`relabel_buffer_` is the eager alternative.
+
+    The model stays on its own device: moving the transform (or the env holding it, as a
+    collector's ``env_device`` does) leaves the model where its owner put it, and inputs go
+    to the model instead (:func:`predict_reward`). A CPU env can thus be labelled by a GPU
+    model that the trainer keeps training on the GPU.
 
     Args:
         reward_model: the reward ensemble; its ``in_keys`` name the observation and action.
@@ -83,6 +102,16 @@ class LearnedReward(Transform):
         super().__init__(in_keys=in_keys, out_keys=out_keys)
         self.reward_model = reward_model
         self.out_key, self.std_key, self.bf16 = out_key, std_key, bf16
+
+    def _apply(self, fn, recurse: bool = True):
+        # Transform.to / TransformedEnv.to move every submodule; a Collector calls
+        # env.to(env_device) even when the env is already there. Detach the model for the
+        # move, so it stays on its owner's device (and its optimiser's parameters with it).
+        model = self._modules.pop("reward_model")
+        try:
+            return super()._apply(fn, recurse)
+        finally:
+            self._modules["reward_model"] = model
 
     def _label(self, source: TensorDictBase, dest: TensorDictBase) -> None:
         mean, std = predict_reward(self.reward_model, *(source.get(k) for k in self.in_keys),
@@ -164,6 +193,11 @@ def relabel_buffer_(
         bf16: bfloat16 autocast for the model (about 3x faster on AVX-512 BF16 CPUs; the
             error against float32 is measured in ``benchmarks/relabel.py``).
 
+    The chunks run on the model's device. With the storage on the same device (the trainer
+    builds both on its device) nothing is copied; a storage elsewhere (e.g. memory-mapped
+    on the CPU with a GPU model) has each chunk sent to the model and its rewards written
+    back.
+
     Returns:
         The number of rows rewritten.
     """
@@ -175,7 +209,7 @@ def relabel_buffer_(
     std = nxt.get(std_key) if std_key and std_key in nxt.keys() else None
     if freeze_prior and prior_key not in data.keys():
         raise KeyError(f"freeze_prior=True needs the marker column {prior_key!r} in the buffer.")
-    rewritten = 0
+    rewritten, frozen = 0, 0  # frozen: a device count, read once (no sync per chunk)
     for start in range(0, n, chunk_size):
         stop = min(start + chunk_size, n)
         mean, dev = predict_reward(reward_model, data.get(obs_key)[start:stop],
@@ -185,10 +219,9 @@ def relabel_buffer_(
             keep = reward[start:stop] if prior_value is None else torch.full_like(mean, prior_value)
             mean = torch.where(prior, keep, mean)
             dev = torch.where(prior, torch.zeros_like(dev), dev)
-            rewritten += int((~prior).sum())
-        else:
-            rewritten += stop - start
+            frozen = frozen + prior.sum()
+        rewritten += stop - start
         reward[start:stop] = mean
         if std is not None:
             std[start:stop] = dev
-    return rewritten
+    return rewritten - int(frozen)

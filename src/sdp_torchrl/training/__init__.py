@@ -6,6 +6,7 @@ from sdp_torchrl.training._checkpoint import (
     save_checkpoint,
     set_rng_state,
 )
+from sdp_torchrl.training._collect import make_collector
 from sdp_torchrl.training._evaluation import evaluate
 from sdp_torchrl.training._logging import WANDB_MODES, RunLogger, read_metrics
 
@@ -14,6 +15,7 @@ __all__ = [
     "RunLogger",
     "evaluate",
     "load_checkpoint",
+    "make_collector",
     "read_metrics",
     "rng_state",
     "save_checkpoint",

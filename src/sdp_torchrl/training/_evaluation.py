@@ -11,6 +11,14 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from sdp_torchrl.envs import render_frame
 
 
+def _policy_device(policy: TensorDictModuleBase) -> torch.device | None:
+    """The device of the policy's first parameter (None for a parameter-free policy)."""
+    try:
+        return next(policy.parameters()).device
+    except (StopIteration, AttributeError):
+        return None
+
+
 @torch.no_grad()
 def evaluate(
     env: EnvBase,
@@ -29,9 +37,14 @@ def evaluate(
     both suites. Never the learned reward: the reference code logged the predicted return
     here by mistake.
 
+    The env steps on its own device (the CPU for :func:`~sdp_torchrl.make_env`) and the
+    policy on the device of its parameters: where the two differ, the rollout moves each
+    step's data to the policy and the action back (``auto_cast_to_device``); where they
+    agree it skips those casts.
+
     Args:
         env: an env from :func:`sdp_torchrl.make_env`.
-        policy: the actor.
+        policy: the actor, on any device.
         num_episodes: episodes to average over (paper: 10).
         record_video: also return the frames of the first episode.
         video_size: frame side in pixels for the video.
@@ -44,6 +57,10 @@ def evaluate(
         ``(T, H, W, 3)`` uint8 array or None.
     """
     task = env.task
+    cast = _policy_device(policy) not in (None, env.device)
+    if cast and env.device is None:
+        raise ValueError(f"The policy runs on {_policy_device(policy)} but the env declares no "
+                         "device to send its actions to; build it with make_env (CPU).")
     returns, successes, frames = [], [], []
     for episode in range(num_episodes):
         record = record_video and episode == 0
@@ -55,7 +72,7 @@ def evaluate(
 
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             traj = env.rollout(task.episode_length, policy, callback=callback,
-                               break_when_any_done=True, auto_cast_to_device=False)
+                               break_when_any_done=True, auto_cast_to_device=cast)
         returns.append(float(traj["next", "reward"].sum()))
         if ("next", "success") in traj.keys(True):
             successes.append(bool(traj["next", "success"].any()))

@@ -1,0 +1,46 @@
+"""resolve_device: the one place that turns the recipes' ``device=`` into a torch device."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from sdp_torchrl.utils import resolve_device
+
+from .conftest import requires_cuda
+
+
+def test_cpu_and_none_are_the_cpu():
+    assert resolve_device("cpu") == torch.device("cpu")
+    assert resolve_device(torch.device("cpu")) == torch.device("cpu")
+    assert resolve_device(None) == torch.device("cpu")
+
+
+def test_auto_takes_a_gpu_only_where_torch_sees_one(monkeypatch):
+    expected = "cuda" if torch.cuda.is_available() else "cpu"
+    assert resolve_device("auto").type == expected
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    assert resolve_device("auto") == torch.device("cpu")
+    assert resolve_device("AUTO") == torch.device("cpu")
+
+
+@pytest.mark.parametrize("name", ["cuda", "cuda:0", "cuda:1"])
+def test_cuda_without_a_gpu_fails_early_naming_the_fix(monkeypatch, name):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    with pytest.raises(ValueError, match=r"no CUDA device.*device=cpu.*device=auto"):
+        resolve_device(name)
+
+
+@pytest.mark.parametrize("name", ["meta", "mps", "tpu", "gpu", ""])
+def test_other_devices_are_refused_with_the_choices(name):
+    with pytest.raises(ValueError, match=r"auto.*cpu.*cuda"):
+        resolve_device(name)
+
+
+@requires_cuda
+def test_cuda_comes_back_with_its_index():
+    # The form parameters and TorchRL's collectors report: device comparisons must hold.
+    assert resolve_device("cuda") == torch.device("cuda", torch.cuda.current_device())
+    assert resolve_device("cuda") == torch.zeros(1, device="cuda").device
+    with pytest.raises(ValueError, match="CUDA device"):
+        resolve_device(f"cuda:{torch.cuda.device_count()}")
