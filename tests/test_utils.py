@@ -16,6 +16,12 @@ def test_cpu_and_none_are_the_cpu():
     assert resolve_device(None) == torch.device("cpu")
 
 
+def test_none_follows_torchs_default_device():
+    # A `with torch.device(...)` block around a build must be honoured, as torch does.
+    with torch.device("meta"):
+        assert resolve_device(None) == torch.device("meta")
+
+
 def test_auto_takes_a_gpu_only_where_torch_sees_one(monkeypatch):
     expected = "cuda" if torch.cuda.is_available() else "cpu"
     assert resolve_device("auto").type == expected

@@ -174,7 +174,7 @@ def pretrain_reward_model(
         else:
             order = torch.randperm(len(obs), generator=gen)
         order = order.to(device)
-        running = 0.0
+        running = torch.zeros((), dtype=torch.float64, device=device)
         for step in range(steps_per_epoch):
             idx = order[step * batch_size:(step + 1) * batch_size]
             td = TensorDict({obs_key: obs[idx], act_key: act[idx]}, batch_size=idx.shape)
@@ -182,7 +182,7 @@ def pretrain_reward_model(
             optim.zero_grad(set_to_none=True)
             loss.backward()
             optim.step()
-            running = running + loss.detach()  # summed on the device: no sync per step
+            running += loss.detach().double()  # summed on the device: no sync per step
         loss_value = float(running) / steps_per_epoch
         pred = _predictions(reward_model, obs, act)
         pred_mean = float(pred.mean())

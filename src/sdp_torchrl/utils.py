@@ -56,7 +56,8 @@ def resolve_device(device: str | torch.device | None = "auto") -> torch.device:
         True
     """
     if device is None:
-        return torch.device("cpu")
+        # torch's own default, so a ``with torch.device(...)`` block around a build is kept.
+        return torch.get_default_device()
     if isinstance(device, str) and device.strip().lower() == "auto":
         device = "cuda" if torch.cuda.is_available() else "cpu"
     try:

@@ -49,6 +49,15 @@ def test_a_policy_elsewhere_is_refused_rather_than_silently_copied(env):
         make_collector(env, policy, frames_per_batch=4, total_frames=4, device="cpu")
 
 
+def test_a_stray_buffer_elsewhere_is_refused_too(env):
+    # TorchRL compares buffers as well as parameters, and copies the policy on a mismatch.
+    net = nn.Linear(3, 1)
+    net.register_buffer("scale", torch.ones(1, device="meta"))
+    policy = TensorDictModule(net, in_keys=["observation"], out_keys=["action"])
+    with pytest.raises(ValueError, match=r"parameters or buffers are on \['meta'\]"):
+        make_collector(env, policy, frames_per_batch=4, total_frames=4, device="cpu")
+
+
 def test_evaluation_runs_a_policy_on_any_device_in_the_cpu_env(env, device):
     agent = SACAgent(SACConfig(hidden_sizes=(8,)), 3, env.action_spec, device=device)
     metrics, _ = evaluate(make_env("dmc:pendulum-swingup", seed=1), agent.actor, 1)

@@ -43,7 +43,7 @@ class BoundedNormalParams(nn.Module):
 def make_actor(cfg: SACConfig, obs_dim: int, action_spec: TensorSpec,
                device: str | torch.device | None = None) -> ProbabilisticActor:
     """A tanh-Gaussian actor reading ``"observation"`` and writing ``"action"``, on
-    ``device`` (None: the CPU)."""
+    ``device`` (None: torch's default device, the CPU unless set)."""
     device = resolve_device(device)
     act_dim = action_spec.shape[-1]
     net = nn.Sequential(
@@ -69,7 +69,7 @@ def make_actor(cfg: SACConfig, obs_dim: int, action_spec: TensorSpec,
 
 def make_qvalue(cfg: SACConfig, obs_dim: int, act_dim: int,
                 device: str | torch.device | None = None) -> ValueOperator:
-    """A Q(s, a) critic reading ``("observation", "action")``, on ``device`` (None: the CPU)."""
+    """A Q(s, a) critic reading ``("observation", "action")``, on ``device`` (None: torch's default device, the CPU unless set)."""
     net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(cfg.hidden_sizes),
               activation_class=nn.ReLU, device=resolve_device(device))
     return ValueOperator(net, in_keys=["observation", "action"])
@@ -92,7 +92,7 @@ class SACAgent:
             with AVX-512 BF16; off by default).
         device: where the networks, the temperature, the targets and the optimiser states
             live (:func:`~sdp_torchrl.utils.resolve_device`: ``"auto"``, ``"cpu"``,
-            ``"cuda"``...; None: the CPU). Batches given to :meth:`update` must be there
+            ``"cuda"``...; None: torch's default device, the CPU unless set). Batches given to :meth:`update` must be there
             too: a replay buffer built with the same device samples them there.
 
     Examples:

@@ -143,7 +143,7 @@ def make_agent_buffer(
         transform: an optional buffer transform, e.g. :class:`~sdp_torchrl.rewards.LearnedReward`
             to label each sampled batch lazily.
         device: where the rows live and samples come back
-            (:func:`~sdp_torchrl.utils.resolve_device`; None: the CPU). Memory-mapped
+            (:func:`~sdp_torchrl.utils.resolve_device`; None: torch's default device, the CPU unless set). Memory-mapped
             storage is CPU-only, so another device always gets in-memory storage on it (a
             1M-transition buffer of the largest task takes well under 1 GiB of GPU memory).
             Indices are drawn on the storage's device with torch's default generator there.

@@ -488,7 +488,7 @@ def load_policy(path: str | os.PathLike, env: EnvBase,
     Args:
         path: the checkpoint file.
         env: the env the actor will act in; its action spec bounds the actor.
-        device: where the actor is built (None: the CPU).
+        device: where the actor is built (None: torch's default device, the CPU unless set).
 
     Returns:
         The actor (a TorchRL ``ProbabilisticActor`` reading ``"observation"``).
@@ -613,8 +613,8 @@ def collect_suboptimal(
         path: if given, the dataset is saved there (see :meth:`SuboptimalDataset.save`).
         source: a label for the source (see above); defaults to a description of ``policy``.
         progress: show a tqdm progress bar.
-        device: where the policy runs (a checkpoint is loaded there; a callable must
-            already be there); None: the CPU. The env steps on the CPU and the dataset is
+        device: where the policy runs (a checkpoint is loaded there; a plain callable is
+            handed CPU tensordicts, as it runs where the env does); None: torch's default device, the CPU unless set. The env steps on the CPU and the dataset is
             kept on the CPU either way, bound for disk.
 
     Returns:
@@ -637,8 +637,9 @@ def collect_suboptimal(
         keys = _transition_keys(env)
         frames_per_batch = min(num_transitions, _FRAMES_PER_BATCH)
         batches, collected = [], 0
-        # A GPU policy samples with that GPU's generator: fork it too.
-        forked = [device.index] if device.type == "cuda" else []
+        # manual_seed reseeds every CUDA device too: fork them all, so the caller's GPU
+        # streams are left untouched even when the policy runs on the CPU.
+        forked = list(range(torch.cuda.device_count()))
         with torch.random.fork_rng(devices=forked):
             torch.manual_seed(seed)
             # total_frames=-1 and our own stop: a Collector that reaches total_frames closes

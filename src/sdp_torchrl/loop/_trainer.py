@@ -114,7 +114,7 @@ class HumanInTheLoopTrainer:
         device: where the agent, the reward model and the agent buffer live, and where
             the collectors run the actor and store their batches
             (:func:`~sdp_torchrl.utils.resolve_device`: ``"auto"``, ``"cpu"``, ``"cuda"``...;
-            None: the CPU). The envs, the query pool and the feedback store stay on the CPU.
+            None: torch's default device, the CPU unless set). The envs, the query pool and the feedback store stay on the CPU.
     """
 
     def __init__(

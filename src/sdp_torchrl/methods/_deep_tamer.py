@@ -85,7 +85,7 @@ def load_sac_agent(
         env_id: if given, the task the caller needs; a checkpoint of another task fails.
         obs_dim: observation size; with ``action_spec`` it avoids building the task's env.
         action_spec: the env's action spec (the actor's tanh bounds).
-        device: where the agent is rebuilt (None: the CPU), whatever device the oracle
+        device: where the agent is rebuilt (None: torch's default device, the CPU unless set), whatever device the oracle
             trained on.
 
     Returns:
@@ -285,7 +285,7 @@ class GreedyRewardAgent:
         action_spec: the env's action spec (bounds of the tanh squashing).
         reward_model: the learned reward, read through ``member_rewards(obs, act).mean(-1)``.
         entropy: keep the learnable-temperature entropy term (False: α = 0, pure greedy).
-        device: where the actor and α live (None: the CPU); the reward model must be there
+        device: where the actor and α live (None: torch's default device, the CPU unless set); the reward model must be there
             too.
 
     Examples:

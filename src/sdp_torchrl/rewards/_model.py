@@ -149,7 +149,7 @@ class RewardEnsemble(TensorDictModuleBase):
         in_keys: the observation and action keys, in that order.
         out_keys: keys for the mean, std and per-member rewards (1 to 3 of them, by position).
         device: where the weights are created (:func:`~sdp_torchrl.utils.resolve_device`;
-            None: the CPU). Inputs must be on it; :func:`~sdp_torchrl.rewards.predict_reward`
+            None: torch's default device, the CPU unless set). Inputs must be on it; :func:`~sdp_torchrl.rewards.predict_reward`
             and :class:`~sdp_torchrl.rewards.LearnedReward` move them there.
 
     Examples:
@@ -389,7 +389,7 @@ class RewardEnsemble(TensorDictModuleBase):
         Args:
             path: the file.
             map_location: the device the model is rebuilt on (``"auto"`` allowed), whatever
-                device it was saved from; None: the CPU.
+                device it was saved from; None: torch's default device, the CPU unless set.
         """
         device = resolve_device(map_location)
         blob = torch.load(path, map_location=device, weights_only=True)

@@ -177,6 +177,11 @@ def relabel_buffer_(
     tested). Work is done on the raw storage in chunks of ``chunk_size`` rows, one
     vectorised ensemble call per chunk, so no transform runs and nothing is copied per item.
 
+    The chunks run on the model's device. With the storage on the same device (the trainer
+    builds both on its device) nothing is copied; a storage elsewhere (e.g. memory-mapped
+    on the CPU with a GPU model) has each chunk sent to the model and its rewards written
+    back.
+
     Args:
         buffer: a replay buffer whose storage holds ``observation``, ``action`` and
             ``("next", out_key)``.
@@ -192,11 +197,6 @@ def relabel_buffer_(
             pseudo-label); None keeps whatever they hold, and their std is set to 0.
         bf16: bfloat16 autocast for the model (about 3x faster on AVX-512 BF16 CPUs; the
             error against float32 is measured in ``benchmarks/relabel.py``).
-
-    The chunks run on the model's device. With the storage on the same device (the trainer
-    builds both on its device) nothing is copied; a storage elsewhere (e.g. memory-mapped
-    on the CPU with a GPU model) has each chunk sent to the model and its rewards written
-    back.
 
     Returns:
         The number of rows rewritten.

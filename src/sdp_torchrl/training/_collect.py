@@ -42,7 +42,7 @@ def make_collector(
         frames_per_batch: env steps per yielded batch.
         total_frames: env steps in all (-1: endless).
         device: where the policy runs and batches are stored
-            (:func:`~sdp_torchrl.utils.resolve_device`; None: the CPU).
+            (:func:`~sdp_torchrl.utils.resolve_device`; None: torch's default device, the CPU unless set).
         storing_device: where batches are stored instead, e.g. the CPU for data bound for
             disk; None: ``device``.
         **kwargs: further :class:`~torchrl.collectors.Collector` arguments (``postproc``,
@@ -65,13 +65,16 @@ def make_collector(
     """
     device = resolve_device(device)
     storing_device = device if storing_device is None else resolve_device(storing_device)
-    params = list(policy.parameters()) if isinstance(policy, nn.Module) else []
-    if params:
-        wrong = sorted({str(p.device) for p in params if p.device != device})
+    # Parameters and buffers, as TorchRL compares both: any mismatch makes it run a deep
+    # copy of the policy that the agent's updates never reach.
+    tensors = ([*policy.parameters(), *policy.buffers()] if isinstance(policy, nn.Module)
+               else [])
+    if tensors:
+        wrong = sorted({str(t.device) for t in tensors if t.device != device})
         if wrong:
             raise ValueError(
-                f"The policy's parameters are on {wrong}, but the collector runs it on "
-                f"{device}; build the agent on that device (SACAgent(..., device=...)).")
+                f"The policy's parameters or buffers are on {wrong}, but the collector runs "
+                f"it on {device}; build the agent on that device (SACAgent(..., device=...)).")
         policy_device = device
     else:
         # Nothing to place: draw the actions where the env wants them (and tell TorchRL it
