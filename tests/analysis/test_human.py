@@ -3,10 +3,10 @@ and the demographic breakdowns, checked against numbers computed here by hand.""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -206,12 +206,16 @@ def test_a_run_that_disagrees_with_the_plan_is_an_error(root):
 
 
 def test_report_script_writes_tables_and_plots(root, tmp_path):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "experiments"))
-    import human_study
+    # Loaded by path under its own name: a sys.path entry would leak into other tests,
+    # where `import human_study` must find the recipe.
+    script = Path(__file__).resolve().parents[2] / "experiments" / "human_study_report.py"
+    spec = importlib.util.spec_from_file_location("human_study_report", script)
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
 
     out = tmp_path / "out"
     with pytest.warns(UserWarning, match="p6"):
-        (c,) = human_study.main(["--study-root", str(root), "--out", str(out)])
+        (c,) = report.main(["--study-root", str(root), "--out", str(out)])
     md = (out / "human_study.md").read_text()
     assert "5 finished of the paper's 12" in md and "| p6 | dmc:cartpole-swingup |" in md
     assert r"\label{tab:human_study_demographics}" in (out / "human_study.tex").read_text()

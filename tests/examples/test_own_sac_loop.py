@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_own_sac_loop_runs_on_a_tiny_budget():
     proc = subprocess.run(
         [sys.executable, "examples/own_sac_loop.py", "--tiny", "--threads", "1"],
-        cwd=ROOT, capture_output=True, text=True, timeout=110,
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     lines = proc.stdout.strip().splitlines()

@@ -1,6 +1,6 @@
 """The human study's tables and figures, from its participant folders.
 
-    python experiments/human_study.py --study-root runs/human_study --out results/human_study
+    python experiments/human_study_report.py --study-root runs/human_study --out results/human_study
 
 The study (sec:human_feedback_experiments): each participant labels an SDP + PEBBLE run and
 a PEBBLE run of one task, in an order drawn per participant. The paper had 12 participants
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> list:
     comparisons = compare_study(records)
     breakdowns = [b for c in comparisons for b in demographic_breakdowns(c)]
     args.out.mkdir(parents=True, exist_ok=True)
-    command = "python experiments/human_study.py " + " ".join(
+    command = "python experiments/human_study_report.py " + " ".join(
         argv if argv is not None else sys.argv[1:])
     counts = ", ".join(f"{c.env_id}: {len(c.participants)} finished of the paper's "
                        f"{PAPER_PARTICIPANTS.get(c.env_id, '?')}" for c in comparisons)
