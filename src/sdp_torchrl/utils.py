@@ -132,3 +132,17 @@ def plot_curve(run_dir, title: str, key: str = "eval/score"):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def module_device(module: object) -> torch.device | None:
+    """The device of ``module``'s first parameter; None for anything without parameters.
+
+    Examples:
+        >>> module_device(torch.nn.Linear(2, 1))
+        device(type='cpu')
+        >>> module_device(len) is None
+        True
+    """
+    parameters = getattr(module, "parameters", None)
+    first = next(iter(parameters()), None) if callable(parameters) else None
+    return None if first is None else first.device

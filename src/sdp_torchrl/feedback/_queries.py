@@ -12,6 +12,8 @@ import torch
 from tensordict import TensorDictBase
 from torch import nn
 
+from sdp_torchrl.utils import module_device
+
 __all__ = [
     "PREFERENCE_SCHEMES",
     "SCALAR_SCHEMES",
@@ -73,16 +75,9 @@ def _keys(reward_model: object) -> tuple:
     return tuple(keys) if len(keys) == 2 else ("observation", "action")
 
 
-def _model_device(reward_model: object) -> torch.device | None:
-    if isinstance(reward_model, nn.Module):
-        for param in reward_model.parameters():
-            return param.device
-    return None
-
-
 def _inputs(segment: TensorDictBase, reward_model: object) -> tuple[torch.Tensor, torch.Tensor]:
     obs_key, act_key = _keys(reward_model)
-    device = _model_device(reward_model)
+    device = module_device(reward_model)
     obs, act = segment.get(obs_key), segment.get(act_key)
     if device is not None:
         obs, act = obs.to(device), act.to(device)

@@ -10,6 +10,7 @@ from torchrl.data import Composite, ReplayBuffer, Unbounded
 from torchrl.envs import Transform
 
 from sdp_torchrl.rewards._model import RewardEnsemble, ensemble_mean_std
+from sdp_torchrl.utils import module_device
 
 LEARNED_REWARD = "learned_reward"
 LEARNED_REWARD_STD = "learned_reward_std"
@@ -19,11 +20,6 @@ def _autocast(bf16: bool, device_type: str):
     return torch.autocast(device_type, dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
 
 
-def _model_device(reward_model: RewardEnsemble) -> torch.device:
-    device = getattr(reward_model, "device", None)
-    if isinstance(device, torch.device):
-        return device
-    return next(reward_model.parameters()).device
 
 
 @torch.no_grad()
@@ -40,7 +36,8 @@ def predict_reward(
     the inputs' device (a CPU env step labelled by a GPU model gets CPU rewards). Both are
     no-ops when the inputs are already on the model's device.
     """
-    source, device = observation.device, _model_device(reward_model)
+    source = observation.device
+    device = module_device(reward_model) or source
     # On an env path the action may still be float64 (DoubleToFloat converts it back for
     # the simulator before later transforms' _step sees it); a no-op for float32 inputs.
     observation = observation.to(device=device, dtype=torch.float32)

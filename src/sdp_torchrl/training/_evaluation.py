@@ -9,14 +9,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sdp_torchrl.envs import render_frame
-
-
-def _policy_device(policy: TensorDictModuleBase) -> torch.device | None:
-    """The device of the policy's first parameter (None for a parameter-free policy)."""
-    try:
-        return next(policy.parameters()).device
-    except (StopIteration, AttributeError):
-        return None
+from sdp_torchrl.utils import module_device
 
 
 @torch.no_grad()
@@ -57,9 +50,9 @@ def evaluate(
         ``(T, H, W, 3)`` uint8 array or None.
     """
     task = env.task
-    cast = _policy_device(policy) not in (None, env.device)
+    cast = module_device(policy) not in (None, env.device)
     if cast and env.device is None:
-        raise ValueError(f"The policy runs on {_policy_device(policy)} but the env declares no "
+        raise ValueError(f"The policy runs on {module_device(policy)} but the env declares no "
                          "device to send its actions to; build it with make_env (CPU).")
     returns, successes, frames = [], [], []
     for episode in range(num_episodes):
