@@ -14,6 +14,8 @@ env_id: dmc:walker-walk
 scale: paper
 threads: 1
 progress: false
+# Arms this grid shares with another (at the same settings) run once: see recipes/configs/pebble.yaml.
+reuse: runs/experiments
 # The arm name experiments/report.py groups and labels runs by.
 variant_name: budget${fb.budget}
 run_dir: runs/experiments/${hydra:job.config_name}/${scale}/budget${fb.budget}/${method}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}

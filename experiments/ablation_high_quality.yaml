@@ -26,6 +26,8 @@ defaults:
 scale: paper
 threads: 1
 progress: false
+# Arms this grid shares with another (at the same settings) run once: see recipes/configs/pebble.yaml.
+reuse: runs/experiments
 # The trained policy checkpoint of the high_quality variant (required for that variant).
 high_quality_policy: ???
 fb:

@@ -20,6 +20,8 @@ defaults:
 scale: paper
 threads: 1
 progress: false
+# Arms this grid shares with another (at the same settings) run once: see recipes/configs/pebble.yaml.
+reuse: runs/experiments
 fb:
   budget: 1000
 # The arm name experiments/report.py groups and labels runs by.

@@ -17,6 +17,8 @@ feedback: scalar
 scale: paper
 threads: 1
 progress: false
+# Arms this grid shares with another (at the same settings) run once: see recipes/configs/pebble.yaml.
+reuse: runs/experiments
 run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${method}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
 
 hydra:

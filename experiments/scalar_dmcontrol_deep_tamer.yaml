@@ -18,6 +18,8 @@ defaults:
 scale: paper
 threads: 1
 progress: false
+# Arms this grid shares with another (at the same settings) run once: see recipes/configs/pebble.yaml.
+reuse: runs/experiments
 method_args:
   teacher_checkpoint: runs/experiments/sac_oracle_scalar/${scale}/sac/${slug:${env_id}}/seed0
 run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${method}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}

@@ -25,12 +25,12 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from sdp_torchrl.agents import sac_preset
+from sdp_torchrl.agents import SACConfig, sac_preset
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal
 from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
-from sdp_torchrl.loop import feedback_preset
+from sdp_torchrl.loop import FeedbackConfig, feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
-from sdp_torchrl.training import RunLogger
+from sdp_torchrl.training import RunLogger, config_key, copy_finished_run, find_finished_run
 from sdp_torchrl.utils import plot_curve, register_resolvers, resolve_device
 
 register_resolvers()
@@ -65,6 +65,27 @@ def make_prior_data(cfg: DictConfig, num: int, run_dir: Path) -> SuboptimalDatas
                               device=cfg.device)
 
 
+def resolve(
+    cfg: DictConfig, device: torch.device
+) -> tuple[SACConfig, FeedbackConfig, Any, dict[str, Any]]:
+    """The run's SAC, feedback and method configs (presets, then the overrides), and the
+    resolved mapping that ``config.yaml`` stores: ``cfg`` plus what was used. The method's
+    config is ``None`` for PEBBLE."""
+    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**_overrides(cfg.sac))
+    fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale,
+                             human=cfg.experiment == "human")
+    method_cfg = method_config(cfg.method, cfg.env_id, cfg.scale, _overrides(cfg.method_args))
+    fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**_overrides(cfg.fb))
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
+    resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    resolved["resolved_device"] = str(device)
+    if method_cfg is not None:
+        resolved["resolved_method"] = {k: getattr(method_cfg, k)
+                                       for k in method_cfg.__dataclass_fields__}
+    return sac_cfg, fb_cfg, method_cfg, resolved
+
+
 def run(cfg: DictConfig) -> dict[str, Any]:
     """Trains SAC from a scripted teacher's feedback; returns the run's summary."""
     if cfg.threads:
@@ -75,21 +96,16 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if summary_path.exists():
         print(f"Run in {run_dir} already finished; nothing to do.")
         return json.loads(summary_path.read_text())
-    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**_overrides(cfg.sac))
-    fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale,
-                             human=cfg.experiment == "human")
-    method_cfg = method_config(cfg.method, cfg.env_id, cfg.scale, _overrides(cfg.method_args))
-    fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**_overrides(cfg.fb))
+    sac_cfg, fb_cfg, method_cfg, resolved = resolve(cfg, device)
     run_dir.mkdir(parents=True, exist_ok=True)
     # Re-running the same command resumes from run_dir/checkpoint (trainer.train).
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
-    resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
-    resolved["resolved_device"] = str(device)
-    if method_cfg is not None:
-        resolved["resolved_method"] = {k: getattr(method_cfg, k)
-                                       for k in method_cfg.__dataclass_fields__}
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
+    config_text = OmegaConf.to_yaml(resolved)
+    (run_dir / "config.yaml").write_text(config_text)
+    if cfg.reuse:
+        source = find_finished_run(cfg.reuse, config_key(config_text), exclude=run_dir)
+        if source is not None:
+            print(f"[pebble] {source} finished with the same settings; copying its results")
+            return copy_finished_run(source, run_dir)
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
             print(f"[pebble] {note}")

@@ -95,6 +95,11 @@ threads: null
 plot: true
 progress: true
 run_dir: runs/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
+# A folder searched, before training, for a finished run with the same settings (every
+# resolved value but the folder, names and logging; sdp_torchrl.training.config_key):
+# its results are copied instead of training again. The experiment grids set it so that
+# the arms they share run once. null: always train.
+reuse: null
 wandb:
   mode: offline   # offline | online | disabled
   project: sdp_torchrl

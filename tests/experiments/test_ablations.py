@@ -102,3 +102,37 @@ def test_figures_script_writes_the_three_figures(tmp_path):
         assert Path(path).read_bytes()[:4] == b"\x89PNG"
     saved = json.loads((tmp_path / "dmc_cartpole-swingup" / "figures.json").read_text())
     assert saved["r_min"] == 0.0 and set(saved["weight_fraction_zero"]) == {"layers.0", "layers.1"}
+
+
+def _cpu_key(name: str, *overrides: str) -> str:
+    """config_key of one cpu-scale cartpole sweep point, as the recipe would store it."""
+    from omegaconf import open_dict
+
+    from sdp_torchrl.training import config_key
+
+    cfg = _compose(name, ["scale=cpu", "task=cartpole_scalar", "seed=0", *overrides])
+    HydraConfig.instance().set_config(cfg)
+    with open_dict(cfg):
+        del cfg["hydra"]  # the recipe's cfg has no hydra node
+    *_, resolved = load_recipe("pebble").resolve(cfg, torch.device("cpu"))
+    assert resolved["reuse"] == "runs/experiments"
+    return config_key(OmegaConf.to_yaml(resolved))
+
+
+def test_the_arms_the_ablation_grids_share_have_one_key():
+    hq = "high_quality_policy=/policy.pt"
+    for variant in ("sdp", "baseline"):
+        keys = {_cpu_key(name, f"variant={variant}") for name in
+                ("ablation_phases", "ablation_zero_init", "ablation_fake_inputs",
+                 "ablation_no_relabel", "ablation_yu2022")}
+        keys.add(_cpu_key("ablation_high_quality", f"variant={variant}", hq))
+        keys.add(_cpu_key("ablation_data_amount", f"variant={variant}", "fb.random_steps=50000"))
+        assert len(keys) == 1, variant
+    # ... and every ablation arm differs from them and from each other.
+    own = [_cpu_key("ablation_phases", "variant=sdp"), _cpu_key("ablation_phases", "variant=baseline"),
+           _cpu_key("ablation_phases", "variant=pretrain_only"),
+           _cpu_key("ablation_zero_init", "variant=zero_init"),
+           _cpu_key("ablation_high_quality", "variant=high_quality", hq),
+           _cpu_key("ablation_data_amount", "variant=sdp", "fb.random_steps=5000"),
+           _cpu_key("ablation_phases", "variant=sdp", "seed=1")]
+    assert len(set(own)) == len(own)

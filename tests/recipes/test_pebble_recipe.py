@@ -138,3 +138,19 @@ def test_smoke_run_on_cuda(pebble, tmp_path):
     store = FeedbackStore(tmp_path / "feedback")
     pairs = store.training_set("preference")
     assert {v.device.type for v in pairs.values(True, True)} == {"cpu"}
+
+
+def test_a_run_with_the_settings_of_a_finished_run_copies_it(pebble, tmp_path):
+    first = compose_config("pebble", [*TINY, "sdp=true", f"run_dir={tmp_path}/grid_a/sdp"])
+    trained = pebble.run(first)
+    again = compose_config("pebble", [*TINY, "sdp=true", f"run_dir={tmp_path}/grid_b/sdp",
+                                      f"reuse={tmp_path}", "plot=true"])  # not a setting
+    copied = pebble.run(again)
+    assert copied["reused_from"] == str(tmp_path / "grid_a" / "sdp")
+    assert copied["final_score"] == trained["final_score"]
+    assert read_metrics(tmp_path / "grid_b" / "sdp")["eval/score"][1].tolist() == \
+        read_metrics(tmp_path / "grid_a" / "sdp")["eval/score"][1].tolist()
+    assert not (tmp_path / "grid_b" / "sdp" / "checkpoint").exists()  # nothing trained
+    other_seed = compose_config("pebble", [*TINY, "sdp=true", "seed=1", "total_steps=800",
+                                           f"run_dir={tmp_path}/grid_b/seed1", f"reuse={tmp_path}"])
+    assert "reused_from" not in pebble.run(other_seed)

@@ -1,0 +1,105 @@
+"""Finished runs shared between experiment grids.
+
+The ablation grids share arms: SDP + R-PEBBLE and R-PEBBLE at budget 1000 appear in six of
+them, and in the data-amount grid at 50 000 random steps. Each grid keeps its own folder,
+so that its report reads one folder, but a run whose settings match a finished run
+elsewhere copies that run's results instead of training again.
+
+Two runs match when their resolved configs (``config.yaml``) agree on everything that
+decides what is computed. The folder, the arm's display name, progress bars, plots,
+logging and the raw override sections do not count (the ``resolved_*`` sections hold the
+values that were used). The code version does not count either, as with re-running a
+grid, which also keeps its finished runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+# Keys of a recipe's config.yaml that do not change what a run computes. fb, sac and
+# method_args are the raw overrides: their effect is in resolved_feedback, resolved_sac
+# and resolved_method. device is the request; resolved_device is what was used.
+# variant_name and high_quality_policy are the ablation grids' own keys: a label, and a
+# value that reaches the run only through prior_policy.
+_NOT_COMPUTED = frozenset({"run_dir", "progress", "plot", "wandb", "reuse", "device", "fb",
+                           "sac", "method_args", "variant_name", "high_quality_policy"})
+# The resolved sections' free-text notes only describe the values beside them.
+_NOTES = frozenset({"note"})
+# What the analysis reads from a finished run, besides its config. The checkpoint (the
+# whole replay buffer), the labels and the logs stay with the source, which REUSED_FROM
+# names.
+_COPIED = ("metrics.csv", "curve.png")
+
+
+def config_key(config_text: str) -> str:
+    """A short hash of what a run computes, from its ``config.yaml`` text.
+
+    Args:
+        config_text: the run's resolved config as the recipe writes it.
+
+    Returns:
+        16 hex digits; equal for two configs that differ only in the keys that do not
+        change the computation (folder, display name, logging, raw overrides).
+    """
+    config = yaml.safe_load(config_text)
+    if not isinstance(config, dict):
+        raise ValueError("config.yaml does not hold a mapping; is the file corrupt?")
+    kept = {k: ({kk: vv for kk, vv in v.items() if kk not in _NOTES} if isinstance(v, dict) else v)
+            for k, v in config.items() if k not in _NOT_COMPUTED}
+    blob = json.dumps(kept, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def find_finished_run(root: str | Path, key: str, *, exclude: str | Path | None = None) -> Path | None:
+    """A finished run folder under ``root`` whose config has ``key``, or ``None``.
+
+    A run is finished when its ``summary.json`` exists; folders whose config cannot be read
+    are skipped, never reused.
+
+    Args:
+        root: the folder searched, at any depth (e.g. ``runs/experiments``).
+        key: :func:`config_key` of the run about to start.
+        exclude: a folder never returned (the new run's own).
+    """
+    root = Path(root)
+    if not root.is_dir():
+        return None
+    exclude = Path(exclude).resolve() if exclude is not None else None
+    for summary in sorted(root.rglob("summary.json")):
+        run_dir = summary.parent
+        config = run_dir / "config.yaml"
+        if run_dir.resolve() == exclude or not config.is_file():
+            continue
+        try:
+            if config_key(config.read_text()) == key:
+                return run_dir
+        except (ValueError, yaml.YAMLError):
+            continue
+    return None
+
+
+def copy_finished_run(source: str | Path, run_dir: str | Path) -> dict[str, Any]:
+    """Copies a finished run's metrics and curve into ``run_dir``; returns its summary.
+
+    ``run_dir`` must already hold its own ``config.yaml``. The summary written there names
+    ``run_dir`` as the run's folder and ``source`` as ``reused_from``, and so does
+    ``run_dir/REUSED_FROM``.
+    """
+    source, run_dir = Path(source), Path(run_dir)
+    for name in _COPIED:
+        if (source / name).is_file():
+            shutil.copy2(source / name, run_dir / name)
+    summary = json.loads((source / "summary.json").read_text())
+    summary.update(run_dir=str(run_dir), reused_from=str(source))
+    if "plot" in summary and (run_dir / "curve.png").is_file():
+        summary["plot"] = str(run_dir / "curve.png")
+    (run_dir / "REUSED_FROM").write_text(f"{source}\n")
+    # Written last: summary.json marks the run finished.
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
