@@ -29,4 +29,4 @@ hydra:
       sdp: true,false
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

@@ -38,4 +38,4 @@ hydra:
       fb.random_steps: 5000,15000,50000
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

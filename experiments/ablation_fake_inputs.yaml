@@ -39,4 +39,4 @@ hydra:
       variant: sdp,fake_inputs,baseline
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

@@ -44,4 +44,4 @@ hydra:
       variant: sdp,high_quality,baseline
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

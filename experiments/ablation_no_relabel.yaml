@@ -36,4 +36,4 @@ hydra:
       variant: sdp,no_relabel,baseline
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

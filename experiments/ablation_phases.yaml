@@ -39,4 +39,4 @@ hydra:
       variant: sdp,pretrain_only,agent_update_only,baseline
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

@@ -37,4 +37,4 @@ hydra:
       variant: sdp,yu2022,baseline
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

@@ -38,4 +38,4 @@ hydra:
       variant: sdp,zero_init,baseline
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

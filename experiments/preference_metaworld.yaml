@@ -38,4 +38,4 @@ hydra:
       env_id: metaworld:hammer,metaworld:door-unlock,metaworld:door-lock,metaworld:drawer-open,metaworld:window-open
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

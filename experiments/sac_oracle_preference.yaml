@@ -28,4 +28,4 @@ hydra:
       env_id: dmc:walker-walk,dmc:cheetah-run,dmc:quadruped-walk,dmc:cartpole-swingup,metaworld:hammer,metaworld:door-unlock,metaworld:door-lock,metaworld:drawer-open,metaworld:window-open
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

@@ -27,4 +27,4 @@ hydra:
       env_id: dmc:walker-walk,dmc:cheetah-run,dmc:quadruped-walk
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

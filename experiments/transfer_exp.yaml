@@ -37,4 +37,4 @@ hydra:
       variant: baseline,prior_task,target_task
       seed: range(5)
   sweep:
-    dir: runs/experiments/${hydra:job.config_name}/hydra
+    dir: runs/experiments/${hydra.job.config_name}/hydra

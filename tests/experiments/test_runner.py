@@ -20,8 +20,7 @@ def _grid(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
     cmd = [sys.executable, str(ROOT / "recipes" / "pebble.py"), "--config-dir",
            str(ROOT / "experiments"), "--config-name", "preference_dmcontrol", "-m",
            "method=pebble", "sdp=true,false", "env_id=dmc:cartpole-swingup", "seed=0",
-           "scale=cpu", *TINY, f"run_dir={tmp_path}/runs/sdp_${{sdp}}",
-           f"hydra.sweep.dir={tmp_path}/hydra", *extra]
+           "scale=cpu", *TINY, f"run_dir={tmp_path}/runs/sdp_${{sdp}}", *extra]
     env = {**os.environ, "SDP_JOBS": "2", "OMP_NUM_THREADS": "1"}
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path,
                           timeout=900)
@@ -32,6 +31,8 @@ def test_grid_runs_in_parallel_skips_finished_and_reports(tmp_path):
     assert first.returncode == 0, first.stderr[-3000:]
     for arm in ("sdp_True", "sdp_False"):
         assert (tmp_path / "runs" / arm / "summary.json").exists()
+    # The config's own sweep folder (its ${hydra.job.config_name} resolves in the sweeper).
+    assert (tmp_path / "runs" / "experiments" / "preference_dmcontrol" / "hydra" / "multirun.yaml").exists()
     again = _grid(tmp_path)
     assert again.returncode == 0, again.stderr[-3000:]
     assert again.stdout.count("already finished") == 2

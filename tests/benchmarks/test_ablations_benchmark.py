@@ -1,0 +1,34 @@
+"""Smoke run of benchmarks/ablations.py: two grids on a tiny schedule, the second reusing
+the arms the first trained, each snapshotted and reported."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ..recipes.test_pebble_recipe import TINY
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.timeout(600)
+def test_ablation_grids_run_share_their_arms_and_report(tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "benchmarks/ablations.py", "--grids", "ablation_zero_init",
+           "ablation_no_relabel", "--seeds", "0", "--jobs", "2", "--workdir", str(tmp_path),
+           "--out", str(out), "--extra", *TINY, "variant=sdp,baseline"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=590)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    trained = sorted((out / "runs" / "ablation_zero_init").rglob("summary.json"))
+    copied = sorted((out / "runs" / "ablation_no_relabel").rglob("summary.json"))
+    assert len(trained) == len(copied) == 2
+    assert not any((p.parent / "REUSED_FROM").exists() for p in trained)
+    assert all((p.parent / "REUSED_FROM").exists() for p in copied)
+    for grid in ("ablation_zero_init", "ablation_no_relabel"):
+        report = (out / f"{grid}_cpu.md").read_text()
+        assert "| sdp" in report or "sdp" in report.split("\n", 5)[-1]
+        assert (out / f"{grid}_cpu_dmc_cartpole-swingup.png").exists()
+    readme = (out / "README.md").read_text()
+    assert "cartpole-swingup" in readme and "task=cartpole_scalar" in readme
+    assert str(ROOT) not in readme
