@@ -104,10 +104,16 @@ def report(title: str, results: dict[str, list[dict]], path: Path,
                      f"{np.mean(aucs):.1f} ± {ci95(aucs):.1f} | "
                      f"{f'{ref[0]} ± {ref[1]}' if ref else '-'} |")
     arms = list(results)
-    if len(arms) == 2 and min(len(r) for r in results.values()) >= 2:
-        base, treat = ([r["final_score"] for r in results[a]] for a in arms)
-        lines += ["", f"Welch one-sided p ({arms[1]} > {arms[0]}, final): "
-                      f"{welch_test(treat, base):.3f}"]
+    lines.append("")
+    for arm in arms[1:]:  # every arm against the first (the baseline)
+        if min(len(results[arm]), len(results[arms[0]])) < 2:
+            lines.append(f"{arm} vs {arms[0]}: too few seeds for a test.")
+            continue
+        for what in ("final_score", "auc"):
+            treat, base = ([r[what] for r in results[a]] for a in (arm, arms[0]))
+            lines.append(f"Welch p ({arm} > {arms[0]}, {what.replace('_score', '')}): "
+                         f"one-sided {welch_test(treat, base):.3f}, two-sided "
+                         f"{welch_test(treat, base, 'two-sided'):.3f}  ")
     lines += ["", "Commands:", ""]
     lines += [f"    {r['command']}" for runs in results.values() for r in runs]
     text = "\n".join(lines) + "\n"

@@ -3,14 +3,17 @@
     python benchmarks/transfer.py --pairs walker quadruped drawer --seeds 0 1 2 3 4 --jobs 2
     python benchmarks/transfer.py --pairs walker --seeds 0 --extra total_steps=2000   # smoke
 
-Each arm of each pair is ``recipes/transfer.py`` in its own process: it trains the partial
-SAC policy on the prior task, collects 50 000 of its transitions and runs the target with
-them as D_sub (the PEBBLE arm gets them as seed steps, the paper's fairness rule). Both arms
-of one seed share nothing but the command line, so each trains its own prior policy with the
-same seed. Results go to ``results/transfer/<scale>/<pair>/<arm>_seed<k>.json`` (curve, final
+Each arm of each pair is ``recipes/transfer.py`` in its own process. Three arms, as in
+``fig:transfer_exp``: SDP + PEBBLE with the prior task's data, PEBBLE given the same data as
+seed steps (the paper's fairness rule), and SDP + PEBBLE with random-policy data of the
+target task (``data=target``). The two prior-data arms of a seed share one ``prior_dir``:
+the first to start trains the partial SAC policy on the prior task and collects 50 000 of
+its transitions, the other waits and reads them, so the comparison is paired. Results go to ``results/transfer/<scale>/<pair>/<arm>_seed<k>.json`` (curve, final
 score, AUC, exact command) as each run finishes, and re-running skips finished runs; the
-report is ``results/transfer/<scale>/<pair>.md``. The paper gives the transfer results only
-as a figure, so the report has no paper column.
+report is ``results/transfer/<scale>/<pair>.md``: each SDP arm against PEBBLE, and SDP with
+target-task data against SDP with prior-task data, which the paper calls comparable (read
+the two-sided p). The paper gives the transfer results only as a figure, so the report has
+no paper column.
 """
 
 from __future__ import annotations
@@ -34,7 +37,9 @@ _spec.loader.exec_module(_shared)
 PAIRS = {"walker": "dmc:walker-stand -> dmc:walker-walk",
          "quadruped": "dmc:quadruped-walk -> dmc:quadruped-run",
          "drawer": "metaworld:drawer-open -> metaworld:door-open"}
-ARMS = _shared.ARMS
+# arm -> its overrides; the first is the baseline every other arm is tested against.
+ARMS = {"pebble": ["sdp=false"], "sdp+pebble": ["sdp=true"],
+        "sdp+pebble-target-data": ["sdp=true", "data=target"]}
 
 
 def main() -> None:
@@ -49,10 +54,11 @@ def main() -> None:
     runs_root = ROOT / "runs" / "benchmarks" / "transfer" / args.scale
     jobs = []
     for pair in args.pairs:
-        for arm, sdp in ARMS.items():
+        for arm, arm_overrides in ARMS.items():
             for seed in args.seeds:
-                overrides = [f"pair={pair}", f"sdp={str(sdp).lower()}", f"scale={args.scale}",
-                             f"seed={seed}", *args.extra]
+                prior_dir = runs_root / pair / "prior" / f"seed{seed}"
+                overrides = [f"pair={pair}", *arm_overrides, f"scale={args.scale}",
+                             f"seed={seed}", f"prior_dir={prior_dir}", *args.extra]
                 result = args.out / args.scale / pair / f"{arm}_seed{seed}.json"
                 jobs.append((pair, arm, overrides, runs_root / pair / arm / f"seed{seed}", result))
     with ThreadPoolExecutor(args.jobs) as pool:
@@ -60,8 +66,15 @@ def main() -> None:
     for pair in args.pairs:
         by_arm = {arm: [r for p, a, r in done if p == pair and a == arm] for arm in ARMS}
         metric = "success rate (%)" if pair == "drawer" else "return"
-        print(_shared.report(f"Transfer {PAIRS[pair]}, {args.scale} preset", by_arm,
-                             args.out / args.scale / f"{pair}.md", None, metric))
+        text = _shared.report(f"Transfer {PAIRS[pair]}, {args.scale} preset", by_arm,
+                              args.out / args.scale / f"{pair}.md", None, metric)
+        print(text)
+        # The paper's second claim: target-task data and prior-task data do comparably.
+        prior, target = by_arm["sdp+pebble"], by_arm["sdp+pebble-target-data"]
+        print(_shared.report(f"Transfer {PAIRS[pair]}, {args.scale} preset: SDP with "
+                             "target-task data vs prior-task data",
+                             {"sdp+pebble": prior, "sdp+pebble-target-data": target},
+                             args.out / args.scale / f"{pair}_target_vs_prior.md", None, metric))
 
 
 if __name__ == "__main__":

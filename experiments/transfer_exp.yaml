@@ -2,8 +2,8 @@
 # of the same robot (walker-stand -> walker-walk, quadruped-walk -> quadruped-run,
 # drawer-open -> door-open), against PEBBLE given the same data as seed steps and against
 # SDP + PEBBLE with random-policy data of the target task itself; 5 seeds. Each run is
-# recipes/transfer.py: the prior-data arms train their partial SAC policy on the prior task
-# (sec:training_details' step counts), collect 50000 of its transitions and run the target;
+# recipes/transfer.py: the prior-data arms train one partial SAC policy per seed on the prior
+# task (sec:training_details' step counts), collect 50000 of its transitions and run the target;
 # the target-data arm (data=target) skips those stages. Every arm uses the target's transfer
 # schedule (feedback_preset(..., transfer=True); its budgets are chosen, the note says so).
 #
@@ -27,6 +27,9 @@ progress: false
 # The arm name experiments/report.py groups and labels runs by.
 variant_name: ${hydra:runtime.choices.variant}
 run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${hydra:runtime.choices.variant}/${pair}/seed${seed}
+# The PEBBLE and SDP (prior-task data) arms of a seed share one prior policy and its data,
+# so the comparison is paired. Outside the grid's folder: the report reads only the arms.
+prior_dir: runs/experiments/${hydra:job.config_name}_priors/${scale}/${pair}/seed${seed}
 
 hydra:
   launcher:

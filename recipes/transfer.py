@@ -17,6 +17,10 @@ Four stages, each skipped when its output exists (re-running the same command re
 4. SDP + PEBBLE (or PEBBLE) on the target task, with those transitions as D_sub in place of
    the random steps (the paper used no random-policy data here).
 
+Stages 1-3 write to ``prior_dir`` (default: the run folder). Arms of one seed that name
+the same ``prior_dir`` share the prior policy and its data, which also pairs them: the
+first arm trains it while the others wait, then read it.
+
 ``data=target`` skips stages 1-3: the target run takes ``num_transitions`` random-policy
 steps on the target task as D_sub instead, on the same schedule. That is
 ``fig:transfer_exp``'s other curve, SDP with target-task data::
@@ -26,8 +30,11 @@ steps on the target task as D_sub instead, on the same schedule. That is
 
 from __future__ import annotations
 
+import fcntl
 import importlib.util
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -81,11 +88,45 @@ def export_policy(prior_sac: SACConfig, env_id: str, sac_dir: Path, path: Path) 
     return save_policy(path, agent.actor, env_id, prior_sac, obs_dim=obs_dim)
 
 
+def _prior_settings(cfg: DictConfig, pair: DictConfig) -> dict[str, Any]:
+    """What stages 1-3 compute from: arms sharing a ``prior_dir`` must agree on all of it."""
+    return {"seed": cfg.seed, "scale": cfg.scale, "num_transitions": cfg.num_transitions,
+            "eval_every": cfg.eval_every, "eval_episodes": cfg.eval_episodes,
+            "threads": cfg.threads, "device": cfg.device,
+            "prior_sac": _overrides(cfg.prior_sac),
+            **{k: pair[k] for k in ("prior_env_id", "prior_steps", "prior_random_steps")}}
+
+
+@contextmanager
+def _claimed(prior_dir: Path, settings: dict[str, Any]) -> Iterator[None]:
+    """Holds ``prior_dir`` for stages 1-3: another arm sharing it waits here until they are
+    done, and a folder made with other settings is refused rather than silently shared."""
+    prior_dir.mkdir(parents=True, exist_ok=True)
+    with open(prior_dir / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        record = prior_dir / "prior_settings.json"
+        if record.exists():
+            made = json.loads(record.read_text())
+            if made != json.loads(json.dumps(settings)):
+                raise ValueError(
+                    f"prior_dir {prior_dir} holds a prior policy made with other settings "
+                    f"({made}, this run: {settings}); give this run its own prior_dir.")
+        else:
+            record.write_text(json.dumps(settings, indent=2))
+        yield
+
+
 def prior_task_data(cfg: DictConfig, pair: DictConfig,
                     run_dir: Path) -> tuple[SuboptimalDataset, dict[str, Any]]:
-    """Stages 1-3: the prior task's partial policy and ``num_transitions`` of its
-    transitions (each stage skipped when its output exists); returns the data and the prior
-    SAC run's summary."""
+    """Stages 1-3 in ``run_dir``: the prior task's partial policy and ``num_transitions``
+    of its transitions (each stage skipped when its output exists); returns the data and
+    the prior SAC run's summary."""
+    with _claimed(run_dir, _prior_settings(cfg, pair)):
+        return _prior_stages(cfg, pair, run_dir)
+
+
+def _prior_stages(cfg: DictConfig, pair: DictConfig,
+                  run_dir: Path) -> tuple[SuboptimalDataset, dict[str, Any]]:
     # -- 1. partial policy on the prior task
     prior = train_prior_policy(cfg, pair, run_dir / "prior_sac")
     print(f"[transfer] prior {pair.prior_env_id}: score {prior['final_score']} after "
@@ -114,6 +155,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         raise ValueError(f"data must be 'prior' or 'target', not {cfg.data!r}.")
     pair = cfg.pairs[cfg.pair]
     run_dir = Path(cfg.run_dir)
+    prior_dir = Path(cfg.prior_dir) if cfg.prior_dir else run_dir
     summary_path = run_dir / "summary.json"
     if summary_path.exists():
         print(f"Run in {run_dir} already finished; nothing to do.")
@@ -132,8 +174,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
     resolved["resolved_device"] = str(device)
     resolved["prior_data"] = None if cfg.data == "target" else {
-        "path": str(run_dir / "prior_data"), "env_id": pair.prior_env_id,
-        "count": cfg.num_transitions, "policy": str(run_dir / "prior_policy.pt")}
+        "path": str(prior_dir / "prior_data"), "env_id": pair.prior_env_id,
+        "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
@@ -143,7 +185,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     # the target run's own random steps, as many as the prior data would have been)
     prior_data, prior = None, None
     if cfg.data == "prior":
-        prior_data, prior = prior_task_data(cfg, pair, run_dir)
+        prior_data, prior = prior_task_data(cfg, pair, prior_dir)
 
     # -- 4. SDP + PEBBLE on the target (resumes from target/checkpoint)
     target_dir = run_dir / "target"

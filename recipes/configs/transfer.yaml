@@ -71,9 +71,13 @@ eval_episodes: 10
 # torch threads; null leaves torch's default.
 threads: null
 progress: true
-# Stages write prior_sac/, prior_policy.pt, prior_data/ (data=prior) and target/ here; each
-# is skipped when its output exists, so re-running the same command resumes.
+# Stages write prior_sac/, prior_policy.pt, prior_data/ (data=prior; see prior_dir) and
+# target/ here; each is skipped when its output exists, so re-running the same command resumes.
 run_dir: runs/transfer/${pair}/${data}_data/${sdp_name:${sdp}}/seed${seed}
+# Where stages 1-3 write prior_sac/, prior_policy.pt and prior_data/; null: run_dir. Arms of
+# one seed naming one folder share the prior policy and its data (the first trains it, the
+# others wait for it); a folder made with other settings (seed, scale, pair, ...) is refused.
+prior_dir: null
 wandb:
   mode: offline   # offline | online | disabled
   project: sdp_torchrl

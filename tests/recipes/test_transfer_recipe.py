@@ -47,6 +47,25 @@ def test_smoke_run_trains_the_prior_policy_collects_and_transfers(tmp_path):
     assert (tmp_path / "prior_data" / "metadata.json").stat().st_mtime_ns == created
 
 
+def test_arms_naming_one_prior_dir_share_its_policy_and_data(tmp_path):
+    transfer = load_recipe("transfer")
+    shared = tmp_path / "prior"
+    sdp = transfer.run(compose_config("transfer", [*TINY, f"prior_dir={shared}",
+                                                   f"run_dir={tmp_path}/sdp"]))
+    made = (shared / "prior_data" / "metadata.json").stat().st_mtime_ns
+    pebble = transfer.run(compose_config("transfer", [*TINY, "sdp=false", f"prior_dir={shared}",
+                                                      f"run_dir={tmp_path}/pebble"]))
+    assert (shared / "prior_data" / "metadata.json").stat().st_mtime_ns == made
+    assert sdp["prior_score"] == pebble["prior_score"]
+    for arm in ("sdp", "pebble"):
+        assert not (tmp_path / arm / "prior_sac").exists()
+        saved = yaml.safe_load((tmp_path / arm / "config.yaml").read_text())
+        assert saved["prior_data"]["path"] == str(shared / "prior_data")
+    with pytest.raises(ValueError, match="other settings"):
+        transfer.run(compose_config("transfer", [*TINY, "seed=1", f"prior_dir={shared}",
+                                                 f"run_dir={tmp_path}/seed1"]))
+
+
 def test_target_data_arm_skips_the_prior_stages_and_takes_random_steps(tmp_path):
     transfer = load_recipe("transfer")
     cfg = compose_config("transfer", [*TINY, "data=target", "num_transitions=200",
