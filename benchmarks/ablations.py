@@ -41,6 +41,7 @@ GRIDS = ["ablation_phases", "ablation_zero_init", "ablation_fake_inputs", "ablat
          "ablation_yu2022", "ablation_high_quality", "ablation_data_amount", "ablation_budget"]
 TASK = {"ablation_budget": ["env_id=dmc:cartpole-swingup"]}  # the others: task=cartpole_scalar
 ORACLE = ROOT / "runs" / "benchmarks" / "sac_oracle" / "dmc_cartpole-swingup" / "seed0"
+POLICY = Path("runs") / "experiments" / "cartpole_oracle_policy.pt"  # under --workdir
 _KEPT = ("config.yaml", "metrics.csv", "summary.json", "REUSED_FROM")
 
 
@@ -59,7 +60,7 @@ def _rel(path: Path) -> str:
 
 def high_quality_policy(workdir: Path) -> Path:
     """The cpu SAC oracle's actor as a policy checkpoint, exported once."""
-    policy = workdir / "runs" / "experiments" / "cartpole_oracle_policy.pt"
+    policy = workdir / POLICY
     if not policy.exists():
         if not (ORACLE / "summary.json").exists():
             sys.exit(f"The high-quality grid needs a finished cpu SAC oracle run in {ORACLE}: "
@@ -104,7 +105,10 @@ def main(argv: list[str] | None = None) -> None:
            "MKL_NUM_THREADS": "1"}
     commands = []
     for grid in args.grids:
-        policy = high_quality_policy(args.workdir) if grid == "ablation_high_quality" else None
+        policy = None
+        if grid == "ablation_high_quality":
+            policy = (args.workdir / POLICY if args.report_only
+                      else high_quality_policy(args.workdir))  # a report needs only its name
         command = grid_command(grid, args.seeds, policy, args.extra)
         commands.append(command)
         if not args.report_only:

@@ -31,7 +31,13 @@ from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
 from sdp_torchrl.training import RunLogger, config_key, copy_finished_run, find_finished_run
-from sdp_torchrl.utils import plot_curve, register_resolvers, resolve_device
+from sdp_torchrl.utils import (
+    code_version,
+    plot_curve,
+    register_resolvers,
+    resolve_device,
+    write_text_atomic,
+)
 
 register_resolvers()
 
@@ -80,6 +86,7 @@ def resolve(
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
     resolved["resolved_device"] = str(device)
+    resolved["code_version"] = code_version()  # a finished run is reused only by the same code
     if method_cfg is not None:
         resolved["resolved_method"] = {k: getattr(method_cfg, k)
                                        for k in method_cfg.__dataclass_fields__}
@@ -101,11 +108,19 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     # Re-running the same command resumes from run_dir/checkpoint (trainer.train).
     config_text = OmegaConf.to_yaml(resolved)
     (run_dir / "config.yaml").write_text(config_text)
-    if cfg.reuse:
+    if cfg.reuse is not None:
+        if not isinstance(cfg.reuse, str):
+            raise ValueError(f"reuse must be a folder to search for finished runs (e.g. "
+                             f"reuse=runs/experiments) or null, not {cfg.reuse!r}.")
         source = find_finished_run(cfg.reuse, config_key(config_text), exclude=run_dir)
         if source is not None:
             print(f"[pebble] {source} finished with the same settings; copying its results")
-            return copy_finished_run(source, run_dir)
+            summary = copy_finished_run(source, run_dir)
+            if cfg.plot and not (run_dir / "curve.png").exists():
+                title = f"{method_title(cfg.method, cfg.feedback, cfg.sdp)}, {cfg.env_id}"
+                summary["plot"] = str(plot_curve(run_dir, title))
+                write_text_atomic(summary_path, json.dumps(summary, indent=2))
+            return summary
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
             print(f"[pebble] {note}")
@@ -125,7 +140,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if cfg.plot:
         title = f"{method_title(cfg.method, cfg.feedback, cfg.sdp)}, {cfg.env_id}"
         summary["plot"] = str(plot_curve(run_dir, title))
-    summary_path.write_text(json.dumps(summary, indent=2))
+    write_text_atomic(summary_path, json.dumps(summary, indent=2))  # marks the run finished
     print(f"[pebble] final eval score {summary['final_score']:.1f} after {summary['steps']} "
           f"steps with {summary['labels']} labels; curve: {summary.get('plot')}")
     return summary

@@ -39,7 +39,7 @@ from sdp_torchrl.training import (
     save_checkpoint,
     set_rng_state,
 )
-from sdp_torchrl.utils import register_resolvers, resolve_device
+from sdp_torchrl.utils import register_resolvers, resolve_device, write_text_atomic
 
 register_resolvers()
 
@@ -176,7 +176,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
                # spent evaluating and checkpointing.
                "train_env_steps_per_s": (done_steps - start_steps) / max(loop_time - side_time, 1e-9),
                "run_dir": str(run_dir)}
-    summary_path.write_text(json.dumps(summary, indent=2))
+    write_text_atomic(summary_path, json.dumps(summary, indent=2))  # marks the run finished
     logger.close()
     print(f"[sac] final eval score {summary['final_score']} after {done_steps} steps")
     return summary

@@ -30,7 +30,7 @@ steps on the target task as D_sub instead, on the same schedule. That is
 
 from __future__ import annotations
 
-import fcntl
+import errno
 import importlib.util
 import json
 from collections.abc import Iterator
@@ -47,7 +47,12 @@ from sdp_torchrl.agents import SACAgent, SACConfig, sac_preset
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, save_policy
 from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
 from sdp_torchrl.training import RunLogger, load_checkpoint
-from sdp_torchrl.utils import register_resolvers, resolve_device
+from sdp_torchrl.utils import register_resolvers, resolve_device, write_text_atomic
+
+try:
+    import fcntl
+except ImportError:  # Windows: no locking; arms sharing a prior_dir must not overlap in time
+    fcntl = None
 
 register_resolvers()
 _CONFIGS = Path(__file__).resolve().parent / "configs"
@@ -103,7 +108,16 @@ def _claimed(prior_dir: Path, settings: dict[str, Any]) -> Iterator[None]:
     done, and a folder made with other settings is refused rather than silently shared."""
     prior_dir.mkdir(parents=True, exist_ok=True)
     with open(prior_dir / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+        if fcntl is not None:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+            except OSError as error:
+                if error.errno not in (errno.ENOSYS, errno.ENOLCK, errno.EOPNOTSUPP):
+                    raise
+                raise OSError(
+                    f"{prior_dir} lies on a filesystem without file locks, so arms cannot "
+                    "safely share it; give each arm its own prior_dir (or prior_dir=null) "
+                    "or move it to a local disk.") from error
         record = prior_dir / "prior_settings.json"
         if record.exists():
             made = json.loads(record.read_text())
@@ -117,12 +131,12 @@ def _claimed(prior_dir: Path, settings: dict[str, Any]) -> Iterator[None]:
 
 
 def prior_task_data(cfg: DictConfig, pair: DictConfig,
-                    run_dir: Path) -> tuple[SuboptimalDataset, dict[str, Any]]:
-    """Stages 1-3 in ``run_dir``: the prior task's partial policy and ``num_transitions``
+                    prior_dir: Path) -> tuple[SuboptimalDataset, dict[str, Any]]:
+    """Stages 1-3 in ``prior_dir``: the prior task's partial policy and ``num_transitions``
     of its transitions (each stage skipped when its output exists); returns the data and
     the prior SAC run's summary."""
-    with _claimed(run_dir, _prior_settings(cfg, pair)):
-        return _prior_stages(cfg, pair, run_dir)
+    with _claimed(prior_dir, _prior_settings(cfg, pair)):
+        return _prior_stages(cfg, pair, prior_dir)
 
 
 def _prior_stages(cfg: DictConfig, pair: DictConfig,
@@ -202,7 +216,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
                     "data": cfg.data,
                     "prior_score": None if prior is None else prior["final_score"],
                     "paper_prior_score": pair.paper_prior_score, "run_dir": str(run_dir)})
-    summary_path.write_text(json.dumps(summary, indent=2))
+    write_text_atomic(summary_path, json.dumps(summary, indent=2))  # marks the run finished
     print(f"[transfer] {pair.prior_env_id} -> {pair.target_env_id}: final eval score "
           f"{summary['final_score']:.1f} with {summary['labels']} labels")
     return summary

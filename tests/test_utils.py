@@ -1,4 +1,4 @@
-"""resolve_device: the one place that turns the recipes' ``device=`` into a torch device."""
+"""The small helpers of sdp_torchrl.utils: resolve_device (the one place that turns the recipes' ``device=`` into a torch device) and code_version."""
 
 from __future__ import annotations
 
@@ -50,3 +50,17 @@ def test_cuda_comes_back_with_its_index():
     assert resolve_device("cuda") == torch.zeros(1, device="cuda").device
     with pytest.raises(ValueError, match="CUDA device"):
         resolve_device(f"cuda:{torch.cuda.device_count()}")
+
+
+def test_code_version_is_this_checkouts_commit():
+    import subprocess
+    from pathlib import Path
+
+    from sdp_torchrl.utils import code_version
+
+    root = Path(__file__).resolve().parents[1]
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                          text=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout: code_version is the package version")
+    assert code_version().removesuffix("+dirty") == head.stdout.strip()

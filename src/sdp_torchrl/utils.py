@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import re
+import subprocess
 from dataclasses import fields, replace
+from pathlib import Path
 from typing import Any, TypeVar
 
 import torch
@@ -83,6 +86,34 @@ def resolve_device(device: str | torch.device | None = "auto") -> torch.device:
                          f"{torch.cuda.device_count()} CUDA device(s); use device=cuda:0 .. "
                          f"cuda:{torch.cuda.device_count() - 1}, device=cpu or device=auto.")
     return torch.device("cuda", index)
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    """Writes ``text`` to ``path`` through a temporary file and a rename, so that a reader
+    (another grid looking for finished runs) never sees a half-written file."""
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(text)
+    partial.replace(path)
+    return path
+
+
+@functools.cache
+def code_version() -> str:
+    """The code this process runs, for a run's ``config.yaml``: the git commit of the
+    checkout the package lies in, with ``+dirty`` when tracked files under ``src/`` or
+    ``recipes/`` differ from it; the package version outside a git checkout."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True,
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "src",
+                                "recipes"], capture_output=True, timeout=10).returncode != 0
+    except (OSError, subprocess.SubprocessError):
+        from sdp_torchrl import __version__
+
+        return __version__
+    return commit + ("+dirty" if dirty else "")
 
 
 def slug(text: str) -> str:

@@ -26,8 +26,10 @@ def test_ablation_grids_run_share_their_arms_and_report(tmp_path):
     assert not any((p.parent / "REUSED_FROM").exists() for p in trained)
     assert all((p.parent / "REUSED_FROM").exists() for p in copied)
     for grid in ("ablation_zero_init", "ablation_no_relabel"):
-        report = (out / f"{grid}_cpu.md").read_text()
-        assert "| sdp" in report or "sdp" in report.split("\n", 5)[-1]
+        rows = [line for line in (out / f"{grid}_cpu.md").read_text().splitlines()
+                if line.startswith("| dmc:cartpole-swingup")]
+        assert len(rows) == 1, rows  # the SDP arm against its baseline, one row
+        assert "R-PEBBLE [baseline]" in rows[0] and "SDP + R-PEBBLE [sdp]" in rows[0]
         assert (out / f"{grid}_cpu_dmc_cartpole-swingup.png").exists()
     readme = (out / "README.md").read_text()
     assert "cartpole-swingup" in readme and "task=cartpole_scalar" in readme

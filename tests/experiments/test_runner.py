@@ -56,6 +56,11 @@ def test_every_experiment_config_composes(name):
             f"hydra.searchpath=[file://{ROOT / 'recipes' / 'configs'}]"],
             return_hydra_config=True)
     assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
+    # The sweeper reads its folder before any job's HydraConfig exists: no ${hydra:...} there.
+    from hydra.core.hydra_config import HydraConfig
+
+    HydraConfig.instance().cfg = None
+    assert str(cfg.hydra.sweep.dir) == f"runs/experiments/{name}/hydra"
     assert cfg.threads == 1
     assert set(cfg.hydra.sweeper.params) <= {"method", "sdp", "env_id", "seed", "fb.budget",
                                              "feedback", "variant", "task", "fb.random_steps",

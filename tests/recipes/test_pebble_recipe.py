@@ -154,3 +154,9 @@ def test_a_run_with_the_settings_of_a_finished_run_copies_it(pebble, tmp_path):
     other_seed = compose_config("pebble", [*TINY, "sdp=true", "seed=1", "total_steps=800",
                                            f"run_dir={tmp_path}/grid_b/seed1", f"reuse={tmp_path}"])
     assert "reused_from" not in pebble.run(other_seed)
+
+
+def test_reuse_must_name_a_folder(pebble, tmp_path):
+    cfg = compose_config("pebble", [*TINY, "reuse=true", f"run_dir={tmp_path}"])
+    with pytest.raises(ValueError, match="reuse must be a folder"):
+        pebble.run(cfg)

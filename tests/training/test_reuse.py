@@ -20,7 +20,7 @@ BASE = {
     "resolved_feedback": {"budget": 1000, "sdp": True, "pretrain_init": "pretrain",
                           "note": "cpu scale: ..."},
     "resolved_sac": {"hidden_sizes": [256, 256], "batch_size": 128, "note": "cpu"},
-    "resolved_device": "cpu",
+    "resolved_device": "cpu", "code_version": "0123abcd",
 }
 
 
@@ -50,7 +50,7 @@ def test_the_key_ignores_what_does_not_change_the_run(change):
     {"seed": 1}, {"sdp": False}, {"threads": 2}, {"total_steps": 80000},
     {"resolved_feedback__budget": 200}, {"resolved_feedback__pretrain_init": "zero"},
     {"resolved_sac__hidden_sizes": [256, 256, 256]}, {"resolved_device": "cuda:0"},
-    {"prior_policy": "/policy.pt"},
+    {"prior_policy": "/policy.pt"}, {"code_version": "0123abcd+dirty"},
 ])
 def test_the_key_changes_with_what_the_run_computes(change):
     assert _key(**change) != _key()
@@ -99,3 +99,19 @@ def test_a_copied_run_reads_as_its_own_arm_with_the_sources_scores(tmp_path):
     record = read_run(target)
     assert record.variant == "sdp_data50000" and record.finished
     assert list(record.scores) == [5.0, 6.0]
+
+
+def test_a_copy_of_a_copy_names_the_run_that_trained_and_warns_of_leftovers(tmp_path):
+    source = _run(tmp_path / "a", BASE, finished=True)
+    first = tmp_path / "b"
+    first.mkdir()
+    (first / "config.yaml").write_text(yaml.safe_dump(BASE))
+    copy_finished_run(source, first)
+    second = tmp_path / "c"
+    (second / "checkpoint").mkdir(parents=True)  # an interrupted attempt of its own
+    (second / "config.yaml").write_text(yaml.safe_dump(BASE))
+    with pytest.warns(UserWarning, match="interrupted attempt"):
+        summary = copy_finished_run(first, second)
+    assert summary["reused_from"] == str(source)
+    assert (second / "REUSED_FROM").read_text().strip() == str(source)
+    assert (second / "checkpoint").is_dir()  # kept, never deleted

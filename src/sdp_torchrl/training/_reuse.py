@@ -8,8 +8,9 @@ elsewhere copies that run's results instead of training again.
 Two runs match when their resolved configs (``config.yaml``) agree on everything that
 decides what is computed. The folder, the arm's display name, progress bars, plots,
 logging and the raw override sections do not count (the ``resolved_*`` sections hold the
-values that were used). The code version does not count either, as with re-running a
-grid, which also keeps its finished runs.
+values that were used). The code does count: the recipe stores ``code_version`` (the git
+commit) in ``config.yaml``, so a run made by other code is never copied. Files named by
+path (a ``prior_policy``, a ``teacher_checkpoint``) count by their path, not their content.
 """
 
 from __future__ import annotations
@@ -17,10 +18,13 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import warnings
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from sdp_torchrl.utils import write_text_atomic
 
 # Keys of a recipe's config.yaml that do not change what a run computes. fb, sac and
 # method_args are the raw overrides: their effect is in resolved_feedback, resolved_sac
@@ -79,8 +83,8 @@ def find_finished_run(root: str | Path, key: str, *, exclude: str | Path | None 
         try:
             if config_key(config.read_text()) == key:
                 return run_dir
-        except (ValueError, yaml.YAMLError):
-            continue
+        except (OSError, ValueError, TypeError, yaml.YAMLError):
+            continue  # unreadable or corrupt: never reused
     return None
 
 
@@ -88,18 +92,26 @@ def copy_finished_run(source: str | Path, run_dir: str | Path) -> dict[str, Any]
     """Copies a finished run's metrics and curve into ``run_dir``; returns its summary.
 
     ``run_dir`` must already hold its own ``config.yaml``. The summary written there names
-    ``run_dir`` as the run's folder and ``source`` as ``reused_from``, and so does
-    ``run_dir/REUSED_FROM``.
+    ``run_dir`` as the run's folder and the run that trained as ``reused_from`` (``source``,
+    or the run ``source`` was itself copied from), and so does ``run_dir/REUSED_FROM``. A
+    ``checkpoint/`` or ``feedback/`` left in ``run_dir`` by an interrupted attempt of its
+    own is kept, with a warning.
     """
     source, run_dir = Path(source), Path(run_dir)
+    summary = json.loads((source / "summary.json").read_text())
+    origin = summary.get("reused_from", str(source))
     for name in _COPIED:
         if (source / name).is_file():
             shutil.copy2(source / name, run_dir / name)
-    summary = json.loads((source / "summary.json").read_text())
-    summary.update(run_dir=str(run_dir), reused_from=str(source))
-    if "plot" in summary and (run_dir / "curve.png").is_file():
+    stale = [name for name in ("checkpoint", "feedback") if (run_dir / name).exists()]
+    if stale:
+        warnings.warn(f"{run_dir} keeps {', '.join(stale)} from an interrupted attempt of its "
+                      f"own; its metrics are now those of {origin}.", stacklevel=2)
+    summary.update(run_dir=str(run_dir), reused_from=origin)
+    summary.pop("plot", None)
+    if (run_dir / "curve.png").is_file():
         summary["plot"] = str(run_dir / "curve.png")
-    (run_dir / "REUSED_FROM").write_text(f"{source}\n")
+    (run_dir / "REUSED_FROM").write_text(f"{origin}\n")
     # Written last: summary.json marks the run finished.
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
     return summary
