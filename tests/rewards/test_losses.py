@@ -19,7 +19,15 @@ class LinearMembers(nn.Module):
         super().__init__()
         self.scale = nn.Parameter(torch.tensor(scales))
 
-    def member_rewards(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    @property
+    def num_members(self) -> int:
+        return len(self.scale)
+
+    def member_rewards(self, observation: torch.Tensor, action: torch.Tensor, *,
+                       per_member: bool = False) -> torch.Tensor:
+        if per_member:  # [M, *b, d]: member m scores row m only
+            scale = self.scale.view(-1, *([1] * (observation.dim() - 1)))
+            return (observation[..., :1] * scale).squeeze(-1).movedim(0, -1)
         return observation[..., :1] * self.scale
 
 
@@ -256,3 +264,60 @@ def test_bt_segments_of_different_lengths():
     td = TensorDict(segment_0=_segment([[1.0, 1.0]]), segment_1=_segment([[0.5, 0.5, 0.5]]),
                     label=torch.tensor([0.0]), batch_size=[1])
     assert loss(td)["loss_reward"].item() == pytest.approx(_ce(2.0, 1.5, 0.0), rel=1e-6)
+
+
+# ------------------------------------------------------- one batch per member
+def test_bt_member_batches_score_each_members_own_queries_by_hand():
+    # Member 0 (scale 1) gets queries a, b; member 1 (scale -2) gets c and a masked d.
+    scales = [1.0, -2.0]
+    loss = BradleyTerryLoss(LinearMembers(scales), member_batches=True)
+    rows = [([[0.5, 0.5], [1.0, 0.0]], [[1.0, 1.0], [0.0, 0.0]], [1.0, 0.0], [True, True]),
+            ([[0.25, 0.0], [9.0, 9.0]], [[0.0, 0.5], [0.0, 0.0]], [0.0, 1.0], [True, False])]
+    td = torch.stack([_bt_td(s0, s1, y, mask=torch.tensor(m)) for s0, s1, y, m in rows])
+    assert td.batch_size == (2, 2)
+    out = loss(td)
+    member0 = (_ce(1.0, 2.0, 1.0) + _ce(1.0, 0.0, 0.0)) / 2
+    member1 = _ce(-2 * 0.25, -2 * 0.5, 0.0)  # its second query is masked
+    assert out["loss_reward"].item() == pytest.approx((member0 + member1) / 2, rel=1e-6)
+    # Member 0 ranks both right; member 1's kept query: -0.5 vs -1.0, label 0 -> right.
+    assert out["accuracy"].item() == pytest.approx(1.0)
+    assert out["logit_gap"].item() == pytest.approx((1.0 + 1.0 + 0.5) / 3)
+    assert out["num_queries"].item() == 1  # 3 kept over 2 members, per member (floor)
+
+
+def test_bt_member_batches_equal_the_shared_loss_when_every_member_gets_the_same_rows():
+    model = RewardEnsemble(obs_dim=3, action_dim=1, hidden_sizes=(8,), num_members=3)
+    seg = lambda: TensorDict(observation=torch.randn(5, 4, 3), action=torch.randn(5, 4, 1),
+                             batch_size=[5, 4])
+    td = TensorDict(segment_0=seg(), segment_1=seg(), label=torch.tensor([0., 1., .5, 1., 0.]),
+                    mask=torch.tensor([True, True, True, False, True]), batch_size=[5])
+    shared = BradleyTerryLoss(model)(td)
+    per_member = BradleyTerryLoss(model, member_batches=True)(torch.stack([td] * 3))
+    for key in ("loss_reward", "accuracy", "logit_gap", "num_queries"):
+        assert per_member[key].item() == pytest.approx(shared[key].item(), rel=1e-5), key
+
+
+def test_member_batches_need_one_row_per_member():
+    loss = BradleyTerryLoss(LinearMembers([1.0, 2.0]), member_batches=True)
+    with pytest.raises(ValueError, match="one row of queries per member"):
+        loss(_bt_td([[0.5]], [[1.0]], [1.0]))
+    class SharedOnly(nn.Module):  # member_rewards, but no num_members
+        def member_rewards(self, observation, action):
+            return observation
+
+    with pytest.raises(TypeError, match="num_members"):
+        BradleyTerryLoss(SharedOnly(), member_batches=True)
+
+
+def test_rating_mse_member_batches_by_hand():
+    loss = RatingMSELoss(LinearMembers([1.0, 3.0]), member_batches=True)
+    member0 = TensorDict(segment=_segment([[1.0, 1.0], [0.5, 0.0]]),  # sums 2.0, 0.5
+                         rating=torch.tensor([1.0, 2.0]), batch_size=[2])
+    member1 = TensorDict(segment=_segment([[9.0, 9.0], [0.5, 0.5]]),  # sums 18, 1 -> x3
+                         rating=torch.tensor([0.0, 2.0]), batch_size=[2])
+    out = loss(torch.stack([member0, member1]))
+    expected0 = ((2.0 - 1.0) ** 2 + (0.5 - 2.0) ** 2) / 2
+    expected1 = ((54.0 - 0.0) ** 2 + (3.0 - 2.0) ** 2) / 2
+    assert out["loss_reward"].item() == pytest.approx((expected0 + expected1) / 2, rel=1e-6)
+    assert out["pred_mean"].item() == pytest.approx((2.0 + 0.5 + 54.0 + 3.0) / 4)
+    assert out["num_queries"].item() == 2

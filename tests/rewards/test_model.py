@@ -197,3 +197,14 @@ def test_weights_are_built_on_the_requested_device_and_load_onto_another(device,
     back = RewardEnsemble.load(tmp_path / "rm.pt", map_location=device)
     assert {p.device for p in back.parameters()} == {device}
     torch.testing.assert_close(back.member_rewards(obs, act), model.member_rewards(obs, act))
+
+
+def test_per_member_rewards_score_each_members_own_rows():
+    model = RewardEnsemble(obs_dim=3, action_dim=2, hidden_sizes=(8, 8), num_members=3)
+    obs, act = torch.randn(3, 4, 5, 3), torch.randn(3, 4, 5, 2)
+    out = model.member_rewards(obs, act, per_member=True)
+    assert out.shape == (4, 5, 3)
+    for m in range(3):
+        torch.testing.assert_close(out[..., m], model.member_rewards(obs[m], act[m])[..., m])
+    with pytest.raises(ValueError, match="members=3"):
+        model.member_rewards(obs[:2], act[:2], per_member=True)

@@ -24,8 +24,10 @@ def fit_reward_model(
 
     As in BPref: each epoch is a pass over the labelled set in a fresh random order;
     training stops early once the epoch's accuracy exceeds ``stop_accuracy`` (preference
-    losses only; a rating loss has no accuracy and runs all epochs). All members see the
-    same batches (the ensemble is one vectorised call); BPref permutes per member.
+    losses only; a rating loss has no accuracy and runs all epochs). A loss built with
+    ``member_batches=True`` gets one random order per ensemble member, as BPref draws them,
+    so each member trains on its own batches (still one vectorised call); otherwise every
+    member sees the same batches.
 
     Args:
         loss_fn: :class:`~sdp_torchrl.rewards.BradleyTerryLoss` or
@@ -51,23 +53,28 @@ def fit_reward_model(
     if device is not None:
         dataset = dataset.to(device)
     steps = math.ceil(n / batch_size)
+    members = loss_fn.reward_model.num_members if getattr(loss_fn, "member_batches", False) else 0
     loss_value, accuracy, epoch = float("nan"), float("nan"), 0
     for epoch in range(1, max_epochs + 1):  # noqa: B007 (the last epoch is reported)
-        order = torch.randperm(n, generator=generator)
+        if members:  # [M, n]: row m is member m's order
+            order = torch.stack([torch.randperm(n, generator=generator) for _ in range(members)])
+        else:
+            order = torch.randperm(n, generator=generator)
         if device is not None:
             order = order.to(device)  # one copy per epoch, not one per leaf and batch
         total, correct, counted = 0.0, 0.0, 0
         for step in range(steps):
-            idx = order[step * batch_size:(step + 1) * batch_size]
+            idx = order[..., step * batch_size:(step + 1) * batch_size]
+            count = idx.shape[-1]
             out = loss_fn(dataset[idx])
             loss = sum(v for k, v in out.items() if k.startswith("loss_"))
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
-            total += loss.item() * len(idx)
+            total += loss.item() * count
             if "accuracy" in out.keys() and not torch.isnan(out["accuracy"]):
-                correct += float(out["accuracy"]) * len(idx)
-                counted += len(idx)
+                correct += float(out["accuracy"]) * count
+                counted += count
         loss_value = total / n
         accuracy = correct / counted if counted else float("nan")
         if stop_accuracy is not None and counted and accuracy > stop_accuracy:

@@ -217,10 +217,11 @@ class HumanInTheLoopTrainer:
         """Restores what :meth:`extra_state` saved."""
 
     def make_reward_loss(self):
-        """The reward-model loss: Bradley-Terry for preferences, MSE for ratings."""
+        """The reward-model loss: Bradley-Terry for preferences, MSE for ratings, each
+        member on its own batches (``member_batches``), as the PEBBLE reference trains."""
         if self.cfg.feedback == "preference":
-            return BradleyTerryLoss(self.reward_model)
-        return RatingMSELoss(self.reward_model)
+            return BradleyTerryLoss(self.reward_model, member_batches=True)
+        return RatingMSELoss(self.reward_model, member_batches=True)
 
     # --------------------------------------------------------------- helpers
     @property

@@ -3,8 +3,13 @@
 Each loss holds the reward model as its only submodule, so its ``loss_*`` entries carry
 gradients into the reward model and nowhere else. The reward model is anything with
 ``member_rewards(observation, action) -> [*batch, M]`` (e.g. :class:`RewardEnsemble`);
-every loss is the mean over the ``M`` members of each member's own loss, as PEBBLE trains
-each ensemble member on the same batch.
+every loss is the mean over the ``M`` members of each member's own loss.
+
+By default all members score the same queries. With ``member_batches=True`` the input's
+leading batch dimension is the ensemble's: member ``m`` scores only row ``m``, so each member
+trains on its own batch, as the PEBBLE reference does (one permutation of the labels per
+member). That needs ``member_rewards(..., per_member=True)``, which
+:class:`RewardEnsemble` has.
 """
 
 from __future__ import annotations
@@ -53,6 +58,20 @@ def _read_mask(td: TensorDictBase, key: NestedKey, batch: torch.Size) -> torch.T
     return _per_item(mask, batch, f"mask {key!r}").to(torch.bool)
 
 
+def _member_mean(value: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    """Mean over members (last dim) of each member's mean over its kept items.
+
+    ``value`` is ``[*items, M]``; ``mask`` is ``[*items, M]`` or ``[*items, 1]`` (shared by
+    the members). A member with no kept item contributes 0, with a defined, zero gradient.
+    """
+    if mask is None:
+        return value.mean()
+    items = tuple(range(value.dim() - 1))
+    # where, not multiply: a masked item may hold inf/nan, and nan * 0 is nan.
+    kept = torch.where(mask, value, torch.zeros_like(value))
+    return (kept.sum(items) / mask.expand_as(value).sum(items).clamp_min(1)).mean()
+
+
 def _masked_mean(value: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
     """Mean of ``value`` over the kept items; 0 (with a defined, zero gradient) if none kept."""
     if mask is None:
@@ -67,12 +86,16 @@ class _RewardLoss(LossModule):
 
     _metric_keys: tuple[str, ...] = ()
 
-    def __init__(self, reward_model: nn.Module) -> None:
+    def __init__(self, reward_model: nn.Module, *, member_batches: bool = False) -> None:
         super().__init__()
         if not callable(getattr(reward_model, "member_rewards", None)):
             raise TypeError("reward_model must define member_rewards(observation, action) "
                             "-> [*batch, M], as RewardEnsemble does.")
+        if member_batches and getattr(reward_model, "num_members", None) is None:
+            raise TypeError("member_batches=True needs a reward model with num_members and "
+                            "member_rewards(..., per_member=True), as RewardEnsemble has.")
         self.reward_model = reward_model
+        self.member_batches = member_batches
         # Follow the reward model's own keys, so a model built with in_keys=["obs", "act"]
         # needs no matching set_keys call on its losses.
         model_keys = getattr(reward_model, "in_keys", None)
@@ -99,13 +122,33 @@ class _RewardLoss(LossModule):
     def out_keys(self) -> list[str]:
         return ["loss_reward", *self._metric_keys]
 
+    def _rewards(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Per-member rewards ``[*items, M]``: on shared inputs ``[*items, ...]``, or with
+        ``member_batches`` on inputs ``[M, *items, ...]``, member ``m`` on row ``m``."""
+        if self.member_batches:
+            return self.reward_model.member_rewards(observation, action, per_member=True)
+        return self.reward_model.member_rewards(observation, action)
+
+    def _by_member(self, value: torch.Tensor) -> torch.Tensor:
+        """A per-query value ``[*batch]`` laid out as the rewards: ``[*items, M]`` with
+        ``member_batches`` (the leading dim moved last), else ``[*items, 1]``, shared."""
+        return value.movedim(0, -1) if self.member_batches else value.unsqueeze(-1)
+
+    def _check_batch(self, batch: torch.Size) -> None:
+        members = getattr(self.reward_model, "num_members", None)
+        if self.member_batches and (len(batch) < 2 or batch[0] != members):
+            raise ValueError(
+                f"member_batches=True reads a batch [members={members}, queries, ...], one "
+                f"row of queries per member; got batch {tuple(batch)}. Index the labels "
+                "with one permutation per member (fit_reward_model does), or build the loss "
+                "with member_batches=False to score the same queries with every member.")
+
     def _members(self, td: TensorDictBase, prefix: NestedKey | None = None) -> torch.Tensor:
         keys = self.tensor_keys
         if prefix is None:
-            return self.reward_model.member_rewards(_require(td, keys.observation),
-                                                    _require(td, keys.action))
-        return self.reward_model.member_rewards(_require(td, _join(prefix, keys.observation)),
-                                                _require(td, _join(prefix, keys.action)))
+            return self._rewards(_require(td, keys.observation), _require(td, keys.action))
+        return self._rewards(_require(td, _join(prefix, keys.observation)),
+                             _require(td, _join(prefix, keys.action)))
 
 
 class BradleyTerryLoss(_RewardLoss):
@@ -121,7 +164,8 @@ class BradleyTerryLoss(_RewardLoss):
     ``segment_1`` of batch ``[B, T]`` (each holding ``observation`` and ``action``), a float
     ``label`` ``[B]`` (or ``[B, 1]``) in ``[0, 1]`` where 1 means segment_1 is preferred,
     and optionally a bool ``mask`` ``[B]``: ``False`` drops a query (e.g. one the teacher
-    skipped). With every query masked the loss is 0 and its gradient is zero.
+    skipped). With every query masked the loss is 0 and its gradient is zero. With
+    ``member_batches=True`` every ``[B]`` above is ``[M, B]``: row ``m`` is member ``m``'s.
 
     Logged (detached): ``accuracy``, the mean over members of the share of decisive
     (``y != 0.5``) kept queries whose preferred segment the member ranks higher (a member
@@ -132,6 +176,9 @@ class BradleyTerryLoss(_RewardLoss):
     Args:
         reward_model: a module with ``member_rewards(observation, action) -> [*batch, M]``,
             e.g. :class:`~sdp_torchrl.rewards.RewardEnsemble`.
+        member_batches: the input holds one batch of queries per member (see the module
+            docstring); ``accuracy`` and ``logit_gap`` then pool over members' queries and
+            ``num_queries`` is per member.
 
     Keys (``set_keys``): ``segment_0``, ``segment_1``, ``label``, ``mask``, and the leaf
     keys ``observation``, ``action`` read inside each segment (default: the reward model's
@@ -183,24 +230,26 @@ class BradleyTerryLoss(_RewardLoss):
                          for leaf in (k.observation, k.action)] + [k.label, k.mask]
 
     def _segment_returns(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        """Per-member returns ``[*B, M]`` of both segments, from one reward-model call."""
+        """Per-member returns ``[*B, M]`` of both segments, from one reward-model call
+        (``[*B]`` are the queries of one member with ``member_batches``)."""
         k = self.tensor_keys
         obs0 = _require(td, _join(k.segment_0, k.observation))
         obs1 = _require(td, _join(k.segment_1, k.observation))
         act0 = _require(td, _join(k.segment_0, k.action))
         act1 = _require(td, _join(k.segment_1, k.action))
         if obs0.shape == obs1.shape and act0.shape == act1.shape:
-            members = self.reward_model.member_rewards(torch.stack([obs0, obs1]),
-                                                       torch.stack([act0, act1]))
+            # The pair dim goes after the member dim when each member has its own rows.
+            dim = 1 if self.member_batches else 0
+            members = self._rewards(torch.stack([obs0, obs1], dim), torch.stack([act0, act1], dim))
             ret = members.sum(-2)  # time is the segments' last batch dim
             return ret[0], ret[1]
         # Segments of different lengths: still valid for Bradley-Terry, two calls.
-        return (self.reward_model.member_rewards(obs0, act0).sum(-2),
-                self.reward_model.member_rewards(obs1, act1).sum(-2))
+        return self._rewards(obs0, act0).sum(-2), self._rewards(obs1, act1).sum(-2)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
         keys = self.tensor_keys
         batch = tensordict.batch_size
+        self._check_batch(batch)
         label = _per_item(_require(tensordict, keys.label), batch, f"label {keys.label!r}")
         if not torch.is_floating_point(label):
             label = label.float()  # soft targets: never the other way round
@@ -209,30 +258,31 @@ class BradleyTerryLoss(_RewardLoss):
                              f"got values in [{label.min().item():g}, {label.max().item():g}].")
         mask = _read_mask(tensordict, keys.mask, batch)
 
-        # Segment returns per member, [*B, M] each.
+        # Segment returns per member, [*B, M] each; labels and mask as [*B, M] or [*B, 1].
         ret0, ret1 = self._segment_returns(tensordict)
+        label = self._by_member(label)
+        mask = None if mask is None else self._by_member(mask)
         log_p = torch.log_softmax(torch.stack([ret0, ret1], dim=-1), dim=-1)  # [*B, M, 2]
-        target = torch.stack([1.0 - label, label], dim=-1).unsqueeze(-2).to(log_p.dtype)
+        target = torch.stack([1.0 - label, label], dim=-1).to(log_p.dtype)
         ce = -(target * log_p).sum(-1)  # [*B, M]
-        # Equal masks for every member, so the mean over members of per-member masked means
-        # equals one masked mean of the member-averaged cross-entropy.
-        loss = _masked_mean(ce.mean(-1), mask)
+        loss = _member_mean(ce, mask)
 
         with torch.no_grad():
-            kept = torch.ones_like(label, dtype=torch.bool) if mask is None else mask
+            kept = (torch.ones_like(label, dtype=torch.bool) if mask is None else mask
+                    ).expand_as(ce)
             decisive = kept & (label != 0.5)
-            correct = ((ret1 > ret0) == (label > 0.5).unsqueeze(-1)).float()  # [*B, M]
+            correct = ((ret1 > ret0) == (label > 0.5)).float()  # [*B, M]
             n_decisive = decisive.sum()
             accuracy = torch.where(
                 n_decisive > 0,
-                (correct.mean(-1) * decisive).sum() / n_decisive.clamp_min(1),
+                (correct * decisive).sum() / n_decisive.clamp_min(1),
                 torch.full((), math.nan, device=label.device))
-            gap = _masked_mean((ret1 - ret0).abs().mean(-1), kept)
+            gap = _masked_mean((ret1 - ret0).abs(), kept)
         return TensorDict(
             loss_reward=loss,
             accuracy=accuracy,
             logit_gap=gap,
-            num_queries=kept.sum(),
+            num_queries=kept.sum() // ce.shape[-1],  # per member
             batch_size=[],
         )
 
@@ -246,13 +296,16 @@ class RatingMSELoss(_RewardLoss):
 
     Input: a tensordict of batch ``[B]`` with a sub-tensordict ``segment`` of batch
     ``[B, T]`` (``observation``, ``action``), a float ``rating`` ``[B]`` (or ``[B, 1]``),
-    and optionally a bool ``mask`` ``[B]`` (``False`` drops a segment).
+    and optionally a bool ``mask`` ``[B]`` (``False`` drops a segment). With
+    ``member_batches=True`` every ``[B]`` above is ``[M, B]``: row ``m`` is member ``m``'s.
 
     Logged (detached): ``pred_mean``, the mean predicted segment return over members and
-    kept segments; ``num_queries``.
+    kept segments; ``num_queries`` (per member).
 
     Args:
         reward_model: a module with ``member_rewards(observation, action) -> [*batch, M]``.
+        member_batches: the input holds one batch of segments per member (see the module
+            docstring).
 
     Keys (``set_keys``): ``segment``, ``rating``, ``mask``, ``observation``, ``action``.
 
@@ -299,16 +352,19 @@ class RatingMSELoss(_RewardLoss):
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
         keys = self.tensor_keys
         batch = tensordict.batch_size
+        self._check_batch(batch)
         rating = _per_item(_require(tensordict, keys.rating), batch, f"rating {keys.rating!r}")
         mask = _read_mask(tensordict, keys.mask, batch)
         pred = self._members(tensordict, keys.segment).sum(-2)  # [*B, M]
-        se = (pred - rating.unsqueeze(-1).to(pred.dtype)).pow(2)
-        loss = _masked_mean(se.mean(-1), mask)
+        rating = self._by_member(rating).to(pred.dtype)
+        mask = None if mask is None else self._by_member(mask)
+        loss = _member_mean((pred - rating).pow(2), mask)
         with torch.no_grad():
-            kept = torch.ones_like(rating, dtype=torch.bool) if mask is None else mask
-            pred_mean = _masked_mean(pred.mean(-1), kept)
-        return TensorDict(loss_reward=loss, pred_mean=pred_mean, num_queries=kept.sum(),
-                          batch_size=[])
+            kept = (torch.ones_like(rating, dtype=torch.bool) if mask is None else mask
+                    ).expand_as(pred)
+            pred_mean = _masked_mean(pred, kept)
+        return TensorDict(loss_reward=loss, pred_mean=pred_mean,
+                          num_queries=kept.sum() // pred.shape[-1], batch_size=[])
 
 
 class PretrainMSELoss(_RewardLoss):

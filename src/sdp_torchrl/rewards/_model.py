@@ -269,25 +269,33 @@ class RewardEnsemble(TensorDictModuleBase):
             )
 
     # ------------------------------------------------------------------ compute
-    def member_rewards(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    def member_rewards(self, observation: torch.Tensor, action: torch.Tensor, *,
+                       per_member: bool = False) -> torch.Tensor:
         """Per-member rewards, the raw ensemble output that the losses use (no mean).
 
         Args:
-            observation: ``[*batch, obs_dim]``.
-            action: ``[*batch, action_dim]``.
+            observation: ``[*batch, obs_dim]``; with ``per_member``, ``[M, *batch, obs_dim]``.
+            action: ``[*batch, action_dim]``; with ``per_member``, ``[M, *batch, action_dim]``.
+            per_member: member ``m`` scores only ``observation[m]``, ``action[m]`` (each
+                member trains on its own batch), in one batched kernel per layer.
 
         Returns:
-            ``[*batch, M]``, members last.
+            ``[*batch, M]``, members last (``batch`` without the member dim, with
+            ``per_member``).
         """
-        out = self.member_rewards_first(observation, action)
-        return out.transpose(0, 1).reshape(*observation.shape[:-1], self.num_members)
+        if not per_member:
+            out = self.member_rewards_first(observation, action)
+            return out.transpose(0, 1).reshape(*observation.shape[:-1], self.num_members)
+        if observation.dim() < 2 or observation.shape[0] != self.num_members:
+            raise ValueError(f"per_member=True reads inputs [members={self.num_members}, ...], "
+                             f"got observation {tuple(observation.shape)}.")
+        self._check_inputs(observation, action)
+        x = torch.cat([observation, action], dim=-1).reshape(self.num_members, -1,
+                                                             self.obs_dim + self.action_dim)
+        out = self._batched_chain(x).squeeze(-1)  # [M, N]: layers take [M, N, in] as is
+        return out.transpose(0, 1).reshape(*observation.shape[1:-1], self.num_members)
 
-    def member_rewards_first(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """Per-member rewards with members FIRST and the batch flattened: ``[M, N]``.
-
-        The layout the kernels produce; reductions over members are cheapest in it (see
-        :func:`ensemble_mean_std`).
-        """
+    def _check_inputs(self, observation: torch.Tensor, action: torch.Tensor) -> None:
         if observation.shape[:-1] != action.shape[:-1]:
             raise ValueError(
                 f"observation {tuple(observation.shape)} and action {tuple(action.shape)} "
@@ -297,6 +305,14 @@ class RewardEnsemble(TensorDictModuleBase):
                 f"expected observation [..., {self.obs_dim}] and action [..., "
                 f"{self.action_dim}], got {tuple(observation.shape)} and "
                 f"{tuple(action.shape)}.")
+
+    def member_rewards_first(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Per-member rewards with members FIRST and the batch flattened: ``[M, N]``.
+
+        The layout the kernels produce; reductions over members are cheapest in it (see
+        :func:`ensemble_mean_std`).
+        """
+        self._check_inputs(observation, action)
         x = torch.cat([observation, action], dim=-1).reshape(-1, self.obs_dim + self.action_dim)
         if x.device.type == "cpu" and not torch.is_grad_enabled() and self.cpu_inference_per_member:
             out = self._per_member_chain(x)
