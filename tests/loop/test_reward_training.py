@@ -23,8 +23,10 @@ class RecordingLoss(BradleyTerryLoss):
 
 
 def _labels(n: int) -> TensorDict:
-    seg = lambda: TensorDict(observation=torch.randn(n, 4, 3), action=torch.randn(n, 4, 1),
-                             batch_size=[n, 4])
+    def seg():
+        return TensorDict(observation=torch.randn(n, 4, 3), action=torch.randn(n, 4, 1),
+                          batch_size=[n, 4])
+
     return TensorDict(segment_0=seg(), segment_1=seg(), label=torch.randint(0, 2, (n,)).float(),
                       query_id=torch.arange(n), batch_size=[n])
 

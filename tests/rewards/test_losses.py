@@ -287,8 +287,10 @@ def test_bt_member_batches_score_each_members_own_queries_by_hand():
 
 def test_bt_member_batches_equal_the_shared_loss_when_every_member_gets_the_same_rows():
     model = RewardEnsemble(obs_dim=3, action_dim=1, hidden_sizes=(8,), num_members=3)
-    seg = lambda: TensorDict(observation=torch.randn(5, 4, 3), action=torch.randn(5, 4, 1),
-                             batch_size=[5, 4])
+    def seg():
+        return TensorDict(observation=torch.randn(5, 4, 3), action=torch.randn(5, 4, 1),
+                          batch_size=[5, 4])
+
     td = TensorDict(segment_0=seg(), segment_1=seg(), label=torch.tensor([0., 1., .5, 1., 0.]),
                     mask=torch.tensor([True, True, True, False, True]), batch_size=[5])
     shared = BradleyTerryLoss(model)(td)
