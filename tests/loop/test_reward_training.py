@@ -3,6 +3,7 @@ PEBBLE reference draws them), one shared order otherwise."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 from tensordict import TensorDict
 
@@ -53,3 +54,30 @@ def test_shared_batches_give_every_member_the_same_queries():
     loss = _fit(member_batches=False)
     assert [tuple(ids.shape) for ids in loss.seen] == [(16,), (16,), (8,)]
     assert sorted(torch.cat(loss.seen).tolist()) == list(range(40))
+
+
+def test_the_epoch_loss_weighs_each_step_by_its_queries_per_member():
+    # lr = 0: the model never moves, so the epoch's loss, averaged over steps by their
+    # batch sizes (16, 16, 8), is the full-set loss, each member having seen every label.
+    model = RewardEnsemble(obs_dim=3, action_dim=1, hidden_sizes=(8,), num_members=3)
+    labels = _labels(40)
+    optim = torch.optim.Adam(model.parameters(), lr=0.0)
+    metrics = fit_reward_model(BradleyTerryLoss(model, member_batches=True), optim, labels,
+                               max_epochs=2, batch_size=16, stop_accuracy=None,
+                               generator=torch.Generator().manual_seed(1))
+    full = BradleyTerryLoss(model)(labels)
+    assert metrics["reward_model/epochs"] == 2
+    assert metrics["reward_model/loss"] == pytest.approx(full["loss_reward"].item(), rel=1e-5)
+    assert metrics["reward_model/accuracy"] == pytest.approx(full["accuracy"].item(), rel=1e-5)
+
+
+def test_member_batches_stop_early_on_accuracy():
+    model = RewardEnsemble(obs_dim=3, action_dim=1, hidden_sizes=(8,), num_members=3)
+    labels = _labels(40)
+    labels["label"] = (labels["segment_1", "observation"][..., 0].sum(-1)
+                       > labels["segment_0", "observation"][..., 0].sum(-1)).float()
+    optim = torch.optim.Adam(model.parameters(), lr=1e-2)
+    metrics = fit_reward_model(BradleyTerryLoss(model, member_batches=True), optim, labels,
+                               max_epochs=200, batch_size=16, stop_accuracy=0.9,
+                               generator=torch.Generator().manual_seed(2))
+    assert metrics["reward_model/accuracy"] > 0.9 and metrics["reward_model/epochs"] < 200

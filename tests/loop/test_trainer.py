@@ -109,6 +109,7 @@ def _tiny(tmp_path, device, method="pebble", total_steps=300):
 
 def test_the_trainer_builds_every_learner_on_its_device(tmp_path, device):
     trainer = _tiny(tmp_path, device)
+    assert trainer.reward_loss.member_batches  # each member on its own batches, as PEBBLE
     assert trainer.device == device and trainer.agent.device == device
     assert trainer.reward_model.device == device and trainer.buffer.device == device
     trainer.collect_random()  # CPU env steps, stored on the device

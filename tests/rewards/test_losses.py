@@ -268,21 +268,28 @@ def test_bt_segments_of_different_lengths():
 
 # ------------------------------------------------------- one batch per member
 def test_bt_member_batches_score_each_members_own_queries_by_hand():
-    # Member 0 (scale 1) gets queries a, b; member 1 (scale -2) gets c and a masked d.
+    # Three queries per member (B != M, so a missing transpose cannot line up by chance).
+    # Member 0 (scale 1): returns (1, 2), (1, 0), (0, 3), labels 1, 0, 0.5, all kept.
+    # Member 1 (scale -2): returns (-0.5, -1), (-36, 0), (-2, -2), labels 0, 1, 1, the last masked.
     scales = [1.0, -2.0]
     loss = BradleyTerryLoss(LinearMembers(scales), member_batches=True)
-    rows = [([[0.5, 0.5], [1.0, 0.0]], [[1.0, 1.0], [0.0, 0.0]], [1.0, 0.0], [True, True]),
-            ([[0.25, 0.0], [9.0, 9.0]], [[0.0, 0.5], [0.0, 0.0]], [0.0, 1.0], [True, False])]
+    rows = [([[0.5, 0.5], [1.0, 0.0], [0.0, 0.0]], [[1.0, 1.0], [0.0, 0.0], [1.5, 1.5]],
+             [1.0, 0.0, 0.5], [True, True, True]),
+            ([[0.25, 0.0], [9.0, 9.0], [0.5, 0.5]], [[0.0, 0.5], [0.0, 0.0], [0.5, 0.5]],
+             [0.0, 1.0, 1.0], [True, True, False])]
     td = torch.stack([_bt_td(s0, s1, y, mask=torch.tensor(m)) for s0, s1, y, m in rows])
-    assert td.batch_size == (2, 2)
+    assert td.batch_size == (2, 3)
     out = loss(td)
-    member0 = (_ce(1.0, 2.0, 1.0) + _ce(1.0, 0.0, 0.0)) / 2
-    member1 = _ce(-2 * 0.25, -2 * 0.5, 0.0)  # its second query is masked
+    member0 = (_ce(1.0, 2.0, 1.0) + _ce(1.0, 0.0, 0.0) + _ce(0.0, 3.0, 0.5)) / 3
+    member1 = (_ce(-0.5, -1.0, 0.0) + _ce(-36.0, 0.0, 1.0)) / 2
     assert out["loss_reward"].item() == pytest.approx((member0 + member1) / 2, rel=1e-6)
-    # Member 0 ranks both right; member 1's kept query: -0.5 vs -1.0, label 0 -> right.
+    # Decisive kept pairs: member 0's first two (both right), member 1's two (both right).
     assert out["accuracy"].item() == pytest.approx(1.0)
-    assert out["logit_gap"].item() == pytest.approx((1.0 + 1.0 + 0.5) / 3)
-    assert out["num_queries"].item() == 1  # 3 kept over 2 members, per member (floor)
+    assert out["logit_gap"].item() == pytest.approx((1 + 1 + 3 + 0.5 + 36) / 5)
+    assert out["num_queries"].item() == 2  # 5 kept over 2 members, per member (floor)
+    # Swapping the members' rows changes the loss: each member scores only its own row.
+    swapped = loss(torch.stack([td[1], td[0]]))
+    assert swapped["loss_reward"].item() != pytest.approx(out["loss_reward"].item(), rel=1e-3)
 
 
 def test_bt_member_batches_equal_the_shared_loss_when_every_member_gets_the_same_rows():

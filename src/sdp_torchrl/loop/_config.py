@@ -53,7 +53,8 @@ class FeedbackConfig:
         reward_epochs: maximum passes over the labels per session.
         reward_stop_accuracy: stop training early above this accuracy (BPref: 0.97).
         reward_lr: Adam learning rate of the reward model.
-        reward_batch_size: labelled queries per reward-model step.
+        reward_batch_size: labelled queries per reward-model step (per ensemble member:
+            each member draws its own batch).
         num_members: ensemble size (PEBBLE: 3).
         hidden_sizes: reward-model hidden layers (4x128).
         pretrain_activation: output activation in SDP pre-training (tanh).

@@ -35,7 +35,7 @@ def fit_reward_model(
         optimizer: Adam over the reward model's parameters, kept across sessions.
         dataset: the labelled queries, batch ``[N]``.
         max_epochs: upper bound on passes.
-        batch_size: queries per step.
+        batch_size: queries per step (per member, with ``member_batches``).
         stop_accuracy: early-stop threshold; None disables it.
         generator: for the shuffling, a CPU generator: the order is drawn on the CPU and
             indexes the labelled set wherever it lives.

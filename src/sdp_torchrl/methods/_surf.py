@@ -299,6 +299,9 @@ class SURFTrainer(HumanInTheLoopTrainer):
     are saved with each checkpoint.
     :meth:`make_reward_loss` returns a :class:`SURFLoss` reading them. The trainer's
     ``segment_length`` must be at least ``crop_max`` (the paper collects 60 steps).
+    Unlike the loop's own losses, SURF's scores the same labelled batch with every member
+    (no ``member_batches``: its crop and its unlabeled draw are per batch), where SURF's
+    reference draws one permutation per member.
 
     Args:
         *args, **kwargs: as :class:`~sdp_torchrl.loop.HumanInTheLoopTrainer`.

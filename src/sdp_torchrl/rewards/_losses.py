@@ -167,11 +167,13 @@ class BradleyTerryLoss(_RewardLoss):
     skipped). With every query masked the loss is 0 and its gradient is zero. With
     ``member_batches=True`` every ``[B]`` above is ``[M, B]``: row ``m`` is member ``m``'s.
 
-    Logged (detached): ``accuracy``, the mean over members of the share of decisive
-    (``y != 0.5``) kept queries whose preferred segment the member ranks higher (a member
-    with equal returns predicts segment_0); NaN when no decisive query is kept, as there is
-    nothing to score. ``logit_gap``: mean ``|Σ r̂(σ¹) - Σ r̂(σ⁰)|`` over members and kept
-    queries. ``num_queries``: the number of kept queries.
+    Logged (detached): ``accuracy``, the share of decisive (``y != 0.5``) kept (member,
+    query) pairs whose preferred segment the member ranks higher (a member with equal
+    returns predicts segment_0): with shared queries, the mean over members of each
+    member's share; NaN when no decisive query is kept, as there is nothing to score.
+    ``logit_gap``: mean ``|Σ r̂(σ¹) - Σ r̂(σ⁰)|`` over kept (member, query) pairs.
+    ``num_queries``: kept queries per member (with ``member_batches``, the floor of the mean
+    over members).
 
     Args:
         reward_model: a module with ``member_rewards(observation, action) -> [*batch, M]``,

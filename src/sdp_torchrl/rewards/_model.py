@@ -321,7 +321,8 @@ class RewardEnsemble(TensorDictModuleBase):
         return out.squeeze(-1)
 
     def _batched_chain(self, x: torch.Tensor) -> torch.Tensor:
-        """All members at once, one kernel per layer: ``[N, in]`` -> ``[M, N, 1]``."""
+        """All members at once, one kernel per layer: ``[N, in]`` (shared) or ``[M, N, in]``
+        (one row per member) -> ``[M, N, 1]``."""
         hidden = _INPLACE_HIDDEN.get(self.activation, _ACTIVATIONS[self.activation])
         for layer in self.layers[:-1]:
             # In place: the layer output is a fresh tensor, and autograd supports in-place
