@@ -49,6 +49,12 @@ from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset  # noqa: E40
 from sdp_torchrl.training import RunLogger  # noqa: E402
 from sdp_torchrl.utils import slug  # noqa: E402
 
+
+def _shown(path: str | Path) -> str:
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
 # The tasks of the appendix figures and the feedback of the run each comes from; the true
 # reward of random data does not depend on the feedback (preferences are chosen for it).
 PAPER_TASKS = {
@@ -159,7 +165,8 @@ def draw(args: argparse.Namespace, env_id: str, feedback: str, command: str) -> 
                                  if k.endswith("/fraction_zero")},
         "state_features_drawn": state_fig.values["features"].tolist(),
         "state_mean_shift": (after.mean(0) - before.mean(0)).abs().max().item(),
-        "figures": [str(f.path) for f in (reward_fig, weight_fig, state_fig)],
+        # Relative to the checkout when inside it: the file is committed under results/.
+        "figures": [_shown(f.path) for f in (reward_fig, weight_fig, state_fig)],
     }
     (out / "figures.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary, indent=2))
