@@ -1,6 +1,6 @@
 """The Meta-World / transfer benchmarks' report: every arm tested against the first."""
 
-import importlib.util
+import runpy
 from pathlib import Path
 
 import pytest
@@ -10,13 +10,10 @@ from sdp_torchrl.analysis import welch_test
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _metaworld_benchmark():
+def _report(*args):
     # By path, under another name: `import metaworld` must keep meaning the package.
-    spec = importlib.util.spec_from_file_location("benchmark_metaworld",
-                                                  ROOT / "benchmarks" / "metaworld.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    script = runpy.run_path(str(ROOT / "benchmarks" / "metaworld.py"), run_name="benchmark_mw")
+    return script["report"](*args)
 
 
 def _runs(finals, aucs):
@@ -28,7 +25,7 @@ def test_every_arm_is_tested_against_the_first(tmp_path):
     results = {"pebble": _runs([1.0, 2.0, 3.0], [10.0, 12.0, 11.0]),
                "sdp+pebble": _runs([4.0, 6.0, 5.0], [20.0, 25.0, 22.0]),
                "sdp+pebble-target-data": _runs([2.0], [15.0])}
-    text = _metaworld_benchmark().report("t", results, tmp_path / "r.md", None, "return")
+    text = _report("t", results, tmp_path / "r.md", None, "return")
     p = welch_test([4.0, 6.0, 5.0], [1.0, 2.0, 3.0])
     assert f"Welch p (sdp+pebble > pebble, final): one-sided {p:.3f}" in text
     p_auc = welch_test([20.0, 25.0, 22.0], [10.0, 12.0, 11.0], "two-sided")
