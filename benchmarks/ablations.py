@@ -131,7 +131,8 @@ def main(argv: list[str] | None = None) -> None:
              "these ablations on walker-walk (scalar) and cheetah-run (preferences) at 0.5-1M "
              "steps; compare directions, not values.", "",
              "The budget grid uses the text's budgets (60, 100, 200); the other grids ask for "
-             "the table's 1000, of which a cpu run has room for about 200 (a session of 20 every 5000 steps after the random and exploration steps).", "",
+             "the table's 1000, of which a cpu run has room for about 200 (a session of 20 "
+             "every 5000 steps after the random and exploration steps).", "",
              "Grids (`SDP_JOBS=2`, one thread per run), in order:", ""]
     lines += [f"    {shlex.join(c).replace(sys.executable, 'python').replace(str(ROOT) + '/', '')}"
               for c in commands]

@@ -8,12 +8,14 @@ Each arm of each pair is ``recipes/transfer.py`` in its own process. Three arms,
 seed steps (the paper's fairness rule), and SDP + PEBBLE with random-policy data of the
 target task (``data=target``). The two prior-data arms of a seed share one ``prior_dir``:
 the first to start trains the partial SAC policy on the prior task and collects 50 000 of
-its transitions, the other waits and reads them, so the comparison is paired. Results go to ``results/transfer/<scale>/<pair>/<arm>_seed<k>.json`` (curve, final
-score, AUC, exact command) as each run finishes, and re-running skips finished runs; the
-report ``results/transfer/<scale>/<pair>.md`` tests each SDP arm against PEBBLE, and
+its transitions, the other waits and reads them, so the comparison is paired.
+
+Results go to ``results/transfer/<scale>/<pair>/<arm>_seed<k>.json`` (curve, final score,
+AUC, exact command) as each run finishes, and re-running skips finished runs. The report
+``results/transfer/<scale>/<pair>.md`` tests each SDP arm against PEBBLE, and
 ``<pair>_target_vs_prior.md`` SDP with target-task data against SDP with prior-task data,
-which the paper calls comparable (read the two-sided p). The paper gives the transfer results only as a figure, so the report has
-no paper column.
+which the paper calls comparable (read the two-sided p). The paper gives the transfer
+results only as a figure, so the reports have no paper column.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The small helpers of sdp_torchrl.utils: resolve_device (the one place that turns the recipes' ``device=`` into a torch device) and code_version."""
+"""sdp_torchrl.utils: resolve_device (the one place that turns the recipes' ``device=``
+into a torch device) and code_version."""
 
 from __future__ import annotations
 

@@ -103,15 +103,18 @@ def code_version() -> str:
     """The code this process runs, for a run's ``config.yaml``: the git commit of the
     checkout the package lies in, with ``+dirty`` when tracked files under ``src/`` or
     ``recipes/`` differ from it; the package version outside a git checkout."""
-    root = Path(__file__).resolve().parents[2]
+    from sdp_torchrl import __version__
+
+    here = Path(__file__).resolve().parent
+    root = here.parents[1]
+    if here != root / "src" / "sdp_torchrl":
+        return __version__  # an installed copy: a git repo around it is not its source
     try:
         commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True,
                                 capture_output=True, text=True, timeout=10).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "src",
                                 "recipes"], capture_output=True, timeout=10).returncode != 0
     except (OSError, subprocess.SubprocessError):
-        from sdp_torchrl import __version__
-
         return __version__
     return commit + ("+dirty" if dirty else "")
 

@@ -3,6 +3,7 @@ high-quality-data option collects its policy's data once, and the figures script
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import sys
@@ -12,13 +13,14 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import OmegaConf
+from omegaconf import OmegaConf, open_dict
 
 from sdp_torchrl.agents import SACConfig, make_actor
 from sdp_torchrl.data import save_policy
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import method_config, method_feedback_config
+from sdp_torchrl.training import config_key
 from sdp_torchrl.utils import register_resolvers
 
 from ..recipes.conftest import compose_config, load_recipe
@@ -104,17 +106,18 @@ def test_figures_script_writes_the_three_figures(tmp_path):
     assert saved["r_min"] == 0.0 and set(saved["weight_fraction_zero"]) == {"layers.0", "layers.1"}
 
 
+@functools.cache
+def _pebble():
+    return load_recipe("pebble")  # executed once for the 21 keys below, not once per key
+
+
 def _cpu_key(name: str, *overrides: str) -> str:
     """config_key of one cpu-scale cartpole sweep point, as the recipe would store it."""
-    from omegaconf import open_dict
-
-    from sdp_torchrl.training import config_key
-
     cfg = _compose(name, ["scale=cpu", "task=cartpole_scalar", "seed=0", *overrides])
     HydraConfig.instance().set_config(cfg)
     with open_dict(cfg):
         del cfg["hydra"]  # the recipe's cfg has no hydra node
-    *_, resolved = load_recipe("pebble").resolve(cfg, torch.device("cpu"))
+    *_, resolved = _pebble().resolve(cfg, torch.device("cpu"))
     assert resolved["reuse"] == "runs/experiments"
     return config_key(OmegaConf.to_yaml(resolved))
 

@@ -56,12 +56,14 @@ def fit_reward_model(
     members = loss_fn.reward_model.num_members if getattr(loss_fn, "member_batches", False) else 0
     loss_value, accuracy, epoch = float("nan"), float("nan"), 0
     for epoch in range(1, max_epochs + 1):  # noqa: B007 (the last epoch is reported)
-        if members:  # [M, n]: row m is member m's order
-            order = torch.stack([torch.randperm(n, generator=generator) for _ in range(members)])
+        if members:  # [M, n]: row m is member m's order, all drawn at once
+            order = torch.rand(members, n, generator=generator).argsort(-1)
         else:
             order = torch.randperm(n, generator=generator)
         if device is not None:
             order = order.to(device)  # one copy per epoch, not one per leaf and batch
+        # Summed on the loss's device (float64, as Python floats would be): one host sync
+        # per epoch, for the early stop, not one per step.
         total, correct, counted = 0.0, 0.0, 0
         for step in range(steps):
             idx = order[..., step * batch_size:(step + 1) * batch_size]
@@ -71,11 +73,14 @@ def fit_reward_model(
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
-            total += loss.item() * count
-            if "accuracy" in out.keys() and not torch.isnan(out["accuracy"]):
-                correct += float(out["accuracy"]) * count
-                counted += count
-        loss_value = total / n
+            total = total + loss.detach().double() * count
+            if "accuracy" in out.keys():  # NaN when a batch has nothing to score
+                batch_accuracy = out["accuracy"].detach().double()
+                scored = ~batch_accuracy.isnan()
+                correct = correct + torch.where(scored, batch_accuracy, 0.0) * count
+                counted = counted + scored * count
+        loss_value = float(total) / n
+        counted, correct = int(counted), float(correct)
         accuracy = correct / counted if counted else float("nan")
         if stop_accuracy is not None and counted and accuracy > stop_accuracy:
             break

@@ -20,8 +20,6 @@ def _autocast(bf16: bool, device_type: str):
     return torch.autocast(device_type, dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
 
 
-
-
 @torch.no_grad()
 def predict_reward(
     reward_model: RewardEnsemble,

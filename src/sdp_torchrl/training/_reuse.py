@@ -33,8 +33,8 @@ from sdp_torchrl.utils import write_text_atomic
 # value that reaches the run only through prior_policy.
 _NOT_COMPUTED = frozenset({"run_dir", "progress", "plot", "wandb", "reuse", "device", "fb",
                            "sac", "method_args", "variant_name", "high_quality_policy"})
-# The resolved sections' free-text notes only describe the values beside them.
-_NOTES = frozenset({"note"})
+# The resolved sections' free-text note only describes the values beside it.
+_NOTE = "note"
 # What the analysis reads from a finished run, besides its config. The checkpoint (the
 # whole replay buffer), the labels and the logs stay with the source, which REUSED_FROM
 # names.
@@ -54,7 +54,7 @@ def config_key(config_text: str) -> str:
     config = yaml.safe_load(config_text)
     if not isinstance(config, dict):
         raise ValueError("config.yaml does not hold a mapping; is the file corrupt?")
-    kept = {k: ({kk: vv for kk, vv in v.items() if kk not in _NOTES} if isinstance(v, dict) else v)
+    kept = {k: ({kk: vv for kk, vv in v.items() if kk != _NOTE} if isinstance(v, dict) else v)
             for k, v in config.items() if k not in _NOT_COMPUTED}
     blob = json.dumps(kept, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
