@@ -17,10 +17,20 @@ from their checkpoints, and the SDP and baseline arms the grids share train once
 in the first grid. The high-quality grid's policy is the cpu SAC oracle's actor
 (``benchmarks/sac_oracle.py``, seed 0), exported once.
 
-For each grid this copies every finished run's ``config.yaml``, ``metrics.csv`` and
-``summary.json`` to ``<out>/runs/<grid>/`` (committed, a few KB per run) and writes
-``experiments/report.py``'s table, curves and bar charts from that copy to ``<out>/``.
-``<out>/README.md`` lists the exact commands.
+Every grid runs the feedback-efficiency benchmark's cartpole schedule (``SCHEDULE``: 80k env
+steps, feedback every 4000), so its SDP and baseline arms sit on the same axis as
+``results/feedback_efficiency/``, and a run costs 13-17 min instead of the cpu preset's 25.
+
+While a grid runs, and when it ends, this copies every finished run's ``config.yaml``,
+``metrics.csv`` and ``summary.json`` to ``<out>/runs/<grid>/`` (committed, a few KB per run)
+and writes ``experiments/report.py``'s table, curves and bar charts from that copy to
+``<out>/``. ``<out>/README.md`` lists the exact commands.
+
+Those snapshots also carry the benchmark across machines: before a grid starts, each one is
+put back under ``runs/experiments/_snapshots/`` in the workdir, where the grids' ``reuse``
+finds it. A run is taken from a snapshot only when its whole resolved config matches,
+``code_version`` (the git commit) included, so run the benchmark from a checkout of the
+commit the snapshots name (``git worktree add <dir> <commit>``) to resume it elsewhere.
 """
 
 from __future__ import annotations
@@ -42,7 +52,12 @@ GRIDS = ["ablation_phases", "ablation_zero_init", "ablation_fake_inputs", "ablat
 TASK = {"ablation_budget": ["env_id=dmc:cartpole-swingup"]}  # the others: task=cartpole_scalar
 ORACLE = ROOT / "runs" / "benchmarks" / "sac_oracle" / "dmc_cartpole-swingup" / "seed0"
 POLICY = Path("runs") / "experiments" / "cartpole_oracle_policy.pt"  # under --workdir
+RESTORED = Path("runs") / "experiments" / "_snapshots"  # under --workdir, inside `reuse`
 _KEPT = ("config.yaml", "metrics.csv", "summary.json", "REUSED_FROM")
+# Same as benchmarks/feedback_efficiency.py's CPU_SCHEDULE (a test keeps them equal).
+SCHEDULE = ["total_steps=80000", "fb.feedback_frequency=4000", "eval_every=10000",
+            "eval_episodes=5"]
+SNAPSHOT_EVERY_S = 60
 
 
 def grid_command(grid: str, seeds: list[int], policy: Path | None, extra: list[str]) -> list[str]:
@@ -51,7 +66,7 @@ def grid_command(grid: str, seeds: list[int], policy: Path | None, extra: list[s
     hq = [f"high_quality_policy={policy}"] if grid == "ablation_high_quality" else []
     return [sys.executable, str(ROOT / "recipes" / "pebble.py"), "--config-dir",
             str(ROOT / "experiments"), "--config-name", grid, "-m", "scale=cpu", *task,
-            f"seed={','.join(map(str, seeds))}", *hq, *extra]
+            f"seed={','.join(map(str, seeds))}", *SCHEDULE, *hq, *extra]
 
 
 def _rel(path: Path) -> str:
@@ -72,18 +87,56 @@ def high_quality_policy(workdir: Path) -> Path:
     return policy
 
 
+def restore(grid: str, workdir: Path, out: Path) -> int:
+    """Puts the grid's committed snapshots under ``<workdir>/runs/experiments/_snapshots``.
+
+    There the grid's ``reuse`` copies a snapshot into a run whose resolved config matches
+    it exactly (same code, same settings), instead of training that run again.
+    """
+    source, count = out / "runs" / grid, 0
+    for summary in sorted(source.rglob("summary.json")):
+        target = workdir / RESTORED / grid / summary.parent.relative_to(source)
+        if not (target / "summary.json").exists():
+            target.mkdir(parents=True, exist_ok=True)
+            for name in ("config.yaml", "metrics.csv", "REUSED_FROM", "summary.json"):
+                if (summary.parent / name).exists():  # summary.json last: it marks "finished"
+                    shutil.copy2(summary.parent / name, target / name)
+            count += 1
+    return count
+
+
 def snapshot(grid: str, workdir: Path, out: Path) -> int:
-    """Copies the small files of the grid's finished runs to ``<out>/runs/<grid>``."""
+    """Copies the small files of the grid's finished runs to ``<out>/runs/<grid>``.
+
+    A run copied from a restored snapshot is skipped: its snapshot is already there.
+    """
     source = workdir / "runs" / "experiments" / grid / "cpu"
+    restored = (workdir / RESTORED).resolve()
     count = 0
     for summary in sorted(source.rglob("summary.json")):
+        count += 1
+        origin = summary.parent / "REUSED_FROM"
+        if origin.exists():
+            # The recipes run in the workdir, so a relative origin is relative to it.
+            origin = workdir / origin.read_text().strip()  # an absolute one stays as it is
+            if origin.resolve().is_relative_to(restored):
+                continue
         target = out / "runs" / grid / summary.parent.relative_to(source)
         target.mkdir(parents=True, exist_ok=True)
         for name in _KEPT:
             if (summary.parent / name).exists():
                 shutil.copy2(summary.parent / name, target / name)
-        count += 1
     return count
+
+
+def run_grid(command: list[str], grid: str, workdir: Path, out: Path, env: dict) -> int:
+    """Runs one grid's multirun, snapshotting finished runs every minute; its exit code."""
+    proc = subprocess.Popen(command, cwd=workdir, env=env)
+    while True:
+        try:
+            return proc.wait(timeout=SNAPSHOT_EVERY_S)
+        except subprocess.TimeoutExpired:
+            snapshot(grid, workdir, out)  # a stopped machine loses no finished run
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -101,8 +154,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="where the grids run: their runs/experiments folder lies here")
     args = parser.parse_args(argv)
     args.workdir.mkdir(parents=True, exist_ok=True)
+    # PYTHONPATH: the recipes run the library next to this script (a worktree's own code).
     env = {**os.environ, "SDP_JOBS": str(args.jobs), "OMP_NUM_THREADS": "1",
-           "MKL_NUM_THREADS": "1"}
+           "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
     commands = []
     for grid in args.grids:
         policy = None
@@ -112,11 +166,12 @@ def main(argv: list[str] | None = None) -> None:
         command = grid_command(grid, args.seeds, policy, args.extra)
         commands.append(command)
         if not args.report_only:
-            print(f"[ablations] {time.strftime('%H:%M:%S')} {grid}: {shlex.join(command)}",
-                  flush=True)
-            proc = subprocess.run(command, cwd=args.workdir, env=env)
-            if proc.returncode:
-                print(f"[ablations] {grid} failed ({proc.returncode}); its finished runs are "
+            restored = restore(grid, args.workdir, args.out)
+            print(f"[ablations] {time.strftime('%H:%M:%S')} {grid}: {restored} snapshots "
+                  f"restored; {shlex.join(command)}", flush=True)
+            returncode = run_grid(command, grid, args.workdir, args.out, env)
+            if returncode:
+                print(f"[ablations] {grid} failed ({returncode}); its finished runs are "
                       "kept, re-run to resume. Going on with the next grid.", flush=True)
         finished = snapshot(grid, args.workdir, args.out)
         print(f"[ablations] {grid}: {finished} finished runs", flush=True)
@@ -126,13 +181,14 @@ def main(argv: list[str] | None = None) -> None:
                             "--out", _rel(args.out)], cwd=ROOT, check=True)
     lines = ["# Ablations at cpu scale on `dmc:cartpole-swingup` (scalar ratings)", "",
              "Every number in this folder is from **cartpole-swingup with scalar ratings, "
-             "SDP + R-PEBBLE against R-PEBBLE**, cpu presets (2x256 SAC, batch 128, 100k "
-             "env steps, feedback every 5000 steps, 20 ratings per session). The paper ran "
+             "SDP + R-PEBBLE against R-PEBBLE**, cpu presets (2x256 SAC, batch 128) on the "
+             "feedback-efficiency schedule (80k env steps, feedback every 4000 steps, 20 "
+             "ratings per session). The paper ran "
              "these ablations on walker-walk (scalar) and cheetah-run (preferences) at 0.5-1M "
              "steps; compare directions, not values.", "",
              "The budget grid uses the text's budgets (60, 100, 200); the other grids ask for "
-             "the table's 1000, of which a cpu run has room for about 200 (a session of 20 "
-             "every 5000 steps after the random and exploration steps).", "",
+             "the table's 1000, of which a cpu run has room for about 140 (a session of 20 "
+             "every 4000 steps after the random and exploration steps).", "",
              "Grids (`SDP_JOBS=2`, one thread per run), in order:", ""]
     lines += [f"    {shlex.join(c).replace(sys.executable, 'python').replace(str(ROOT) + '/', '')}"
               for c in commands]

@@ -1,6 +1,9 @@
 """Smoke run of benchmarks/ablations.py: two grids on a tiny schedule, the second reusing
-the arms the first trained, each snapshotted and reported."""
+the arms the first trained, each snapshotted and reported, then resumed on a "fresh machine"
+from the snapshots alone."""
 
+import importlib.util
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +13,21 @@ import pytest
 from ..recipes.test_pebble_recipe import TINY
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def _benchmark(name):
+    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_ablations_run_the_feedback_efficiency_schedule():
+    ablations, efficiency = _benchmark("ablations"), _benchmark("feedback_efficiency")
+    assert ["scale=cpu", *ablations.SCHEDULE] == efficiency.CPU_SCHEDULE
+    command = ablations.grid_command("ablation_phases", [0, 1], None, ["total_steps=10"])
+    # The extra overrides come last, so a smoke run's short schedule wins.
+    assert command.index("total_steps=80000") < command.index("total_steps=10")
 
 
 @pytest.mark.timeout(600)
@@ -34,3 +52,18 @@ def test_ablation_grids_run_share_their_arms_and_report(tmp_path):
     readme = (out / "README.md").read_text()
     assert "cartpole-swingup" in readme and "task=cartpole_scalar" in readme
     assert str(ROOT) not in readme
+
+    # A fresh machine: the run folders are gone, only the committed snapshots remain. The
+    # same command trains nothing; every run is taken from its restored snapshot.
+    shutil.rmtree(tmp_path / "runs")
+    before = {p: p.read_bytes() for p in sorted((out / "runs").rglob("*")) if p.is_file()}
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=590)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "2 snapshots restored" in proc.stdout
+    rerun = sorted((tmp_path / "runs" / "experiments").glob("ablation_*/cpu/**/summary.json"))
+    assert len(rerun) == 4
+    assert all((p.parent / "REUSED_FROM").exists() for p in rerun)
+    assert not list((tmp_path / "runs" / "experiments").rglob("checkpoint"))  # none trained
+    after = {p: p.read_bytes() for p in sorted((out / "runs").rglob("*")) if p.is_file()}
+    assert after.keys() == before.keys()
+    assert all(after[p] == before[p] for p in before if p.name == "metrics.csv")
