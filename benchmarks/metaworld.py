@@ -2,16 +2,19 @@
 
     python benchmarks/metaworld.py --tasks hammer drawer-open --seeds 0 1 2 3 4 --jobs 2
     python benchmarks/metaworld.py --scale paper --tasks window-open      # GPU machine
+    python benchmarks/metaworld.py --tasks drawer-open --steps 100000 --seeds 0 1 2 --jobs 2
     python benchmarks/metaworld.py --tasks door-lock --seeds 0 --extra total_steps=2000  # smoke
 
 Each run is ``recipes/pebble.py`` in its own process (one torch thread) with the task's
 preset (``feedback_preset``: the paper's budget, frequency, queries per session and
 disagreement sampling). A finished run writes
-``results/metaworld/<task>/<arm>_seed<k>.json`` (its curve, final success rate, AUC and the
-exact command) at once, and re-running skips it, so the benchmark resumes. The report
-``results/metaworld/<task>.md`` gives mean ± 95% CI of the final success rate (%) and the AUC
-with Welch's one-sided test (SDP + PEBBLE > PEBBLE), as
-``tab:preference_learning_metaworld_final_performance``.
+``results/metaworld/<schedule>/<task>/<arm>_seed<k>.json`` (its curves of success and true
+return, final success rate, AUC and the exact command) at once; ``<schedule>`` is the scale,
+or ``cpu_100k`` for ``--steps 100000``. Re-running skips finished runs, so the benchmark
+resumes, on another machine too once their files are committed. The report
+``results/metaworld/<schedule>/<task>.md`` gives mean ± 95% CI of the final success rate (%)
+and the AUC with Welch's one-sided test (SDP + PEBBLE > PEBBLE), as
+``tab:preference_learning_metaworld_final_performance``, and the same for the true return.
 """
 
 from __future__ import annotations
@@ -72,10 +75,17 @@ def run_arm(recipe: str, overrides: list[str], run_dir: Path, result: Path) -> d
     if proc.returncode:
         raise RuntimeError(f"{shlex.join(command)} failed ({proc.returncode}); see {log}")
     summary_dir = run_dir / "target" if (run_dir / "target").is_dir() else run_dir
-    steps, scores = read_metrics(summary_dir)["eval/score"]
-    out = {"command": shlex.join(command), "steps": steps.tolist(), "scores": scores.tolist(),
+    metrics = read_metrics(summary_dir)
+    steps, scores = metrics["eval/score"]
+    # As a reader reruns it from the repository root.
+    rerun = shlex.join(command).replace(sys.executable, "python").replace(f"{ROOT}/", "")
+    out = {"command": rerun, "steps": steps.tolist(), "scores": scores.tolist(),
            "final_score": final_score(scores), "auc": auc(scores),
            "summary": json.loads((run_dir / "summary.json").read_text())}
+    if "eval/return" in metrics:  # Meta-World: the true return beside the success rate
+        returns = metrics["eval/return"][1]
+        out.update(returns=returns.tolist(), final_return=final_score(returns),
+                   auc_return=auc(returns))
     result.parent.mkdir(parents=True, exist_ok=True)
     result.write_text(json.dumps(out, indent=2))
     return out
@@ -98,22 +108,20 @@ def report(title: str, results: dict[str, list[dict]], path: Path,
     lines = [f"# {title}", "", f"| arm | seeds | final {metric} | AUC | paper final |",
              "|---|---|---|---|---|"]
     for arm, runs in results.items():
-        finals, aucs = [r["final_score"] for r in runs], [r["auc"] for r in runs]
         ref = paper.get(arm) if paper else None
-        lines.append(f"| {arm} | {len(runs)} | {np.mean(finals):.1f} ± {ci95(finals):.1f} | "
-                     f"{np.mean(aucs):.1f} ± {ci95(aucs):.1f} | "
-                     f"{f'{ref[0]} ± {ref[1]}' if ref else '-'} |")
-    arms = list(results)
-    lines.append("")
-    for arm in arms[1:]:  # every arm against the first (the baseline)
-        if min(len(results[arm]), len(results[arms[0]])) < 2:
-            lines.append(f"{arm} vs {arms[0]}: too few seeds for a test.")
-            continue
-        for what in ("final_score", "auc"):
-            treat, base = ([r[what] for r in results[a]] for a in (arm, arms[0]))
-            lines.append(f"Welch p ({arm} > {arms[0]}, {what.replace('_score', '')}): "
-                         f"one-sided {welch_test(treat, base):.3f}, two-sided "
-                         f"{welch_test(treat, base, 'two-sided'):.3f}  ")
+        lines.append(f"| {arm} | {len(runs)} | {_mean_ci(runs, 'final_score')} | "
+                     f"{_mean_ci(runs, 'auc')} | {f'{ref[0]} ± {ref[1]}' if ref else '-'} |")
+    lines += ["", *_tests(results, ("final_score", "auc"))]
+    everyone = [r for runs in results.values() for r in runs]
+    if everyone and all("final_return" in r for r in everyone):
+        # Not a paper statistic: at reduced scale success often stays at 0 in both arms,
+        # and the true return still shows which way the arms differ.
+        lines += ["", "Secondary, not in the paper's tables: the true episode return (Meta-World's "
+                  "reward, up to 10 per step).", "", "| arm | seeds | final return | AUC of return |",
+                  "|---|---|---|---|"]
+        lines += [f"| {arm} | {len(runs)} | {_mean_ci(runs, 'final_return')} | "
+                  f"{_mean_ci(runs, 'auc_return')} |" for arm, runs in results.items()]
+        lines += ["", *_tests(results, ("final_return", "auc_return"))]
     lines += ["", "Commands:", ""]
     lines += [f"    {r['command']}" for runs in results.values() for r in runs]
     text = "\n".join(lines) + "\n"
@@ -122,31 +130,61 @@ def report(title: str, results: dict[str, list[dict]], path: Path,
     return text
 
 
+def _mean_ci(runs: list[dict], key: str) -> str:
+    values = [r[key] for r in runs]
+    return f"{np.mean(values):.1f} ± {ci95(values):.1f}" if values else "-"
+
+
+def _tests(results: dict[str, list[dict]], keys: tuple[str, ...]) -> list[str]:
+    """Welch's test of every arm against the first (the baseline), one line per key."""
+    arms, lines = list(results), []
+    for arm in arms[1:]:
+        if min(len(results[arm]), len(results[arms[0]])) < 2:
+            lines.append(f"{arm} vs {arms[0]}: too few seeds for a test.")
+            continue
+        for what in keys:
+            treat, base = ([r[what] for r in results[a]] for a in (arm, arms[0]))
+            lines.append(f"Welch p ({arm} > {arms[0]}, {what.replace('_score', '')}): "
+                         f"one-sided {welch_test(treat, base):.3f}, two-sided "
+                         f"{welch_test(treat, base, 'two-sided'):.3f}  ")
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tasks", nargs="+", default=TASKS, choices=[*TASKS, "door-open"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     parser.add_argument("--scale", default="cpu", choices=["cpu", "paper"])
     parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (one core each)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="env steps per run instead of the preset's (a reduced schedule; "
+                             "its results go to <scale>_<steps/1000>k/)")
     parser.add_argument("--extra", nargs="*", default=[], help="more Hydra overrides")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "metaworld")
     args = parser.parse_args()
-    runs_root = ROOT / "runs" / "benchmarks" / "metaworld" / args.scale
+    schedule = args.scale if args.steps is None else f"{args.scale}_{args.steps // 1000}k"
+    steps = [] if args.steps is None else [f"total_steps={args.steps}"]
+    runs_root = ROOT / "runs" / "benchmarks" / "metaworld" / schedule
     jobs = []
+    # Seed-major: both arms of a seed finish close together, so a stopped benchmark leaves
+    # paired seeds.
     for task in args.tasks:
-        for arm, sdp in ARMS.items():
-            for seed in args.seeds:
+        for seed in args.seeds:
+            for arm, sdp in ARMS.items():
                 overrides = [f"env_id=metaworld:{task}", f"sdp={str(sdp).lower()}",
-                             f"scale={args.scale}", f"seed={seed}", "plot=false", *args.extra]
+                             f"scale={args.scale}", f"seed={seed}", "plot=false", *steps,
+                             *args.extra]
                 run_dir = runs_root / slug(task) / arm / f"seed{seed}"
-                result = args.out / args.scale / task / f"{arm}_seed{seed}.json"
+                result = args.out / schedule / task / f"{arm}_seed{seed}.json"
                 jobs.append((task, arm, overrides, run_dir, result))
     with ThreadPoolExecutor(args.jobs) as pool:
         done = list(pool.map(lambda j: (j[0], j[1], run_arm("pebble.py", *j[2:])), jobs))
     for task in args.tasks:
         by_arm = {arm: [r for t, a, r in done if t == task and a == arm] for arm in ARMS}
-        print(report(f"Meta-World {task}, {args.scale} preset", by_arm,
-                     args.out / args.scale / f"{task}.md", PAPER.get(task), "success rate (%)"))
+        title = f"Meta-World {task}, {args.scale} preset" + (
+            f", {args.steps:,} env steps (reduced)" if args.steps else "")
+        print(report(title, by_arm, args.out / schedule / f"{task}.md", PAPER.get(task),
+                     "success rate (%)"))
 
 
 if __name__ == "__main__":

@@ -55,9 +55,9 @@ def main() -> None:
     args = parser.parse_args()
     runs_root = ROOT / "runs" / "benchmarks" / "transfer" / args.scale
     jobs = []
-    for pair in args.pairs:
-        for arm, arm_overrides in ARMS.items():
-            for seed in args.seeds:
+    for pair in args.pairs:  # seed-major: a stopped benchmark leaves whole seeds
+        for seed in args.seeds:
+            for arm, arm_overrides in ARMS.items():
                 prior_dir = runs_root / pair / "prior" / f"seed{seed}"
                 overrides = [f"pair={pair}", *arm_overrides, f"scale={args.scale}",
                              f"seed={seed}", f"prior_dir={prior_dir}", *args.extra]

@@ -34,3 +34,20 @@ def test_every_arm_is_tested_against_the_first(tmp_path):
     assert text.count("    cmd ") == 7 and (tmp_path / "r.md").read_text() == text
     # By hand: means 5 and 2, both variances 1, t = 3 / sqrt(2/3) = 3.67 with 4 dof.
     assert p == pytest.approx(0.0107, abs=2e-4)
+
+
+def test_the_true_return_is_reported_beside_the_success_rate(tmp_path):
+    results = {"pebble": _runs([0.0, 0.0], [0.0, 0.0]), "sdp+pebble": _runs([0.0, 10.0], [0.0, 10.0])}
+    for runs, returns in ((results["pebble"], [100.0, 140.0]), (results["sdp+pebble"], [300.0, 500.0])):
+        for run, value in zip(runs, returns, strict=True):
+            run.update(final_return=value, auc_return=2 * value)
+    text = _report("t", results, tmp_path / "r.md", None, "success rate (%)")
+    assert "| pebble | 2 | 0.0 ± 0.0 | 0.0 ± 0.0 | - |" in text
+    # By hand: 120 ± 1.96 * 20 / sqrt(2) = 27.7; 400 ± 1.96 * 100 / sqrt(2) = 138.6.
+    assert "| pebble | 2 | 120.0 ± 27.7 | 240.0 ± 55.4 |" in text
+    assert "| sdp+pebble | 2 | 400.0 ± 138.6 | 800.0 ± 277.2 |" in text
+    p = welch_test([300.0, 500.0], [100.0, 140.0])
+    assert f"Welch p (sdp+pebble > pebble, final_return): one-sided {p:.3f}" in text
+    # Runs without a return (DMControl transfer pairs) get no second table.
+    plain = _report("t", {"pebble": _runs([1.0], [2.0])}, tmp_path / "s.md", None, "return")
+    assert "true episode return" not in plain
