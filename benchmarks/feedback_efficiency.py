@@ -12,7 +12,8 @@ committed with ``--commit``); re-running skips finished runs, so the benchmark c
 stopped and resumed. The report (``results/feedback_efficiency/<name>.md`` and ``.png``)
 uses the library's own statistics (``sdp_torchrl.analysis``): final return and AUC as
 mean ± 1.96·std(ddof=0)/√n, and Welch's one-sided test (SDP + X > X), as the paper's tables;
-the two-sided p-value is given too.
+the two-sided p-value is given too. ``--summary`` puts every table's row in one file,
+``results/feedback_efficiency/README.md``.
 """
 
 from __future__ import annotations
@@ -179,6 +180,39 @@ def _report(args, results: Path, command: str) -> None:
     print(report.read_text())
 
 
+def summary(root: Path) -> str:
+    """One row per finished table under ``root``: base vs SDP arm, final and AUC, Welch p.
+
+    A table is a folder of ``<arm>_seed<k>.json`` files with two arms, the one whose label
+    starts with ``sdp+`` being the treatment. Writes ``root/README.md`` and returns its text.
+    """
+    lines = ["# Feedback efficiency: every table", "",
+             "Written by `python benchmarks/feedback_efficiency.py --summary` from the per-seed "
+             "files; each table's own report (`<table>.md`, with its command) and curves "
+             "(`<table>.png`) lie beside its folder. mean ± 1.96·std(ddof=0)/√n; p is Welch's "
+             "test, one-sided (SDP arm > base arm).", "",
+             "| table | base arm | SDP arm | n | final, base | final, SDP | p (final) | "
+             "AUC, base | AUC, SDP | p (AUC) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for folder in sorted(d for d in root.iterdir() if d.is_dir()):
+        arms: dict[str, list[dict]] = {}
+        for path in sorted(folder.glob("*_seed*.json")):
+            arms.setdefault(path.name.rsplit("_seed", 1)[0], []).append(json.loads(path.read_text()))
+        treated = [a for a in arms if a.startswith("sdp+")]
+        if len(arms) != 2 or len(treated) != 1:
+            continue
+        (sdp,), (base,) = treated, [a for a in arms if a != treated[0]]
+        row = [f"[{folder.name}]({folder.name}.md)", base, sdp,
+               f"{len(arms[base])} / {len(arms[sdp])}"]
+        for what in ("final", "auc"):
+            a, b = [r[what] for r in arms[sdp]], [r[what] for r in arms[base]]
+            row += [f"{np.mean(b):.1f} ± {ci95(b):.1f}", f"{np.mean(a):.1f} ± {ci95(a):.1f}",
+                    f"{welch_test(a, b):.3f}" if min(len(a), len(b)) >= 2 else "-"]
+        lines.append("| " + " | ".join(row) + " |")
+    text = "\n".join(lines) + "\n"
+    (root / "README.md").write_text(text)
+    return text
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env-id", default="dmc:cartpole-swingup")
@@ -196,8 +230,13 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "benchmarks" / "feedback_efficiency")
     parser.add_argument("--commit", action="store_true", help="git-commit each finished run's result")
     parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--summary", action="store_true",
+                        help="only write results/feedback_efficiency/README.md: every table in one")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for the recipe")
     args = parser.parse_args()
+    if args.summary:
+        print(summary(ROOT / "results" / "feedback_efficiency"))
+        return
     results = ROOT / "results" / "feedback_efficiency" / _name(args)
     results.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/feedback_efficiency.py " + shlex.join(
