@@ -173,7 +173,10 @@ def main(argv: list[str] | None = None) -> None:
             if returncode:
                 print(f"[ablations] {grid} failed ({returncode}); its finished runs are "
                       "kept, re-run to resume. Going on with the next grid.", flush=True)
-        finished = snapshot(grid, args.workdir, args.out)
+        snapshot(grid, args.workdir, args.out)
+        # The snapshots, not the workdir, are what the report reads: on a fresh machine
+        # --report-only has snapshots and no runs.
+        finished = len(list((args.out / "runs" / grid).rglob("summary.json")))
         print(f"[ablations] {grid}: {finished} finished runs", flush=True)
         if finished:
             subprocess.run([sys.executable, str(ROOT / "experiments" / "report.py"), grid,

@@ -67,3 +67,12 @@ def test_ablation_grids_run_share_their_arms_and_report(tmp_path):
     after = {p: p.read_bytes() for p in sorted((out / "runs").rglob("*")) if p.is_file()}
     assert after.keys() == before.keys()
     assert all(after[p] == before[p] for p in before if p.name == "metrics.csv")
+
+    # --report-only on a machine that has the snapshots and no runs still writes the reports.
+    shutil.rmtree(tmp_path / "runs")
+    for report in out.glob("ablation_*_cpu.md"):
+        report.unlink()
+    proc = subprocess.run([*cmd, "--report-only"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert (out / "ablation_zero_init_cpu.md").exists() and (out / "ablation_no_relabel_cpu.md").exists()
