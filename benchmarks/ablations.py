@@ -161,8 +161,12 @@ def main(argv: list[str] | None = None) -> None:
     for grid in args.grids:
         policy = None
         if grid == "ablation_high_quality":
-            policy = (args.workdir / POLICY if args.report_only
-                      else high_quality_policy(args.workdir))  # a report needs only its name
+            if not args.report_only:
+                high_quality_policy(args.workdir)
+            # Relative to the workdir, where the recipes run: a run's config names the file
+            # by path, so an absolute one would keep another machine from matching its
+            # snapshot.
+            policy = POLICY
         command = grid_command(grid, args.seeds, policy, args.extra)
         commands.append(command)
         if not args.report_only:
@@ -195,6 +199,16 @@ def main(argv: list[str] | None = None) -> None:
              "Grids (`SDP_JOBS=2`, one thread per run), in order:", ""]
     lines += [f"    {shlex.join(c).replace(sys.executable, 'python').replace(str(ROOT) + '/', '')}"
               for c in commands]
+    versions = sorted({line.split(":", 1)[1].strip()
+                       for config in (args.out / "runs").rglob("config.yaml")
+                       for line in config.read_text().splitlines()
+                       if line.startswith("code_version:")})
+    if versions:
+        lines += ["", f"The snapshots were made by code {', '.join(f'`{v}`' for v in versions)}. "
+                  "A run is taken from a snapshot only by the same code, so resume from a "
+                  "checkout of that commit (`git worktree add <dir> <commit>`, then copy this "
+                  "folder and the newest `benchmarks/ablations.py` into it; `benchmarks/` is "
+                  "not part of the code version)."]
     lines += ["", "All of it, resumable: `python benchmarks/ablations.py "
               f"--seeds {' '.join(map(str, args.seeds))} --jobs {args.jobs}`. Tables: "
               "`<grid>_cpu.md` / `.tex`; curves `<grid>_cpu_dmc_cartpole-swingup.png`; bars "
