@@ -53,7 +53,8 @@ TASK = {"ablation_budget": ["env_id=dmc:cartpole-swingup"]}  # the others: task=
 ORACLE = ROOT / "runs" / "benchmarks" / "sac_oracle" / "dmc_cartpole-swingup" / "seed0"
 POLICY = Path("runs") / "experiments" / "cartpole_oracle_policy.pt"  # under --workdir
 RESTORED = Path("runs") / "experiments" / "_snapshots"  # under --workdir, inside `reuse`
-_KEPT = ("config.yaml", "metrics.csv", "summary.json", "REUSED_FROM")
+# A run's small files; summary.json last, since it marks the copy as a finished run.
+_KEPT = ("config.yaml", "metrics.csv", "REUSED_FROM", "summary.json")
 # Same as benchmarks/feedback_efficiency.py's CPU_SCHEDULE (a test keeps them equal).
 SCHEDULE = ["total_steps=80000", "fb.feedback_frequency=4000", "eval_every=10000",
             "eval_episodes=5"]
@@ -98,23 +99,21 @@ def restore(grid: str, workdir: Path, out: Path) -> int:
         target = workdir / RESTORED / grid / summary.parent.relative_to(source)
         if not (target / "summary.json").exists():
             target.mkdir(parents=True, exist_ok=True)
-            for name in ("config.yaml", "metrics.csv", "REUSED_FROM", "summary.json"):
-                if (summary.parent / name).exists():  # summary.json last: it marks "finished"
+            for name in _KEPT:
+                if (summary.parent / name).exists():
                     shutil.copy2(summary.parent / name, target / name)
             count += 1
     return count
 
 
-def snapshot(grid: str, workdir: Path, out: Path) -> int:
+def snapshot(grid: str, workdir: Path, out: Path) -> None:
     """Copies the small files of the grid's finished runs to ``<out>/runs/<grid>``.
 
     A run copied from a restored snapshot is skipped: its snapshot is already there.
     """
     source = workdir / "runs" / "experiments" / grid / "cpu"
     restored = (workdir / RESTORED).resolve()
-    count = 0
     for summary in sorted(source.rglob("summary.json")):
-        count += 1
         origin = summary.parent / "REUSED_FROM"
         if origin.exists():
             # The recipes run in the workdir, so a relative origin is relative to it.
@@ -126,7 +125,6 @@ def snapshot(grid: str, workdir: Path, out: Path) -> int:
         for name in _KEPT:
             if (summary.parent / name).exists():
                 shutil.copy2(summary.parent / name, target / name)
-    return count
 
 
 def run_grid(command: list[str], grid: str, workdir: Path, out: Path, env: dict) -> int:

@@ -124,6 +124,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
             print(f"[pebble] {note}")
+    if changed := {**_overrides(cfg.sac), **_overrides(cfg.fb)}:
+        # The notes describe the presets; say which of their values the command replaced.
+        print("[pebble] overridden on the command line: "
+              + ", ".join(f"{k}={v}" for k, v in changed.items()))
     print(f"[pebble] training on {device}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None

@@ -194,6 +194,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     for note in (sac_cfg.note, fb_cfg.note):
         if note:
             print(f"[transfer] {note}")
+    if changed := {**_overrides(cfg.sac), **_overrides(cfg.fb)}:
+        # The notes describe the presets; say which of their values the command replaced.
+        print("[transfer] overridden on the command line: "
+              + ", ".join(f"{k}={v}" for k, v in changed.items()))
 
     # -- 1-3. D_sub: the prior task's partial policy (data=prior), or none (data=target:
     # the target run's own random steps, as many as the prior data would have been)

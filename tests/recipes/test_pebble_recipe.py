@@ -29,10 +29,13 @@ def pebble():
     ["sdp=true", "feedback=scalar", "fb.pretrain_form=segment_sum", "fb.segment_length=20"],
     ["sdp=false", "feedback=scalar"],
 ])
-def test_smoke_run_of_every_variant(pebble, tmp_path, variant):
+def test_smoke_run_of_every_variant(pebble, tmp_path, variant, capsys):
     cfg = compose_config("pebble", [*TINY, *variant, f"run_dir={tmp_path}"])
     summary = pebble.run(cfg)
     assert summary["steps"] == 1600
+    # The preset's note names its own budget; the run says the command replaced it.
+    printed = capsys.readouterr().out
+    assert "overridden on the command line: " in printed and "budget=10" in printed
     # Budget accounting: never exceeded; the scripted oracle skips nothing.
     assert summary["labels"] == 10
     store = FeedbackStore(tmp_path / "feedback")
