@@ -124,10 +124,55 @@ def report(title: str, results: dict[str, list[dict]], path: Path,
         lines += ["", *_tests(results, ("final_return", "auc_return"))]
     lines += ["", "Commands:", ""]
     lines += [f"    {r['command']}" for runs in results.values() for r in runs]
+    if plot_report(title, results, path.with_suffix(".png"), metric):
+        lines[2:2] = [f"![curves]({path.with_suffix('.png').name})", ""]
     text = "\n".join(lines) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return text
+
+
+def mean_curve(runs: list[dict], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Steps, mean and 95% half-width (``ci95``) of the runs' ``key`` curve, cut to the
+    shortest run."""
+    length = min(len(r[key]) for r in runs)
+    curves = np.array([r[key][:length] for r in runs], dtype=float)
+    half = np.array([ci95(column) for column in curves.T])
+    return np.asarray(runs[0]["steps"][:length]), curves.mean(0), half
+
+
+def plot_report(title: str, results: dict[str, list[dict]], path: Path, metric: str) -> bool:
+    """Learning curves with 95% bands per arm: the score, and beside it the true return
+    where the runs have one. Returns False (and writes nothing) when no run has a curve."""
+    curved = {arm: [r for r in runs if "steps" in r] for arm, runs in results.items()}
+    curved = {arm: runs for arm, runs in curved.items() if runs}
+    if not curved:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("scores", metric)]
+    if all("returns" in r for runs in curved.values() for r in runs):
+        panels.append(("returns", "true episode return"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), squeeze=False)
+    for ax, (key, label) in zip(axes[0], panels, strict=True):
+        for arm, runs in curved.items():
+            steps, mean, half = mean_curve(runs, key)
+            ax.plot(steps, mean, label=f"{arm} (n={len(runs)})")
+            ax.fill_between(steps, mean - half, mean + half, alpha=0.2)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(label)
+        if "%" in label:  # the whole range: a flat 0 reads as "never succeeded"
+            ax.set_ylim(-2, 102)
+        ax.legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
 
 
 def _mean_ci(runs: list[dict], key: str) -> str:

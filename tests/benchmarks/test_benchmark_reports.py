@@ -53,6 +53,22 @@ def test_the_true_return_is_reported_beside_the_success_rate(tmp_path):
     assert "true episode return" not in plain
 
 
+def test_the_report_plots_mean_curves_with_the_papers_band(tmp_path):
+    script = runpy.run_path(str(ROOT / "benchmarks" / "metaworld.py"), run_name="benchmark_mw")
+    runs = [{"steps": [10, 20, 30], "scores": [0.0, 10.0, 20.0], "returns": [1.0, 2.0, 3.0]},
+            {"steps": [10, 20], "scores": [0.0, 30.0], "returns": [3.0, 6.0]}]
+    steps, mean, half = script["mean_curve"](runs, "scores")
+    # Cut to the shorter run; by hand at 20 steps: mean 20, 1.96 * 10 / sqrt(2) = 13.86.
+    assert list(steps) == [10, 20] and list(mean) == [0.0, 20.0]
+    assert half == pytest.approx([0.0, 13.859], abs=1e-3)
+    results = {"pebble": [{**r, "final_score": 0.0, "auc": 0.0, "command": "c"} for r in runs]}
+    text = script["report"]("t", results, tmp_path / "r.md", None, "success rate (%)")
+    assert (tmp_path / "r.png").stat().st_size > 0 and "![curves](r.png)" in text
+    # Runs without curves (as in the other tests) get no figure.
+    script["report"]("t", {"pebble": _runs([1.0], [2.0])}, tmp_path / "s.md", None, "return")
+    assert not (tmp_path / "s.png").exists()
+
+
 def test_feedback_efficiency_summary_has_one_row_per_table(tmp_path):
     import json
 
