@@ -79,9 +79,11 @@ def run_arm(recipe: str, overrides: list[str], run_dir: Path, result: Path) -> d
     steps, scores = metrics["eval/score"]
     # As a reader reruns it from the repository root.
     rerun = shlex.join(command).replace(sys.executable, "python").replace(f"{ROOT}/", "")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    if "run_dir" in summary:  # this machine's path, as the command names it
+        summary["run_dir"] = summary["run_dir"].replace(f"{ROOT}/", "")
     out = {"command": rerun, "steps": steps.tolist(), "scores": scores.tolist(),
-           "final_score": final_score(scores), "auc": auc(scores),
-           "summary": json.loads((run_dir / "summary.json").read_text())}
+           "final_score": final_score(scores), "auc": auc(scores), "summary": summary}
     if "eval/return" in metrics:  # Meta-World: the true return beside the success rate
         returns = metrics["eval/return"][1]
         out.update(returns=returns.tolist(), final_return=final_score(returns),
