@@ -22,6 +22,14 @@ def _benchmark(name):
     return module
 
 
+@pytest.mark.skipif(not (ROOT / ".git").exists(), reason="needs the git checkout")
+def test_the_snapshots_are_not_ignored_by_git():
+    # They are what a fresh machine resumes from: an ignored snapshot is never committed.
+    snapshot = ROOT / "results" / "ablations_cpu" / "runs" / "grid" / "seed0" / "summary.json"
+    ignored = subprocess.run(["git", "check-ignore", "-q", str(snapshot)], cwd=ROOT)
+    assert ignored.returncode == 1, "results/ablations_cpu/runs/ is ignored: see .gitignore"
+
+
 def test_ablations_run_the_feedback_efficiency_schedule():
     ablations, efficiency = _benchmark("ablations"), _benchmark("feedback_efficiency")
     assert ["scale=cpu", *ablations.SCHEDULE] == efficiency.CPU_SCHEDULE
