@@ -44,6 +44,8 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # Grid order: phases first, since it holds both shared arms (sdp, baseline).
@@ -197,10 +199,8 @@ def main(argv: list[str] | None = None) -> None:
              "Grids (`SDP_JOBS=2`, one thread per run), in order:", ""]
     lines += [f"    {shlex.join(c).replace(sys.executable, 'python').replace(str(ROOT) + '/', '')}"
               for c in commands]
-    versions = sorted({line.split(":", 1)[1].strip()
-                       for config in (args.out / "runs").rglob("config.yaml")
-                       for line in config.read_text().splitlines()
-                       if line.startswith("code_version:")})
+    versions = sorted({str(yaml.safe_load(config.read_text()).get("code_version"))
+                       for config in (args.out / "runs").rglob("config.yaml")})
     if versions:
         lines += ["", f"The snapshots were made by code {', '.join(f'`{v}`' for v in versions)}. "
                   "A run is taken from a snapshot only by the same code, so resume from a "

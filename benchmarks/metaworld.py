@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 import numpy as np  # noqa: E402
 
-from sdp_torchrl.analysis import auc, ci95, final_score, welch_test  # noqa: E402
+from sdp_torchrl.analysis import auc, ci95, ci95_curve, final_score, welch_test  # noqa: E402
 from sdp_torchrl.training import read_metrics  # noqa: E402
 from sdp_torchrl.utils import slug  # noqa: E402
 
@@ -126,8 +126,9 @@ def report(title: str, results: dict[str, list[dict]], path: Path,
         lines += ["", *_tests(results, ("final_return", "auc_return"))]
     lines += ["", "Commands:", ""]
     lines += [f"    {r['command']}" for runs in results.values() for r in runs]
-    if plot_report(title, results, path.with_suffix(".png"), metric):
-        lines[2:2] = [f"![curves]({path.with_suffix('.png').name})", ""]
+    figure = path.with_suffix(".png")
+    if plot_report(title, results, figure, metric):
+        lines[2:2] = [f"![curves]({figure.name})", ""]
     text = "\n".join(lines) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
@@ -135,12 +136,11 @@ def report(title: str, results: dict[str, list[dict]], path: Path,
 
 
 def mean_curve(runs: list[dict], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Steps, mean and 95% half-width (``ci95``) of the runs' ``key`` curve, cut to the
+    """Steps, mean and 95% half-width (``ci95_curve``) of the runs' ``key`` curve, cut to the
     shortest run."""
     length = min(len(r[key]) for r in runs)
     curves = np.array([r[key][:length] for r in runs], dtype=float)
-    half = np.array([ci95(column) for column in curves.T])
-    return np.asarray(runs[0]["steps"][:length]), curves.mean(0), half
+    return np.asarray(runs[0]["steps"][:length]), curves.mean(0), ci95_curve(curves)
 
 
 def plot_report(title: str, results: dict[str, list[dict]], path: Path, metric: str) -> bool:

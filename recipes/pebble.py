@@ -34,6 +34,7 @@ from sdp_torchrl.training import RunLogger, config_key, copy_finished_run, find_
 from sdp_torchrl.utils import (
     code_version,
     plot_curve,
+    print_config_notes,
     register_resolvers,
     resolve_device,
     write_text_atomic,
@@ -121,13 +122,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
                 summary["plot"] = str(plot_curve(run_dir, title))
                 write_text_atomic(summary_path, json.dumps(summary, indent=2))
             return summary
-    for note in (sac_cfg.note, fb_cfg.note):
-        if note:
-            print(f"[pebble] {note}")
-    if changed := {**_overrides(cfg.sac), **_overrides(cfg.fb)}:
-        # The notes describe the presets; say which of their values the command replaced.
-        print("[pebble] overridden on the command line: "
-              + ", ".join(f"{k}={v}" for k, v in changed.items()))
+    print_config_notes("pebble", (sac_cfg.note, fb_cfg.note),
+                       {**_overrides(cfg.sac), **_overrides(cfg.fb)})
     print(f"[pebble] training on {device}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None

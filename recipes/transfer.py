@@ -47,7 +47,12 @@ from sdp_torchrl.agents import SACAgent, SACConfig, sac_preset
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, save_policy
 from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
 from sdp_torchrl.training import RunLogger, load_checkpoint
-from sdp_torchrl.utils import register_resolvers, resolve_device, write_text_atomic
+from sdp_torchrl.utils import (
+    print_config_notes,
+    register_resolvers,
+    resolve_device,
+    write_text_atomic,
+)
 
 try:
     import fcntl
@@ -191,13 +196,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         "path": str(prior_dir / "prior_data"), "env_id": pair.prior_env_id,
         "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
-    for note in (sac_cfg.note, fb_cfg.note):
-        if note:
-            print(f"[transfer] {note}")
-    if changed := {**_overrides(cfg.sac), **_overrides(cfg.fb)}:
-        # The notes describe the presets; say which of their values the command replaced.
-        print("[transfer] overridden on the command line: "
-              + ", ".join(f"{k}={v}" for k, v in changed.items()))
+    print_config_notes("transfer", (sac_cfg.note, fb_cfg.note),
+                       {**_overrides(cfg.sac), **_overrides(cfg.fb)})
 
     # -- 1-3. D_sub: the prior task's partial policy (data=prior), or none (data=target:
     # the target run's own random steps, as many as the prior data would have been)

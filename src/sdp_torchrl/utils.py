@@ -137,6 +137,23 @@ def sdp_name(sdp: bool) -> str:
     return "sdp" if sdp else "base"
 
 
+def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, Any]) -> None:
+    """Prints a recipe's preset notes, then which preset values the command line replaced
+    (a note describes its preset, so it names the preset's values, not the run's).
+
+    Args:
+        tag: the recipe's name, printed as ``[tag]``.
+        notes: the presets' notes; empty ones are skipped.
+        overridden: the command line's overrides of the presets' fields.
+    """
+    for note in notes:
+        if note:
+            print(f"[{tag}] {note}")
+    if overridden:
+        print(f"[{tag}] overridden on the command line: "
+              + ", ".join(f"{k}={v}" for k, v in overridden.items()))
+
+
 def plot_curve(run_dir, title: str, key: str = "eval/score"):
     """Plots a run's evaluation curve from its ``metrics.csv`` to ``run_dir/curve.png``."""
     from pathlib import Path

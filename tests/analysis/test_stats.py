@@ -5,6 +5,7 @@ import pytest
 from sdp_torchrl.analysis import (
     auc,
     ci95,
+    ci95_curve,
     final_score,
     paired_test,
     welch_from_ci_rows,
@@ -21,6 +22,12 @@ def test_ci95_uses_population_std():
     values = [1.0, 2.0, 3.0, 4.0]
     std0 = math.sqrt(sum((v - 2.5) ** 2 for v in values) / 4)  # 1.118...
     assert ci95(values) == pytest.approx(1.96 * std0 / 2)
+
+
+def test_ci95_curve_is_ci95_at_every_step():
+    # Two runs (rows): at step 2 the values are 10 and 30, std(ddof=0) 10 -> 1.96 * 10 / sqrt(2).
+    half = ci95_curve([[0.0, 10.0, 1.0], [0.0, 30.0, 4.0]])
+    assert half == pytest.approx([0.0, 1.96 * 10 / math.sqrt(2), ci95([1.0, 4.0])])
 
 
 def test_welch_is_one_sided_by_default():

@@ -39,6 +39,7 @@ from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
     auc,
     ci95,
+    ci95_curve,
     final_score,
     paired_test,
     welch_from_ci_rows,
@@ -60,6 +61,7 @@ __all__ = [
     "breakdown_latex",
     "breakdown_markdown",
     "ci95",
+    "ci95_curve",
     "compare",
     "compare_study",
     "comparison_markdown",

@@ -11,6 +11,7 @@ import numpy as np
 from sdp_torchrl.analysis._human import PEBBLE_ARM, SDP_ARM
 from sdp_torchrl.analysis._human_stats import StudyComparison
 from sdp_torchrl.analysis._runs import RunRecord
+from sdp_torchrl.analysis._stats import ci95_curve
 from sdp_torchrl.analysis._tables import Arm, Comparison, arm_title
 
 
@@ -48,7 +49,7 @@ def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
         curves = np.stack([r.scores[:length] for r in group])
         steps = group[0].steps[:length]
         mean = curves.mean(0)
-        half = 1.96 * curves.std(0, ddof=0) / np.sqrt(len(group))
+        half = ci95_curve(curves)
         ax.plot(steps, mean, label=f"{arm_title(arm)} (n={len(group)})")
         ax.fill_between(steps, mean - half, mean + half, alpha=0.2)
     ax.set_xlabel("env steps")

@@ -44,6 +44,12 @@ def ci95(values: Sequence[float]) -> float:
     return float(1.96 * v.std(ddof=0) / math.sqrt(len(v)))
 
 
+def ci95_curve(curves: np.ndarray) -> np.ndarray:
+    """:func:`ci95` at every step of ``curves`` (one run per row), for a learning curve's band."""
+    curves = np.asarray(curves, dtype=float)
+    return 1.96 * curves.std(0, ddof=0) / math.sqrt(len(curves))
+
+
 def welch_test(treatment: Sequence[float], baseline: Sequence[float],
                alternative: Alternative = "greater") -> float:
     """Welch's t-test p-value; ``"greater"`` (the paper's tables) tests treatment > baseline.
