@@ -76,20 +76,28 @@ def run_arm(recipe: str, overrides: list[str], run_dir: Path, result: Path) -> d
         raise RuntimeError(f"{shlex.join(command)} failed ({proc.returncode}); see {log}")
     summary_dir = run_dir / "target" if (run_dir / "target").is_dir() else run_dir
     metrics = read_metrics(summary_dir)
-    steps, scores = metrics["eval/score"]
     # As a reader reruns it from the repository root.
     rerun = shlex.join(command).replace(sys.executable, "python").replace(f"{ROOT}/", "")
     summary = json.loads((run_dir / "summary.json").read_text())
     if "run_dir" in summary:  # this machine's path, as the command names it
         summary["run_dir"] = summary["run_dir"].replace(f"{ROOT}/", "")
-    out = {"command": rerun, "steps": steps.tolist(), "scores": scores.tolist(),
-           "final_score": final_score(scores), "auc": auc(scores), "summary": summary}
-    if "eval/return" in metrics:  # Meta-World: the true return beside the success rate
+    out = {"command": rerun, **curves(metrics), "summary": summary}
+    result.parent.mkdir(parents=True, exist_ok=True)
+    result.write_text(json.dumps(out, indent=2))
+    return out
+
+
+def curves(metrics: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict:
+    """A run's evaluation curve, final score and AUC (from ``read_metrics``), and, where the
+    score is a success rate (Meta-World), the true return's too. A DMControl score *is* the
+    return, so it gets no second curve."""
+    steps, scores = metrics["eval/score"]
+    out = {"steps": steps.tolist(), "scores": scores.tolist(),
+           "final_score": final_score(scores), "auc": auc(scores)}
+    if "eval/success_rate" in metrics:
         returns = metrics["eval/return"][1]
         out.update(returns=returns.tolist(), final_return=final_score(returns),
                    auc_return=auc(returns))
-    result.parent.mkdir(parents=True, exist_ok=True)
-    result.write_text(json.dumps(out, indent=2))
     return out
 
 

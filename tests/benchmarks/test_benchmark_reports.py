@@ -53,6 +53,26 @@ def test_the_true_return_is_reported_beside_the_success_rate(tmp_path):
     assert "true episode return" not in plain
 
 
+def test_only_a_success_rate_gets_the_true_return_beside_it():
+    import numpy as np
+
+    curves = runpy.run_path(str(ROOT / "benchmarks" / "metaworld.py"), run_name="benchmark_mw")["curves"]
+    steps = np.array([10_000, 20_000, 30_000])
+    walker = {"eval/return": (steps, np.array([20.0, 40.0, 90.0]))}
+    walker["eval/score"] = walker["eval/return"]
+    out = curves(walker)
+    # A DMControl score is the return: no second, identical table (walker transfer runs).
+    assert "final_return" not in out and "returns" not in out
+    assert out["final_score"] == 90.0 and out["auc"] == 150.0 and out["steps"] == steps.tolist()
+    drawer = {"eval/return": (steps, np.array([300.0, 500.0, 700.0])),
+              "eval/success_rate": (steps, np.array([0.0, 10.0, 20.0]))}
+    drawer["eval/score"] = drawer["eval/success_rate"]
+    out = curves(drawer)
+    assert (out["final_score"], out["auc"]) == (20.0, 30.0)
+    assert (out["final_return"], out["auc_return"]) == (700.0, 1500.0)
+    assert out["returns"] == [300.0, 500.0, 700.0]
+
+
 def test_the_report_plots_mean_curves_with_the_papers_band(tmp_path):
     script = runpy.run_path(str(ROOT / "benchmarks" / "metaworld.py"), run_name="benchmark_mw")
     runs = [{"steps": [10, 20, 30], "scores": [0.0, 10.0, 20.0], "returns": [1.0, 2.0, 3.0]},
