@@ -8,6 +8,7 @@ import yaml
 from sdp_torchrl.data import SuboptimalDataset, load_policy
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.feedback import FeedbackStore
+from sdp_torchrl.training import read_metrics
 
 from .conftest import RECIPES, compose_config, load_recipe
 
@@ -45,6 +46,27 @@ def test_smoke_run_trains_the_prior_policy_collects_and_transfers(tmp_path):
     shutil.rmtree(tmp_path / "target")
     assert transfer.run(cfg)["steps"] == 900
     assert (tmp_path / "prior_data" / "metadata.json").stat().st_mtime_ns == created
+
+
+def test_smoke_run_of_the_meta_world_pair_reports_success_rates(tmp_path):
+    # drawer-open -> door-open: the Meta-World side of both stages (the prior SAC, and the
+    # target's transfer preset with disagreement sampling), at the smallest useful size.
+    transfer = load_recipe("transfer")
+    tiny = [o.replace("pairs.walker.", "pairs.drawer.") for o in TINY if o != "pair=walker"]
+    cfg = compose_config("transfer", ["pair=drawer", *tiny, "pairs.drawer.prior_steps=200",
+                                      "num_transitions=200", "total_steps=600",
+                                      "eval_every=600", f"run_dir={tmp_path}"])
+    summary = transfer.run(cfg)
+    assert summary["prior_env_id"] == "metaworld:drawer-open"
+    assert summary["target_env_id"] == "metaworld:door-open"
+    assert summary["steps"] == 600 and summary["labels"] == 4
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())["resolved_feedback"]
+    assert saved["sampling"] == "disagreement" and "chosen" in saved["note"]
+    # The score of both stages is Meta-World's success rate in %, not the return.
+    for run in (tmp_path / "prior_sac", tmp_path / "target"):
+        metrics = read_metrics(run)
+        rate = metrics["eval/success_rate"][1]
+        assert list(metrics["eval/score"][1]) == list(rate) and all(0 <= r <= 100 for r in rate)
 
 
 def test_arms_naming_one_prior_dir_share_its_policy_and_data(tmp_path):
