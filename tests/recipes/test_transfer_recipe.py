@@ -52,10 +52,10 @@ def test_smoke_run_of_the_meta_world_pair_reports_success_rates(tmp_path):
     # drawer-open -> door-open: the Meta-World side of both stages (the prior SAC, and the
     # target's transfer preset with disagreement sampling), at the smallest useful size.
     transfer = load_recipe("transfer")
-    tiny = [o.replace("pairs.walker.", "pairs.drawer.") for o in TINY if o != "pair=walker"]
-    cfg = compose_config("transfer", ["pair=drawer", *tiny, "pairs.drawer.prior_steps=200",
-                                      "num_transitions=200", "total_steps=600",
-                                      "eval_every=600", f"run_dir={tmp_path}"])
+    smaller = {"pair": "drawer", "pairs.drawer.prior_steps": "200", "num_transitions": "200",
+               "total_steps": "600", "eval_every": "600", "run_dir": str(tmp_path)}
+    tiny = dict(o.replace("pairs.walker.", "pairs.drawer.").split("=", 1) for o in TINY)
+    cfg = compose_config("transfer", [f"{k}={v}" for k, v in {**tiny, **smaller}.items()])
     summary = transfer.run(cfg)
     assert summary["prior_env_id"] == "metaworld:drawer-open"
     assert summary["target_env_id"] == "metaworld:door-open"
