@@ -147,8 +147,8 @@ def mean_curve(runs: list[dict], key: str) -> tuple[np.ndarray, np.ndarray, np.n
     """Steps, mean and 95% half-width (``ci95_curve``) of the runs' ``key`` curve, cut to the
     shortest run."""
     length = min(len(r[key]) for r in runs)
-    curves = np.array([r[key][:length] for r in runs], dtype=float)
-    return np.asarray(runs[0]["steps"][:length]), curves.mean(0), ci95_curve(curves)
+    stacked = np.array([r[key][:length] for r in runs], dtype=float)
+    return np.asarray(runs[0]["steps"][:length]), stacked.mean(0), ci95_curve(stacked)
 
 
 def plot_report(title: str, results: dict[str, list[dict]], path: Path, metric: str) -> bool:

@@ -37,14 +37,11 @@ from sdp_torchrl.utils import (
     print_config_notes,
     register_resolvers,
     resolve_device,
+    set_fields,
     write_text_atomic,
 )
 
 register_resolvers()
-
-
-def _overrides(section: DictConfig) -> dict[str, Any]:
-    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
 
 
 def make_human_teacher(cfg: DictConfig, run_dir: Path) -> HumanTeacher:
@@ -78,11 +75,11 @@ def resolve(
     """The run's SAC, feedback and method configs (presets, then the overrides), and the
     resolved mapping that ``config.yaml`` stores: ``cfg`` plus what was used. The method's
     config is ``None`` for PEBBLE."""
-    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**_overrides(cfg.sac))
+    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**set_fields(cfg.sac))
     fb_cfg = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale,
                              human=cfg.experiment == "human")
-    method_cfg = method_config(cfg.method, cfg.env_id, cfg.scale, _overrides(cfg.method_args))
-    fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**_overrides(cfg.fb))
+    method_cfg = method_config(cfg.method, cfg.env_id, cfg.scale, set_fields(cfg.method_args))
+    fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**set_fields(cfg.fb))
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
@@ -123,7 +120,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
                 write_text_atomic(summary_path, json.dumps(summary, indent=2))
             return summary
     print_config_notes("pebble", (sac_cfg.note, fb_cfg.note),
-                       {**_overrides(cfg.sac), **_overrides(cfg.fb)})
+                       {**set_fields(cfg.sac), **set_fields(cfg.fb)})
     print(f"[pebble] training on {device}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None

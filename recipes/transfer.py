@@ -51,6 +51,7 @@ from sdp_torchrl.utils import (
     print_config_notes,
     register_resolvers,
     resolve_device,
+    set_fields,
     write_text_atomic,
 )
 
@@ -61,10 +62,6 @@ except ImportError:  # Windows: no locking; arms sharing a prior_dir must not ov
 
 register_resolvers()
 _CONFIGS = Path(__file__).resolve().parent / "configs"
-
-
-def _overrides(section: DictConfig) -> dict[str, Any]:
-    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
 
 
 def _sac_recipe():
@@ -83,7 +80,7 @@ def train_prior_policy(cfg: DictConfig, pair: DictConfig, run_dir: Path) -> dict
         "experiment": "preference", "total_steps": pair.prior_steps,
         "random_steps": pair.prior_random_steps, "eval_every": cfg.eval_every,
         "eval_episodes": cfg.eval_episodes, "threads": cfg.threads, "device": cfg.device,
-        "sac": _overrides(cfg.prior_sac), "run_dir": str(run_dir), "wandb": cfg.wandb,
+        "sac": set_fields(cfg.prior_sac), "run_dir": str(run_dir), "wandb": cfg.wandb,
     })
     return _sac_recipe().run(sac_cfg)
 
@@ -103,7 +100,7 @@ def _prior_settings(cfg: DictConfig, pair: DictConfig) -> dict[str, Any]:
     return {"seed": cfg.seed, "scale": cfg.scale, "num_transitions": cfg.num_transitions,
             "eval_every": cfg.eval_every, "eval_episodes": cfg.eval_episodes,
             "threads": cfg.threads, "device": cfg.device,
-            "prior_sac": _overrides(cfg.prior_sac),
+            "prior_sac": set_fields(cfg.prior_sac),
             **{k: pair[k] for k in ("prior_env_id", "prior_steps", "prior_random_steps")}}
 
 
@@ -154,7 +151,7 @@ def _prior_stages(cfg: DictConfig, pair: DictConfig,
     policy_path = run_dir / "prior_policy.pt"
     if not policy_path.exists():
         prior_sac = sac_preset(pair.prior_env_id, "preference", cfg.scale).override(
-            **_overrides(cfg.prior_sac))
+            **set_fields(cfg.prior_sac))
         export_policy(prior_sac, pair.prior_env_id, run_dir / "prior_sac", policy_path)
     # -- 3. its transitions on the prior task: the target run's D_sub
     data_path = run_dir / "prior_data"
@@ -184,10 +181,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     # The target run's configs, written first so that the folder is a run folder from its
     # start (readers then take prior_sac/ for a stage of it). D_sub holds num_transitions
     # rows either way (with prior data, the random steps are not taken).
-    sac_cfg = sac_preset(pair.target_env_id, "preference", cfg.scale).override(**_overrides(cfg.sac))
+    sac_cfg = sac_preset(pair.target_env_id, "preference", cfg.scale).override(**set_fields(cfg.sac))
     fb_cfg = feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale,
                              transfer=True).override(random_steps=cfg.num_transitions,
-                                                     **_overrides(cfg.fb))
+                                                     **set_fields(cfg.fb))
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
@@ -197,7 +194,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
     print_config_notes("transfer", (sac_cfg.note, fb_cfg.note),
-                       {**_overrides(cfg.sac), **_overrides(cfg.fb)})
+                       {**set_fields(cfg.sac), **set_fields(cfg.fb)})
 
     # -- 1-3. D_sub: the prior task's partial policy (data=prior), or none (data=target:
     # the target run's own random steps, as many as the prior data would have been)

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
-from sdp_torchrl.utils import resolve_device
+from sdp_torchrl.utils import resolve_device, set_fields
 
 from .conftest import requires_cuda
 
@@ -65,3 +66,10 @@ def test_code_version_is_this_checkouts_commit():
     if head.returncode != 0:
         pytest.skip("not a git checkout: code_version is the package version")
     assert code_version().removesuffix("+dirty") == head.stdout.strip()
+
+
+def test_set_fields_keeps_only_the_entries_a_user_set():
+    section = OmegaConf.create({"lr": 0.1, "batch_size": None, "hidden_sizes": [64, 64], "tau": 0})
+    # None means "keep the preset's value"; a falsy value such as 0 is still a setting.
+    assert set_fields(section) == {"lr": 0.1, "hidden_sizes": [64, 64], "tau": 0}
+    assert set_fields(OmegaConf.create({"lr": None})) == {}

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import torch
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 T = TypeVar("T")
 
@@ -135,6 +135,15 @@ def register_resolvers() -> None:
 def sdp_name(sdp: bool) -> str:
     """``"sdp"`` or ``"base"``, for run folder names."""
     return "sdp" if sdp else "base"
+
+
+def set_fields(section: DictConfig) -> dict[str, Any]:
+    """The fields a recipe's config section sets: its entries that are not ``None``.
+
+    A recipe's ``sac``, ``fb`` and ``method_args`` sections list every field a user may
+    override as ``null``; only the set ones replace a preset's value.
+    """
+    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
 
 
 def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, Any]) -> None:
