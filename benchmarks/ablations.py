@@ -14,8 +14,8 @@ Each grid is one Hydra multirun of ``recipes/pebble.py`` on the joblib pool (``S
 processes, one torch thread each), so a re-run skips finished runs and resumes crashed ones
 from their checkpoints, and the SDP and baseline arms the grids share train once
 (``reuse``). Grids run one after another in the order below, which trains those shared arms
-in the first grid. The high-quality grid's policy is the cpu SAC oracle's actor
-(``benchmarks/sac_oracle.py``, seed 0), exported once.
+in the first grid. The high-quality grid's policy is the actor of the cpu SAC oracle that
+also teaches Deep TAMER (seed 0, committed under ``results/teachers/``), exported once.
 
 Every grid runs the feedback-efficiency benchmark's cartpole schedule (``SCHEDULE``: 80k env
 steps, feedback every 4000), so its SDP and baseline arms sit on the same axis as
@@ -52,7 +52,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GRIDS = ["ablation_phases", "ablation_zero_init", "ablation_fake_inputs", "ablation_no_relabel",
          "ablation_yu2022", "ablation_high_quality", "ablation_data_amount", "ablation_budget"]
 TASK = {"ablation_budget": ["env_id=dmc:cartpole-swingup"]}  # the others: task=cartpole_scalar
-ORACLE = ROOT / "runs" / "benchmarks" / "sac_oracle" / "dmc_cartpole-swingup" / "seed0"
+ORACLE = ROOT / "results" / "teachers" / "sac_oracle_cartpole-swingup_seed0"  # committed
 POLICY = Path("runs") / "experiments" / "cartpole_oracle_policy.pt"  # under --workdir
 RESTORED = Path("runs") / "experiments" / "_snapshots"  # under --workdir, inside `reuse`
 # A run's small files; summary.json last, since it marks the copy as a finished run.
@@ -81,9 +81,9 @@ def high_quality_policy(workdir: Path) -> Path:
     policy = workdir / POLICY
     if not policy.exists():
         if not (ORACLE / "summary.json").exists():
-            sys.exit(f"The high-quality grid needs a finished cpu SAC oracle run in {ORACLE}: "
-                     "run `python benchmarks/sac_oracle.py --seeds 0` first, or leave the "
-                     "grid out with --grids.")
+            sys.exit(f"The high-quality grid needs the committed cpu SAC oracle run in {ORACLE}, "
+                     "which is missing: restore it with `git checkout -- results/teachers`, "
+                     "or leave the grid out with --grids.")
         policy.parent.mkdir(parents=True, exist_ok=True)
         subprocess.run([sys.executable, str(ROOT / "experiments" / "export_policy.py"),
                         str(ORACLE), str(policy)], check=True, cwd=ROOT)

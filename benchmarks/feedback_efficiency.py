@@ -4,7 +4,10 @@
     python benchmarks/feedback_efficiency.py --feedback scalar --env-id dmc:walker-walk
     python benchmarks/feedback_efficiency.py --method rune --seeds 0 1 2 3 4 --jobs 2
     python benchmarks/feedback_efficiency.py --feedback scalar --budget 100 --baseline deep_tamer \\
-        --baseline-args +method_args.teacher_checkpoint=runs/benchmarks/sac_oracle/dmc_cartpole-swingup/seed0
+        --baseline-args +method_args.teacher_checkpoint=results/teachers/sac_oracle_cartpole-swingup_seed0
+
+The Deep TAMER teacher above is committed (``results/teachers/README.md``); the committed
+Deep TAMER results were made with the same file at ``runs/benchmarks/sac_oracle/...``.
 
 Each run is ``recipes/pebble.py`` in its own process (one torch thread). A finished run's
 curve goes to ``results/feedback_efficiency/<name>/<method>_seed<k>.json`` at once (and is

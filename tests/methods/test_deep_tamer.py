@@ -1,9 +1,12 @@
+from pathlib import Path
+
 import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from sdp_torchrl import make_env
 from sdp_torchrl.agents import SACAgent, sac_preset
 from sdp_torchrl.feedback import FeedbackStore, Teacher
 from sdp_torchrl.loop import FeedbackConfig
@@ -16,7 +19,7 @@ from sdp_torchrl.methods._deep_tamer import (
     load_sac_agent,
 )
 from sdp_torchrl.rewards import RewardEnsemble
-from sdp_torchrl.training import RunLogger
+from sdp_torchrl.training import RunLogger, evaluate
 
 from ..recipes.conftest import compose_config, load_recipe
 
@@ -189,3 +192,17 @@ def test_trainer_refuses_without_a_teacher_or_with_exploration(oracle_dir, tmp_p
     with pytest.raises(ValueError, match="unsup_steps=0"):
         _trainer(tmp_path / "c", fb=TINY_FB.override(unsup_steps=100),
                  teacher=QValueTeacher(load_sac_agent(oracle_dir)))
+
+
+COMMITTED_TEACHER = (Path(__file__).resolve().parents[2] / "results" / "teachers"
+                     / "sac_oracle_cartpole-swingup_seed0")
+
+
+def test_the_committed_cartpole_teacher_is_the_trained_oracle():
+    """The committed teacher of the Deep TAMER rows (and the high-quality ablation's policy)
+    loads, and its actor swings the pole up: an untrained actor scores far below 700."""
+    agent = load_sac_agent(COMMITTED_TEACHER, env_id="dmc:cartpole-swingup")
+    env = make_env("dmc:cartpole-swingup", seed=0)
+    scores, _ = evaluate(env, agent.actor, num_episodes=1)
+    assert scores["eval/score"] > 700  # 850.5 at its last evaluation (its summary.json)
+    env.close()
