@@ -85,8 +85,8 @@ def load_sac_agent(
         env_id: if given, the task the caller needs; a checkpoint of another task fails.
         obs_dim: observation size; with ``action_spec`` it avoids building the task's env.
         action_spec: the env's action spec (the actor's tanh bounds).
-        device: where the agent is rebuilt (None: torch's default device, the CPU unless set), whatever device the oracle
-            trained on.
+        device: where the agent is rebuilt, whatever device the oracle trained on (None:
+            torch's default device, the CPU unless set).
 
     Returns:
         The agent, on ``device``, with the checkpoint's actor, critics and temperature.
