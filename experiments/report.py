@@ -41,9 +41,20 @@ def _baseline_variant(variant: str) -> str:
     return f"baseline{sep}{amount}"
 
 
+def _smallest_amount(arms, arm):
+    """The arm of ``arm``'s method and variant with the least sub-optimal data: the
+    data-amount ablation has SDP arms only, and asks whether more data beats 5 000
+    transitions (``fig:sensitivity_ablation_plots``, rightmost)."""
+    name, sep, _ = arm[3].partition("_data")
+    same = [a for a in arms if a[:3] == arm[:3] and a[3].startswith(name + sep)
+            and a[3][len(name + sep):].isdigit()]
+    return min(same, key=lambda a: int(a[3][len(name + sep):]), default=None) if sep else None
+
+
 def ablation_comparisons(runs):
     """Rows of an ablation grid: within a variant, SDP against no SDP where both ran (the
-    budget ablation); otherwise every variant against its ``baseline`` variant."""
+    budget ablation); otherwise every variant against its ``baseline`` variant, or, in a
+    grid of data amounts without one, against the smallest amount."""
     rows = []
     for env_id in sorted({r.env_id for r in runs}):
         arms = {r.arm for r in runs if r.env_id == env_id}
@@ -54,7 +65,7 @@ def ablation_comparisons(runs):
                     rows.append(compare(runs, env_id, (method, feedback, False, variant), arm))
                 continue
             base = next((a for a in arms if a[:2] == (method, feedback)
-                         and a[3] == _baseline_variant(variant)), None)
+                         and a[3] == _baseline_variant(variant)), None) or _smallest_amount(arms, arm)
             if base is not None and base != arm:
                 rows.append(compare(runs, env_id, base, arm))
     return rows

@@ -20,12 +20,15 @@ from sdp_torchrl.analysis import (
 
 
 def _write_run(root, name, scores, *, method="pebble", feedback="preference", sdp=False,
-               seed=0, env_id="dmc:cartpole-swingup", finished=True, oracle=False):
+               seed=0, env_id="dmc:cartpole-swingup", finished=True, oracle=False,
+               variant=None):
     run = root / name
     run.mkdir(parents=True)
     cfg = {"env_id": env_id, "seed": seed}
     if not oracle:
         cfg.update(method=method, feedback=feedback, sdp=sdp)
+    if variant:
+        cfg["variant_name"] = variant
     (run / "config.yaml").write_text(yaml.safe_dump(cfg))
     rows = ["step,key,value,wall_time"]
     rows += [f"{10_000 * (i + 1)},eval/score,{s},0" for i, s in enumerate(scores)]

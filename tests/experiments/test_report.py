@@ -62,3 +62,29 @@ def test_join_adds_deep_tamer_rows_and_oracle_curves_on_the_grids_tasks_only(tmp
     # not on the grid's tasks.
     assert "and scalar_dmcontrol_deep_tamer, sac_oracle_scalar (8 finished)" in text
     assert not (tmp_path / "out" / "scalar_dmcontrol_cpu_dmc_cheetah-run.png").exists()
+
+
+def test_data_amount_grid_compares_each_amount_with_the_smallest(tmp_path):
+    # SDP arms only, as the paper's figure: 5k, 15k and 50k transitions, finals 10/20/30.
+    grid = tmp_path / "ablation_data_amount" / "cpu"
+    for seed in range(2):
+        for amount, final in ((5000, 10.0), (15000, 20.0), (50000, 30.0)):
+            _write_run(grid, f"data{amount}_seed{seed}", [0.0, final + seed], feedback="scalar",
+                       sdp=True, seed=seed, variant=f"sdp_data{amount}")
+    rows = report.main(["ablation_data_amount", "--scale", "cpu", "--runs", str(grid),
+                        "--out", str(tmp_path / "out")])
+    assert [(r.baseline[3], r.treatment[3]) for r in rows] == [
+        ("sdp_data5000", "sdp_data15000"), ("sdp_data5000", "sdp_data50000")]
+    assert rows[0].final["baseline"][0] == pytest.approx(10.5)
+    assert rows[1].final["treatment"][0] == pytest.approx(30.5)
+    assert (tmp_path / "out" / "ablation_data_amount_cpu_bars.png").exists()
+
+
+def test_a_data_amount_arm_with_a_baseline_of_its_amount_is_compared_with_that_baseline(tmp_path):
+    grid = tmp_path / "grid" / "cpu"
+    for variant, sdp in (("baseline_data5000", False), ("sdp_data5000", True),
+                         ("sdp_data15000", True)):
+        _write_run(grid, variant, [0.0, 1.0], feedback="scalar", sdp=sdp, variant=variant)
+    rows = report.ablation_comparisons(report.load_runs(grid))
+    assert sorted((r.baseline[3], r.treatment[3]) for r in rows) == [
+        ("baseline_data5000", "sdp_data5000"), ("sdp_data5000", "sdp_data15000")]
