@@ -111,10 +111,12 @@ def restore(grid: str, workdir: Path, out: Path) -> int:
 def snapshot(grid: str, workdir: Path, out: Path) -> None:
     """Copies the small files of the grid's finished runs to ``<out>/runs/<grid>``.
 
-    A run copied from a restored snapshot is skipped: its snapshot is already there.
+    A run copied from one of this grid's restored snapshots is skipped: that snapshot is
+    already there. A run copied from another grid's snapshot (a shared arm, reused on a
+    fresh machine) is kept, so each grid's folder holds every arm its report compares.
     """
     source = workdir / "runs" / "experiments" / grid / "cpu"
-    restored = (workdir / RESTORED).resolve()
+    restored = (workdir / RESTORED / grid).resolve()
     for summary in sorted(source.rglob("summary.json")):
         origin = summary.parent / "REUSED_FROM"
         if origin.exists():

@@ -84,3 +84,28 @@ def test_ablation_grids_run_share_their_arms_and_report(tmp_path):
                           timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert (out / "ablation_zero_init_cpu.md").exists() and (out / "ablation_no_relabel_cpu.md").exists()
+
+
+def _finished_run(folder, reused_from=None):
+    folder.mkdir(parents=True)
+    for name in ("config.yaml", "metrics.csv", "summary.json"):
+        (folder / name).write_text(name)
+    if reused_from:
+        (folder / "REUSED_FROM").write_text(reused_from)
+
+
+def test_snapshot_keeps_arms_shared_from_another_grid_and_skips_the_grids_own(tmp_path):
+    # A fresh machine: the phases grid's snapshots were restored, and the zero-init grid
+    # reused its SDP arm from them, and its zero-init arm from its own restored snapshot.
+    ablations = _benchmark("ablations")
+    workdir, out = tmp_path / "work", tmp_path / "out"
+    grid = workdir / "runs" / "experiments" / "ablation_zero_init" / "cpu"
+    restored = "runs/experiments/_snapshots"
+    _finished_run(grid / "sdp" / "seed0", f"{restored}/ablation_phases/sdp/seed0")
+    _finished_run(grid / "zero_init" / "seed0", f"{restored}/ablation_zero_init/zero_init/seed0")
+    _finished_run(grid / "zero_init" / "seed1")  # trained here
+    ablations.snapshot("ablation_zero_init", workdir, out)
+    kept = sorted(str(p.parent.relative_to(out / "runs" / "ablation_zero_init"))
+                  for p in (out / "runs").rglob("summary.json"))
+    assert kept == ["sdp/seed0", "zero_init/seed1"]
+    assert (out / "runs" / "ablation_zero_init" / "sdp" / "seed0" / "REUSED_FROM").exists()
