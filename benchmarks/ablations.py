@@ -111,20 +111,22 @@ def restore(grid: str, workdir: Path, out: Path) -> int:
 def snapshot(grid: str, workdir: Path, out: Path) -> None:
     """Copies the small files of the grid's finished runs to ``<out>/runs/<grid>``.
 
-    A run copied from one of this grid's restored snapshots is skipped: that snapshot is
-    already there. A run copied from another grid's snapshot (a shared arm, reused on a
-    fresh machine) is kept, so each grid's folder holds every arm its report compares.
+    A run copied from its own restored snapshot (``restore`` put ``<out>/runs/<grid>/<run>``
+    at ``<workdir>/runs/experiments/_snapshots/<grid>/<run>``) is skipped: that snapshot is
+    already there. A run copied from anywhere else, such as another grid's snapshot (a
+    shared arm, reused on a fresh machine), is kept, so each grid's folder holds every arm
+    its report compares.
     """
     source = workdir / "runs" / "experiments" / grid / "cpu"
-    restored = (workdir / RESTORED / grid).resolve()
     for summary in sorted(source.rglob("summary.json")):
+        run = summary.parent.relative_to(source)
         origin = summary.parent / "REUSED_FROM"
         if origin.exists():
             # The recipes run in the workdir, so a relative origin is relative to it.
             origin = workdir / origin.read_text().strip()  # an absolute one stays as it is
-            if origin.resolve().is_relative_to(restored):
+            if origin.resolve() == (workdir / RESTORED / grid / run).resolve():
                 continue
-        target = out / "runs" / grid / summary.parent.relative_to(source)
+        target = out / "runs" / grid / run
         target.mkdir(parents=True, exist_ok=True)
         for name in _KEPT:
             if (summary.parent / name).exists():

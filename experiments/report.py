@@ -7,10 +7,12 @@
 
 Every (method, feedback) arm found with and without SDP becomes a row per task: final
 score and AUC as mean ± 1.96·std(ddof=0)/√n, Welch's one-sided p (SDP > baseline, the
-paper's test) and the two-sided p. Deep TAMER rows compare it against SDP + R-PEBBLE, as
-the paper does. ``--join`` adds the runs of other grids at the same scale on this grid's
-tasks (Deep TAMER's column, the SAC oracle's curves). A transfer grid (``transfer_exp``)
-also compares SDP on prior-task data with SDP on target-task data. Writes
+paper's test) and the two-sided p. An ablation grid compares each arm with its baseline
+arm; a data-amount grid of SDP arms only compares each amount with the smallest one. Deep
+TAMER rows compare it against SDP + R-PEBBLE, as the paper does. ``--join`` adds the runs
+of other grids at the same scale on this grid's tasks (Deep TAMER's column, the SAC
+oracle's curves). A transfer grid (``transfer_exp``) also compares SDP on prior-task data
+with SDP on target-task data. Writes
 ``<out>/<name>_<scale>.md`` and ``.tex``, one learning-curve plot per task and bar charts of
 the final score and of the AUC (``fig:preference_learning_exp`` shows AUC).
 """
@@ -36,25 +38,35 @@ from sdp_torchrl.analysis import (  # noqa: E402
 
 def _baseline_variant(variant: str) -> str:
     """The variant an ablation arm is compared with: ``baseline``, keeping a ``_data<N>``
-    suffix (the data-amount ablation compares at equal amounts)."""
+    suffix (a data-amount grid swept with baselines compares at equal amounts)."""
     _, sep, amount = variant.partition("_data")
     return f"baseline{sep}{amount}"
 
 
+def _amount(variant: str) -> tuple[str, int] | None:
+    """``("sdp", 5000)`` for ``sdp_data5000``; None for a variant without a data amount."""
+    name, sep, amount = variant.partition("_data")
+    return (name, int(amount)) if sep and amount.isdigit() else None
+
+
 def _smallest_amount(arms, arm):
-    """The arm of ``arm``'s method and variant with the least sub-optimal data: the
-    data-amount ablation has SDP arms only, and asks whether more data beats 5 000
-    transitions (``fig:sensitivity_ablation_plots``, rightmost)."""
-    name, sep, _ = arm[3].partition("_data")
-    same = [a for a in arms if a[:3] == arm[:3] and a[3].startswith(name + sep)
-            and a[3][len(name + sep):].isdigit()]
-    return min(same, key=lambda a: int(a[3][len(name + sep):]), default=None) if sep else None
+    """The arm of ``arm``'s method, SDP switch and variant with the least sub-optimal data.
+
+    The data-amount ablation has SDP arms only, as the paper's figure
+    (``fig:sensitivity_ablation_plots``, rightmost), which asks whether more data beats the
+    smallest amount. None if ``arm`` has no data amount.
+    """
+    own = _amount(arm[3])
+    if own is None:
+        return None
+    same = [a for a in arms if a[:3] == arm[:3] and (_amount(a[3]) or ("",))[0] == own[0]]
+    return min(same, key=lambda a: _amount(a[3])[1])
 
 
 def ablation_comparisons(runs):
     """Rows of an ablation grid: within a variant, SDP against no SDP where both ran (the
     budget ablation); otherwise every variant against its ``baseline`` variant, or, in a
-    grid of data amounts without one, against the smallest amount."""
+    grid of data amounts with no baseline arm at all, against the smallest amount."""
     rows = []
     for env_id in sorted({r.env_id for r in runs}):
         arms = {r.arm for r in runs if r.env_id == env_id}
@@ -65,7 +77,9 @@ def ablation_comparisons(runs):
                     rows.append(compare(runs, env_id, (method, feedback, False, variant), arm))
                 continue
             base = next((a for a in arms if a[:2] == (method, feedback)
-                         and a[3] == _baseline_variant(variant)), None) or _smallest_amount(arms, arm)
+                         and a[3] == _baseline_variant(variant)), None)
+            if not any(a[:2] == (method, feedback) and a[3].startswith("baseline") for a in arms):
+                base = _smallest_amount(arms, arm)
             if base is not None and base != arm:
                 rows.append(compare(runs, env_id, base, arm))
     return rows

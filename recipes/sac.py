@@ -39,7 +39,7 @@ from sdp_torchrl.training import (
     save_checkpoint,
     set_rng_state,
 )
-from sdp_torchrl.utils import register_resolvers, resolve_device, write_text_atomic
+from sdp_torchrl.utils import register_resolvers, resolve_device, set_fields, write_text_atomic
 
 register_resolvers()
 
@@ -49,8 +49,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
     device = resolve_device(cfg.device)  # device=cuda without a GPU fails here, first
-    overrides = {k: v for k, v in OmegaConf.to_container(cfg.sac).items() if v is not None}
-    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**overrides)
+    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**set_fields(cfg.sac))
     total_steps = int(cfg.total_steps or sac_cfg.total_steps)
     run_dir = Path(cfg.run_dir)
     ckpt_dir = run_dir / "checkpoint"

@@ -140,8 +140,9 @@ def sdp_name(sdp: bool) -> str:
 def set_fields(section: DictConfig) -> dict[str, Any]:
     """The fields a recipe's config section sets: its entries that are not ``None``.
 
-    A recipe's ``sac``, ``fb`` and ``method_args`` sections list every field a user may
-    override as ``null``; only the set ones replace a preset's value.
+    The ``sac``, ``fb`` and ``prior_sac`` sections list every preset field a user may
+    override as ``null``, so only the set ones replace a preset's value; ``method_args``
+    starts empty and takes ``+key=value``.
     """
     return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
 

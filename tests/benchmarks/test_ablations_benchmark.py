@@ -102,10 +102,15 @@ def test_snapshot_keeps_arms_shared_from_another_grid_and_skips_the_grids_own(tm
     grid = workdir / "runs" / "experiments" / "ablation_zero_init" / "cpu"
     restored = "runs/experiments/_snapshots"
     _finished_run(grid / "sdp" / "seed0", f"{restored}/ablation_phases/sdp/seed0")
+    # Its own snapshot, named relative to the workdir and absolutely: both skipped.
     _finished_run(grid / "zero_init" / "seed0", f"{restored}/ablation_zero_init/zero_init/seed0")
+    _finished_run(grid / "zero_init" / "seed2",
+                  str(workdir / restored / "ablation_zero_init" / "zero_init" / "seed2"))
     _finished_run(grid / "zero_init" / "seed1")  # trained here
+    # Copied from its own grid's snapshot of another run: kept, it is not this run's.
+    _finished_run(grid / "zero_init" / "seed3", f"{restored}/ablation_zero_init/zero_init/seed1")
     ablations.snapshot("ablation_zero_init", workdir, out)
     kept = sorted(str(p.parent.relative_to(out / "runs" / "ablation_zero_init"))
                   for p in (out / "runs").rglob("summary.json"))
-    assert kept == ["sdp/seed0", "zero_init/seed1"]
+    assert kept == ["sdp/seed0", "zero_init/seed1", "zero_init/seed3"]
     assert (out / "runs" / "ablation_zero_init" / "sdp" / "seed0" / "REUSED_FROM").exists()

@@ -1,5 +1,6 @@
-"""experiments/report.py on hand-written run folders: the transfer grid's rows and runs
-joined from other grids (Deep TAMER's column, the SAC oracle's curves)."""
+"""experiments/report.py on hand-written run folders: the transfer grid's rows, runs joined
+from other grids (Deep TAMER's column, the SAC oracle's curves) and the data-amount grid's
+rows."""
 
 from __future__ import annotations
 
@@ -80,11 +81,22 @@ def test_data_amount_grid_compares_each_amount_with_the_smallest(tmp_path):
     assert (tmp_path / "out" / "ablation_data_amount_cpu_bars.png").exists()
 
 
-def test_a_data_amount_arm_with_a_baseline_of_its_amount_is_compared_with_that_baseline(tmp_path):
+def test_a_data_amount_grid_with_baselines_compares_at_equal_amounts_only(tmp_path):
+    # The 15k baseline is missing (say it failed): its SDP arm gets no row rather than a
+    # row of another kind (against 5k SDP) mixed into a table of baseline rows.
     grid = tmp_path / "grid" / "cpu"
     for variant, sdp in (("baseline_data5000", False), ("sdp_data5000", True),
-                         ("sdp_data15000", True)):
+                         ("sdp_data15000", True), ("sdp_data5k", True)):
         _write_run(grid, variant, [0.0, 1.0], feedback="scalar", sdp=sdp, variant=variant)
     rows = report.ablation_comparisons(report.load_runs(grid))
-    assert sorted((r.baseline[3], r.treatment[3]) for r in rows) == [
-        ("baseline_data5000", "sdp_data5000"), ("sdp_data5000", "sdp_data15000")]
+    assert [(r.baseline[3], r.treatment[3]) for r in rows] == [("baseline_data5000", "sdp_data5000")]
+
+
+def test_smallest_amount_reads_only_numeric_data_amounts_of_the_same_arm():
+    arms = {("pebble", "scalar", True, v) for v in ("sdp_data15000", "sdp_data5000", "sdp_data5k",
+                                                    "zero_init")}
+    arms.add(("pebble", "scalar", False, "sdp_data1000"))  # another SDP switch
+    smallest = ("pebble", "scalar", True, "sdp_data5000")
+    assert report._smallest_amount(arms, ("pebble", "scalar", True, "sdp_data15000")) == smallest
+    assert report._smallest_amount(arms, ("pebble", "scalar", True, "sdp_data5k")) is None
+    assert report._smallest_amount(arms, ("pebble", "scalar", True, "zero_init")) is None

@@ -1,3 +1,4 @@
+import hashlib
 from pathlib import Path
 
 import pytest
@@ -196,13 +197,19 @@ def test_trainer_refuses_without_a_teacher_or_with_exploration(oracle_dir, tmp_p
 
 COMMITTED_TEACHER = (Path(__file__).resolve().parents[2] / "results" / "teachers"
                      / "sac_oracle_cartpole-swingup_seed0")
+TEACHER_SHA256 = "b4fd6878a76bcff7385a209f76edee691de0a10e678469a433550ffa7e462f3c"  # its README
 
 
 def test_the_committed_cartpole_teacher_is_the_trained_oracle():
     """The committed teacher of the Deep TAMER rows (and the high-quality ablation's policy)
-    loads, and its actor swings the pole up: an untrained actor scores far below 700."""
+    is the file those results used, it loads, and its actor swings the pole up (an untrained
+    actor scores below 100)."""
+    state = (COMMITTED_TEACHER / "checkpoint" / "state.pt").read_bytes()
+    assert hashlib.sha256(state).hexdigest() == TEACHER_SHA256, "the committed teacher changed"
     agent = load_sac_agent(COMMITTED_TEACHER, env_id="dmc:cartpole-swingup")
     env = make_env("dmc:cartpole-swingup", seed=0)
-    scores, _ = evaluate(env, agent.actor, num_episodes=1)
-    assert scores["eval/score"] > 700  # 850.5 at its last evaluation (its summary.json)
-    env.close()
+    try:
+        scores, _ = evaluate(env, agent.actor, num_episodes=1)
+    finally:
+        env.close()
+    assert scores["eval/score"] > 700  # 849.4 when committed; 850.5 in its summary.json

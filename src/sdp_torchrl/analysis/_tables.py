@@ -106,8 +106,9 @@ def to_markdown(rows: Sequence[Comparison], title: str = "") -> str:
             f"{_fmt(r.final['treatment'], 1)} | {_fmt(r.auc['treatment'], 0)} | "
             f"{r.n_baseline}/{r.n_treatment} | {r.p_final['greater']:.3f} | "
             f"{r.p_auc['greater']:.3f} | {r.p_final['two-sided']:.3f} |")
-    lines += ["", "Intervals: 1.96·std(ddof=0)/√n. p: Welch's t-test, one-sided "
-              "(SDP arm > baseline) as in the paper's tables; two-sided for reference."]
+    lines += ["", "Intervals: 1.96·std(ddof=0)/√n. p: Welch's t-test, one-sided (the "
+              "right-hand arm > the left-hand one; SDP + X > X, as in the paper's tables); "
+              "two-sided for reference."]
     return "\n".join(lines) + "\n"
 
 
