@@ -8,13 +8,15 @@
 Every (method, feedback) arm found with and without SDP becomes a row per task: final
 score and AUC as mean ± 1.96·std(ddof=0)/√n, Welch's one-sided p (SDP > baseline, the
 paper's test) and the two-sided p. An ablation grid compares each arm with its baseline
-arm; a data-amount grid of SDP arms only compares each amount with the smallest one. Deep
-TAMER rows compare it against SDP + R-PEBBLE, as the paper does. ``--join`` adds the runs
+arm, then each ablated arm with the full SDP arm (one-sided: full SDP is better); a
+data-amount grid of SDP arms only compares each amount with the smallest one. Deep TAMER
+rows compare it against SDP + R-PEBBLE, as the paper does. ``--join`` adds the runs
 of other grids at the same scale on this grid's tasks (Deep TAMER's column, the SAC
 oracle's curves). A transfer grid (``transfer_exp``) also compares SDP on prior-task data
 with SDP on target-task data. Writes
 ``<out>/<name>_<scale>.md`` and ``.tex``, one learning-curve plot per task and bar charts of
-the final score and of the AUC (``fig:preference_learning_exp`` shows AUC).
+the final score and of the AUC (``fig:preference_learning_exp`` shows AUC): X against
+SDP + X per row, or, for an ablation or transfer grid, one bar per arm.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from sdp_torchrl.analysis import (  # noqa: E402
+    arm_bars,
     bar_chart,
     compare,
     load_runs,
@@ -66,7 +69,9 @@ def _smallest_amount(arms, arm):
 def ablation_comparisons(runs):
     """Rows of an ablation grid: within a variant, SDP against no SDP where both ran (the
     budget ablation); otherwise every variant against its ``baseline`` variant, or, in a
-    grid of data amounts with no baseline arm at all, against the smallest amount."""
+    grid of data amounts with no baseline arm at all, against the smallest amount. Then
+    every ablated arm against the full ``sdp`` arm, the paper's ablation claim (full SDP
+    beats an arm without a phase, with zero weights, fake inputs, ...)."""
     rows = []
     for env_id in sorted({r.env_id for r in runs}):
         arms = {r.arm for r in runs if r.env_id == env_id}
@@ -82,6 +87,10 @@ def ablation_comparisons(runs):
                 base = _smallest_amount(arms, arm)
             if base is not None and base != arm:
                 rows.append(compare(runs, env_id, base, arm))
+        for arm in sorted(arms, key=str):
+            full = (arm[0], arm[1], True, "sdp")
+            if full in arms and arm[3] not in ("sdp", "baseline"):
+                rows.append(compare(runs, env_id, arm, full))
     return rows
 
 
@@ -122,6 +131,15 @@ def comparisons(runs):
     return rows
 
 
+def _bar_order(arm) -> tuple:
+    """Baseline arms first, then the full SDP arm, then the ablated arms by name (data
+    amounts by size)."""
+    variant = arm[3] if len(arm) > 3 else ""
+    amount = _amount(variant)
+    rank = 0 if variant.startswith("baseline") else 1 if variant == "sdp" else 2
+    return (rank, amount or (variant, 0), str(arm))
+
+
 def main(argv: list[str] | None = None) -> list:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -159,9 +177,16 @@ def main(argv: list[str] | None = None) -> list:
     for env_id in sorted({r.env_id for r in runs}):
         arms = sorted({r.arm for r in runs if r.env_id == env_id})
         plot_curves(runs, env_id, arms, f"{stem}_{env_id.replace(':', '_')}.png")
-    if rows:
-        bar_chart(rows, f"{stem}_bars.png", title=f"{args.name} ({args.scale})")
-        bar_chart(rows, f"{stem}_auc_bars.png", what="auc", title=f"{args.name} ({args.scale})")
+    title = f"{args.name} ({args.scale})"
+    if any(r.variant for r in runs):
+        # An ablation or transfer grid: one bar per arm reads better than pairs that repeat
+        # the baseline and the full SDP arm in every group.
+        arms = sorted({r.arm for r in runs}, key=_bar_order)
+        arm_bars(runs, arms, f"{stem}_bars.png", title=title)
+        arm_bars(runs, arms, f"{stem}_auc_bars.png", what="auc", title=title)
+    elif rows:
+        bar_chart(rows, f"{stem}_bars.png", title=title)
+        bar_chart(rows, f"{stem}_auc_bars.png", what="auc", title=title)
     print(stem.with_suffix(".md").read_text())
     return rows
 

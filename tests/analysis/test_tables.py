@@ -8,6 +8,8 @@ import pytest
 import yaml
 
 from sdp_torchrl.analysis import (
+    arm_bars,
+    arm_stats,
     arm_title,
     bar_chart,
     compare,
@@ -126,8 +128,12 @@ def test_ablation_variants_are_arms_of_their_own(tmp_path):
     import report
 
     rows = report.comparisons(runs)
+    # Each arm against the baseline, then the ablated arm against the full SDP arm.
     assert [(r.baseline[3], r.treatment[3]) for r in rows] == [("baseline", "sdp"),
-                                                               ("baseline", "zero_init")]
+                                                               ("baseline", "zero_init"),
+                                                               ("zero_init", "sdp")]
+    assert rows[2].final["baseline"][0] == pytest.approx(3.5)  # zero_init's finals 3, 4
+    assert rows[2].final["treatment"][0] == pytest.approx(5.5)
     assert rows[1].final["treatment"][0] == pytest.approx(3.5)
 
 
@@ -162,3 +168,27 @@ def test_transfer_runs_are_read_from_their_target_folder_without_their_prior_sta
     # The unfinished run is read too, and its prior SAC run never is.
     assert {r.env_id for r in load_runs(tmp_path, finished_only=False)} == {"dmc:walker-walk"}
     assert read_run(tmp_path / "sdp" / "prior_sac").env_id == "dmc:walker-stand"
+
+
+def test_arm_stats_by_hand_and_arm_bars(tmp_path):
+    # Curves of unequal length are cut to the shortest (2 evaluations) for every arm.
+    for seed, (a, b) in enumerate(((1.0, 3.0), (2.0, 7.0))):
+        _write_run(tmp_path, f"base{seed}", [a, b, 100.0], seed=seed, variant="baseline")
+        _write_run(tmp_path, f"sdp{seed}", [a + 1, b + 1], seed=seed, sdp=True, variant="sdp")
+    runs = load_runs(tmp_path)
+    base, sdp = ("pebble", "preference", False, "baseline"), ("pebble", "preference", True, "sdp")
+    missing = ("pebble", "preference", True, "zero_init")
+    finals = arm_stats(runs, "dmc:cartpole-swingup", [sdp, missing, base])
+    # Finals 3 and 7: mean 5, std(ddof=0) 2, half-width 1.96·2/√2.
+    assert [(s[0], s[3]) for s in finals] == [(sdp, 2), (base, 2)]
+    assert finals[1][1:3] == pytest.approx((5.0, 1.96 * 2 / 2 ** 0.5))
+    assert finals[0][1] == pytest.approx(6.0)
+    aucs = arm_stats(runs, "dmc:cartpole-swingup", [base, sdp], what="auc")
+    assert aucs[0][1:3] == pytest.approx((6.5, 1.96 * 2.5 / 2 ** 0.5))  # sums 4 and 9
+    # Alone, the baseline keeps its third evaluation: the cut is to the arms asked for.
+    assert arm_stats(runs, "dmc:cartpole-swingup", [base], what="auc")[0][1] == pytest.approx(106.5)
+    with pytest.raises(ValueError, match="final"):
+        arm_stats(runs, "dmc:cartpole-swingup", [base], what="mean")
+    assert arm_bars(runs, [base, sdp], tmp_path / "bars.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="No finished run"):
+        arm_bars(runs, [missing], tmp_path / "none.png")

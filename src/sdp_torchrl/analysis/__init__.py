@@ -34,7 +34,7 @@ from sdp_torchrl.analysis._human_tables import (
     comparison_markdown,
     participants_markdown,
 )
-from sdp_torchrl.analysis._plots import bar_chart, plot_curves, plot_paired
+from sdp_torchrl.analysis._plots import arm_bars, bar_chart, plot_curves, plot_paired
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
     auc,
@@ -45,7 +45,14 @@ from sdp_torchrl.analysis._stats import (
     welch_from_ci_rows,
     welch_test,
 )
-from sdp_torchrl.analysis._tables import Comparison, arm_title, compare, to_latex, to_markdown
+from sdp_torchrl.analysis._tables import (
+    Comparison,
+    arm_stats,
+    arm_title,
+    compare,
+    to_latex,
+    to_markdown,
+)
 
 __all__ = [
     "Breakdown",
@@ -55,6 +62,8 @@ __all__ = [
     "ParticipantRecord",
     "RunRecord",
     "StudyComparison",
+    "arm_bars",
+    "arm_stats",
     "arm_title",
     "auc",
     "bar_chart",

@@ -12,7 +12,7 @@ from sdp_torchrl.analysis._human import PEBBLE_ARM, SDP_ARM
 from sdp_torchrl.analysis._human_stats import StudyComparison
 from sdp_torchrl.analysis._runs import RunRecord
 from sdp_torchrl.analysis._stats import ci95_curve
-from sdp_torchrl.analysis._tables import Arm, Comparison, arm_title
+from sdp_torchrl.analysis._tables import Arm, Comparison, arm_stats, arm_title
 
 
 def _pyplot():
@@ -76,6 +76,40 @@ def bar_chart(rows: Sequence[Comparison], path: str | Path, *, what: str = "fina
     ax.set_ylabel("final score" if what == "final" else "AUC")
     ax.set_title(title)
     ax.legend()
+    return _save(plt, fig, path)
+
+
+def arm_bars(runs: Sequence[RunRecord], arms: Sequence[Arm], path: str | Path, *,
+             what: str = "final", title: str = "") -> Path:
+    """One bar per arm (mean with its 95% error bar, n under the name), one panel per task:
+    an ablation grid's arms side by side, SDP arms in one colour and the others in another.
+
+    Args:
+        runs: the finished runs.
+        arms: the arms, in the order the bars are drawn.
+        path: the image to write.
+        what: ``"final"`` or ``"auc"`` (:func:`arm_stats`).
+        title: the figure's title.
+
+    Raises:
+        ValueError: if no run belongs to ``arms``.
+    """
+    tasks = sorted({r.env_id for r in runs if r.arm in set(arms)})
+    if not tasks:
+        raise ValueError(f"No finished run of the arms {[arm_title(a) for a in arms]}.")
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(tasks), squeeze=False,
+                             figsize=(max(5.0, 1.4 * len(arms)) * len(tasks), 4.5))
+    for ax, env_id in zip(axes[0], tasks, strict=True):
+        stats = arm_stats(runs, env_id, arms, what)
+        x = np.arange(len(stats))
+        ax.bar(x, [s[1] for s in stats], yerr=[s[2] for s in stats], capsize=3,
+               color=["tab:orange" if s[0][2] else "tab:blue" for s in stats])
+        ax.set_xticks(x, [f"{arm_title(s[0])}\n(n={s[3]})" for s in stats], rotation=30,
+                      ha="right", fontsize=8)
+        ax.set_ylabel("final score" if what == "final" else "AUC")
+        ax.set_title(env_id)
+    fig.suptitle(title)
     return _save(plt, fig, path)
 
 

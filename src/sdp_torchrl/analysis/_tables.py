@@ -84,6 +84,31 @@ def compare(runs: Sequence[RunRecord], env_id: str, baseline: Arm, treatment: Ar
                for alt in ("greater", "two-sided")})
 
 
+def arm_stats(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm], what: str = "final"
+              ) -> list[tuple[Arm, float, float, int]]:
+    """``(arm, mean, 95% half-width, n)`` of each arm's final score or AUC on ``env_id``.
+
+    Every run is cut to the shortest curve of the given arms, so their AUCs sum the same
+    evaluations. Arms without a run on ``env_id`` are left out.
+
+    Args:
+        runs: the finished runs.
+        env_id: the task.
+        arms: the arms, in the order wanted.
+        what: ``"final"`` or ``"auc"``.
+    """
+    if what not in ("final", "auc"):
+        raise ValueError(f"what must be 'final' or 'auc', not {what!r}.")
+    groups = [(arm, [r for r in runs if r.env_id == env_id and r.arm == arm]) for arm in arms]
+    groups = [(arm, group) for arm, group in groups if group]
+    if not groups:
+        return []
+    length = min(len(r.scores) for _, group in groups for r in group)
+    measure = final_score if what == "final" else auc
+    return [(arm, *_stats([measure(r.scores[:length]) for r in group]), len(group))
+            for arm, group in groups]
+
+
 def _unit(env_id: str) -> str:
     return " %" if get_task(env_id).suite.name == "metaworld" else ""
 
