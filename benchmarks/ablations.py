@@ -51,6 +51,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # Grid order: phases first, since it holds both shared arms (sdp, baseline).
 GRIDS = ["ablation_phases", "ablation_zero_init", "ablation_fake_inputs", "ablation_no_relabel",
          "ablation_yu2022", "ablation_high_quality", "ablation_data_amount", "ablation_budget"]
+SEEDS = [0, 1, 2]  # the study's seeds: what the README lists, and --seeds by default
 TASK = {"ablation_budget": ["env_id=dmc:cartpole-swingup"]}  # the others: task=cartpole_scalar
 ORACLE = ROOT / "results" / "teachers" / "sac_oracle_cartpole-swingup_seed0"  # committed
 POLICY = Path("runs") / "experiments" / "cartpole_oracle_policy.pt"  # under --workdir
@@ -147,7 +148,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--grids", nargs="+", default=GRIDS, choices=GRIDS)
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--seeds", nargs="+", type=int, default=SEEDS)
     parser.add_argument("--jobs", type=int, default=2, help="runs in parallel (SDP_JOBS)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "ablations_cpu")
     parser.add_argument("--report-only", action="store_true",
@@ -161,7 +162,6 @@ def main(argv: list[str] | None = None) -> None:
     # PYTHONPATH: the recipes run the library next to this script (a worktree's own code).
     env = {**os.environ, "SDP_JOBS": str(args.jobs), "OMP_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
-    commands = []
     for grid in args.grids:
         policy = None
         if grid == "ablation_high_quality":
@@ -172,7 +172,6 @@ def main(argv: list[str] | None = None) -> None:
             # snapshot.
             policy = POLICY
         command = grid_command(grid, args.seeds, policy, args.extra)
-        commands.append(command)
         if not args.report_only:
             restored = restore(grid, args.workdir, args.out)
             print(f"[ablations] {time.strftime('%H:%M:%S')} {grid}: {restored} snapshots "
@@ -201,8 +200,11 @@ def main(argv: list[str] | None = None) -> None:
              "the table's 1000, of which a cpu run has room for about 140 (a session of 20 "
              "every 4000 steps after the random and exploration steps).", "",
              "Grids (`SDP_JOBS=2`, one thread per run), in order:", ""]
+    # The whole study, whichever grids and seeds this call ran: the README describes the folder.
+    study = [grid_command(grid, SEEDS, POLICY if grid == "ablation_high_quality" else None, [])
+             for grid in GRIDS]
     lines += [f"    {shlex.join(c).replace(sys.executable, 'python').replace(str(ROOT) + '/', '')}"
-              for c in commands]
+              for c in study]
     versions = sorted({str(yaml.safe_load(config.read_text()).get("code_version"))
                        for config in (args.out / "runs").rglob("config.yaml")})
     if versions:
@@ -212,7 +214,7 @@ def main(argv: list[str] | None = None) -> None:
                   "folder and the newest `benchmarks/ablations.py` into it; `benchmarks/` is "
                   "not part of the code version)."]
     lines += ["", "All of it, resumable: `python benchmarks/ablations.py "
-              f"--seeds {' '.join(map(str, args.seeds))} --jobs {args.jobs}`. Tables: "
+              f"--seeds {' '.join(map(str, SEEDS))} --jobs 2`. Tables: "
               "`<grid>_cpu.md` / `.tex`; curves `<grid>_cpu_dmc_cartpole-swingup.png`; bars "
               "`<grid>_cpu_bars.png`, `<grid>_cpu_auc_bars.png`. `runs/` holds each finished "
               "run's config and metrics; a run with `REUSED_FROM` copied an identical run of "

@@ -62,8 +62,9 @@ def _smallest_amount(arms, arm):
     own = _amount(arm[3])
     if own is None:
         return None
-    same = [a for a in arms if a[:3] == arm[:3] and (_amount(a[3]) or ("",))[0] == own[0]]
-    return min(same, key=lambda a: _amount(a[3])[1])
+    same = [(amount[1], a) for a in arms if a[:3] == arm[:3]
+            and (amount := _amount(a[3])) is not None and amount[0] == own[0]]
+    return min(same)[1]
 
 
 def ablation_comparisons(runs):
@@ -134,6 +135,8 @@ def comparisons(runs):
 def _bar_order(arm) -> tuple:
     """Baseline arms first, then the full SDP arm, then the ablated arms by name (data
     amounts by size)."""
+    # A 3-field arm (method, feedback, sdp) has no variant: one a report joins in from a
+    # grid that is not an ablation, such as the main tables' runs.
     variant = arm[3] if len(arm) > 3 else ""
     amount = _amount(variant)
     rank = 0 if variant.startswith("baseline") else 1 if variant == "sdp" else 2

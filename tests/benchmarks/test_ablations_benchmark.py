@@ -60,6 +60,10 @@ def test_ablation_grids_run_share_their_arms_and_report(tmp_path):
     readme = (out / "README.md").read_text()
     assert "cartpole-swingup" in readme and "task=cartpole_scalar" in readme
     assert str(ROOT) not in readme
+    # It lists the whole study, not just the grids and the smoke schedule this call ran.
+    listed = [line for line in readme.splitlines() if "--config-name" in line]
+    assert [line.split("--config-name ")[1].split()[0] for line in listed] == _benchmark("ablations").GRIDS
+    assert all("seed=0,1,2" in line and "total_steps=80000" in line for line in listed)
 
     # A fresh machine: the run folders are gone, only the committed snapshots remain. The
     # same command trains nothing; every run is taken from its restored snapshot.

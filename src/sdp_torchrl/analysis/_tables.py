@@ -56,6 +56,14 @@ def _p(treatment: Sequence[float], baseline: Sequence[float], alternative: Alter
     return welch_test(treatment, baseline, alternative)
 
 
+def _arm_runs(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm]
+              ) -> tuple[list[tuple[Arm, list[RunRecord]]], int]:
+    """Each arm's runs on ``env_id`` (an empty list where it has none), and the length of
+    the shortest of their curves: cut to it, every AUC sums the same evaluations."""
+    groups = [(arm, [r for r in runs if r.env_id == env_id and r.arm == arm]) for arm in arms]
+    return groups, min((len(r.scores) for _, group in groups for r in group), default=0)
+
+
 def compare(runs: Sequence[RunRecord], env_id: str, baseline: Arm, treatment: Arm) -> Comparison:
     """Final performance and AUC of two arms on ``env_id``, as the paper's tables compute them.
 
@@ -64,13 +72,12 @@ def compare(runs: Sequence[RunRecord], env_id: str, baseline: Arm, treatment: Ar
     Raises:
         ValueError: if an arm has no run on ``env_id``.
     """
-    groups = {}
-    for name, arm in (("baseline", baseline), ("treatment", treatment)):
-        groups[name] = [r for r in runs if r.env_id == env_id and r.arm == arm]
-        if not groups[name]:
+    arm_runs, length = _arm_runs(runs, env_id, (baseline, treatment))
+    for arm, group in arm_runs:
+        if not group:
             raise ValueError(f"No finished {arm_title(arm)} run on {env_id}; found arms "
                              f"{sorted({arm_title(r.arm) for r in runs if r.env_id == env_id})}.")
-    length = min(len(r.scores) for g in groups.values() for r in g)
+    groups = {"baseline": arm_runs[0][1], "treatment": arm_runs[1][1]}
     finals = {k: [final_score(r.scores[:length]) for r in g] for k, g in groups.items()}
     aucs = {k: [auc(r.scores[:length]) for r in g] for k, g in groups.items()}
     return Comparison(
@@ -96,14 +103,14 @@ def arm_stats(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm], what:
         env_id: the task.
         arms: the arms, in the order wanted.
         what: ``"final"`` or ``"auc"``.
+
+    Raises:
+        ValueError: if ``what`` is neither.
     """
     if what not in ("final", "auc"):
         raise ValueError(f"what must be 'final' or 'auc', not {what!r}.")
-    groups = [(arm, [r for r in runs if r.env_id == env_id and r.arm == arm]) for arm in arms]
+    groups, length = _arm_runs(runs, env_id, arms)
     groups = [(arm, group) for arm, group in groups if group]
-    if not groups:
-        return []
-    length = min(len(r.scores) for _, group in groups for r in group)
     measure = final_score if what == "final" else auc
     return [(arm, *_stats([measure(r.scores[:length]) for r in group]), len(group))
             for arm, group in groups]
