@@ -77,7 +77,8 @@ def compare(runs: Sequence[RunRecord], env_id: str, baseline: Arm, treatment: Ar
         if not group:
             raise ValueError(f"No finished {arm_title(arm)} run on {env_id}; found arms "
                              f"{sorted({arm_title(r.arm) for r in runs if r.env_id == env_id})}.")
-    groups = {"baseline": arm_runs[0][1], "treatment": arm_runs[1][1]}
+    (_, base_runs), (_, treatment_runs) = arm_runs
+    groups = {"baseline": base_runs, "treatment": treatment_runs}
     finals = {k: [final_score(r.scores[:length]) for r in g] for k, g in groups.items()}
     aucs = {k: [auc(r.scores[:length]) for r in g] for k, g in groups.items()}
     return Comparison(
