@@ -211,8 +211,9 @@ def main(argv: list[str] | None = None) -> None:
         lines += ["", f"The snapshots were made by code {', '.join(f'`{v}`' for v in versions)}. "
                   "A run is taken from a snapshot only by the same code, so resume from a "
                   "checkout of that commit (`git worktree add <dir> <commit>`, then copy this "
-                  "folder and the newest `benchmarks/ablations.py` into it; `benchmarks/` is "
-                  "not part of the code version)."]
+                  "folder, `results/teachers/` (the high-quality grid's oracle, committed "
+                  "later) and the newest `benchmarks/ablations.py` into it; `benchmarks/` "
+                  "and `results/` are not part of the code version)."]
     lines += ["", "All of it, resumable: `python benchmarks/ablations.py "
               f"--seeds {' '.join(map(str, SEEDS))} --jobs 2`. Tables: "
               "`<grid>_cpu.md` / `.tex`; curves `<grid>_cpu_dmc_cartpole-swingup.png`; bars "
