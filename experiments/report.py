@@ -22,6 +22,7 @@ SDP + X per row, or, for an ablation or transfer grid, one bar per arm.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -52,6 +53,13 @@ def _amount(variant: str) -> tuple[str, int] | None:
     return (name, int(amount)) if sep and amount.isdigit() else None
 
 
+def _natural(arm) -> tuple:
+    """A sort key that reads the numbers in an arm as numbers: budget60 before budget100,
+    data5000 before data15000 (a plain string sort puts 100 before 60)."""
+    # re.split with a group alternates text and digit runs, so the keys' fields line up.
+    return tuple(int(part) if part.isdigit() else part for part in re.split(r"(\d+)", str(arm)))
+
+
 def _smallest_amount(arms, arm):
     """The arm of ``arm``'s method, SDP switch and variant with the least sub-optimal data.
 
@@ -76,7 +84,7 @@ def ablation_comparisons(runs):
     rows = []
     for env_id in sorted({r.env_id for r in runs}):
         arms = {r.arm for r in runs if r.env_id == env_id}
-        for arm in sorted(arms, key=str):
+        for arm in sorted(arms, key=_natural):
             method, feedback, sdp, variant = arm
             if (method, feedback, False, variant) in arms and (method, feedback, True, variant) in arms:
                 if sdp:
@@ -88,7 +96,7 @@ def ablation_comparisons(runs):
                 base = _smallest_amount(arms, arm)
             if base is not None and base != arm:
                 rows.append(compare(runs, env_id, base, arm))
-        for arm in sorted(arms, key=str):
+        for arm in sorted(arms, key=_natural):
             full = (arm[0], arm[1], True, "sdp")
             if full in arms and arm[3] not in ("sdp", "baseline"):
                 rows.append(compare(runs, env_id, arm, full))
@@ -133,14 +141,14 @@ def comparisons(runs):
 
 
 def _bar_order(arm) -> tuple:
-    """Baseline arms first, then the full SDP arm, then the ablated arms by name (data
-    amounts by size)."""
+    """Baseline arms first, then the full SDP arm, then the ablated arms by name (numbers in
+    a name by size: data amounts, budgets)."""
     # A 3-field arm (method, feedback, sdp) has no variant: one a report joins in from a
     # grid that is not an ablation, such as the main tables' runs.
     variant = arm[3] if len(arm) > 3 else ""
-    amount = _amount(variant)
     rank = 0 if variant.startswith("baseline") else 1 if variant == "sdp" else 2
-    return (rank, amount or (variant, 0), str(arm))
+    # By variant first: a budget grid's two arms at one budget stand side by side.
+    return (rank, _natural(variant), _natural(arm))
 
 
 def main(argv: list[str] | None = None) -> list:
@@ -178,7 +186,7 @@ def main(argv: list[str] | None = None) -> list:
     stem.with_suffix(".md").write_text(header + to_markdown(rows))
     stem.with_suffix(".tex").write_text(to_latex(rows, caption=f"{args.name} ({args.scale})."))
     for env_id in sorted({r.env_id for r in runs}):
-        arms = sorted({r.arm for r in runs if r.env_id == env_id})
+        arms = sorted({r.arm for r in runs if r.env_id == env_id}, key=_natural)
         plot_curves(runs, env_id, arms, f"{stem}_{env_id.replace(':', '_')}.png")
     title = f"{args.name} ({args.scale})"
     if any(r.variant for r in runs):

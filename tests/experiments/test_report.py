@@ -100,3 +100,23 @@ def test_smallest_amount_reads_only_numeric_data_amounts_of_the_same_arm():
     assert report._smallest_amount(arms, ("pebble", "scalar", True, "sdp_data15000")) == smallest
     assert report._smallest_amount(arms, ("pebble", "scalar", True, "sdp_data5k")) is None
     assert report._smallest_amount(arms, ("pebble", "scalar", True, "zero_init")) is None
+
+
+def test_bars_read_the_numbers_in_arm_names_as_numbers():
+    # A string sort puts budget100 and budget200 before budget60.
+    arms = [("pebble", "scalar", sdp, f"budget{b}") for b in (200, 60, 100) for sdp in (True, False)]
+    assert [a[3] for a in sorted(arms, key=report._bar_order)] == [
+        "budget60", "budget60", "budget100", "budget100", "budget200", "budget200"]
+    assert sorted(["sdp_data50000", "sdp_data5000", "sdp_data15000"], key=report._natural) == [
+        "sdp_data5000", "sdp_data15000", "sdp_data50000"]
+
+
+def test_budget_grid_rows_come_in_budget_order(tmp_path):
+    grid = tmp_path / "ablation_budget" / "cpu"
+    for budget in (200, 60, 100):
+        for sdp in (False, True):
+            _write_run(grid, f"b{budget}_{sdp}", [0.0, float(budget) + sdp], feedback="scalar",
+                       sdp=sdp, variant=f"budget{budget}")
+    rows = report.ablation_comparisons(report.load_runs(grid))
+    assert [(r.baseline[2:], r.treatment[2:]) for r in rows] == [
+        ((False, f"budget{b}"), (True, f"budget{b}")) for b in (60, 100, 200)]
