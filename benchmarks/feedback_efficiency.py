@@ -44,10 +44,19 @@ from sdp_torchrl.analysis import (  # noqa: E402
 from sdp_torchrl.training import read_metrics  # noqa: E402
 from sdp_torchrl.utils import slug  # noqa: E402
 
-# The demo's compressed cpu schedule: 50k random steps (the paper's sub-optimal data),
-# 2k exploration, feedback every 4k steps; 48 labels need 6 sessions, done by ~76k steps.
-CPU_SCHEDULE = ["scale=cpu", "total_steps=80000", "fb.feedback_frequency=4000",
-                "eval_every=10000", "eval_episodes=5"]
+# The cpu preset's schedule: 50k random steps (the paper's sub-optimal data), then the
+# preset's exploration and 100k learning steps (fb.learning_steps), feedback every 5000.
+SCHEDULES = {
+    "learning": ["scale=cpu", "eval_every=10000", "eval_episodes=5"],
+    # The short schedule of the first tables: 80k steps in all, of which 50k random and
+    # 2k exploration, feedback every 4000, the old SAC preset (batch 128, an update after
+    # every step, target every 2nd update, tanh-bounded log-std, leaky-ReLU output). Every
+    # arm, the SAC oracle included, is still on the swing-up plateau at its end.
+    "short": ["scale=cpu", "total_steps=80000", "fb.feedback_frequency=4000",
+              "fb.unsup_steps=2000", "sac.batch_size=128", "sac.frames_per_batch=1",
+              "sac.target_update_freq=2", "sac.actor_scale=bounded_tanh",
+              "fb.feedback_activation=leaky_relu", "eval_every=10000", "eval_episodes=5"],
+}
 
 
 TAMER_SEGMENT = 50  # DeepTAMERConfig.segment_size: per-step labels per segment of budget
@@ -86,14 +95,15 @@ def _launch(args, results: Path) -> None:
             out = results / f"{_method(args, bool(arm))}_seed{seed}.json"
             if out.exists():
                 continue
-            run_dir = args.runs / _name(args) / _method(args, bool(arm)) / f"seed{seed}"
+            runs = args.runs if args.schedule == "short" else args.runs / "learning"
+            run_dir = runs / _name(args) / _method(args, bool(arm)) / f"seed{seed}"
             # Deep TAMER's labels are per state-action: a budget of segments is 50x as many.
             budget = args.budget * (TAMER_SEGMENT if method == "deep_tamer" else 1)
             cmd = [sys.executable, str(ROOT / "recipes" / "pebble.py"), f"env_id={args.env_id}",
                    f"seed={seed}", f"method={method}", f"feedback={args.feedback}",
                    f"sdp={str(sdp).lower()}", f"fb.budget={budget}", "threads=1",
                    "progress=false", "wandb.mode=disabled", f"run_dir={run_dir}",
-                   *CPU_SCHEDULE, *args.overrides, *extra]
+                   *SCHEDULES[args.schedule], *args.overrides, *extra]
             pending.append((out, run_dir, cmd))
     running = []
     while pending or running:
@@ -130,6 +140,16 @@ def _learning_auc(runs: list[dict]) -> list[float]:
                       if step > RANDOM_STEPS)) for r in runs]
 
 
+def _score_at(runs: list[dict], step: int) -> list[float]:
+    """Each run's evaluation at env step ``step`` (runs that did not reach it are left out)."""
+    out = []
+    for r in runs:
+        scores = dict(zip(r["steps"], r["scores"], strict=True))
+        if step in scores:
+            out.append(float(scores[step]))
+    return out
+
+
 def _report(args, results: Path, command: str) -> None:
     runs = {m: [json.loads(p.read_text()) for p in sorted(results.glob(f"{m}_seed*.json"))]
             for m in (_method(args, False), _method(args, True))}
@@ -137,7 +157,7 @@ def _report(args, results: Path, command: str) -> None:
     lines = [f"# Feedback efficiency: {_method(args, False)} vs {_method(args, True)}, "
              f"`{args.env_id}`, {args.budget} labels", "",
              f"Command: `{command}`", "",
-             "Schedule (cpu): " + " ".join(CPU_SCHEDULE) + " (see recipes/configs/pebble.yaml "
+             f"Schedule ({args.schedule}): " + " ".join(SCHEDULES[args.schedule]) + " (see recipes/configs/pebble.yaml "
              "and the presets' notes). Scores are true returns, 5 deterministic episodes per "
              "evaluation.", "",
              "| method | seeds | final return | AUC |", "|---|---|---|---|"]
@@ -161,6 +181,14 @@ def _report(args, results: Path, command: str) -> None:
                   f"{RANDOM_STEPS:,} random steps: {np.mean(b):.0f} ± {ci95(b):.0f} (base) vs "
                   f"{np.mean(a):.0f} ± {ci95(a):.0f} (SDP); Welch one-sided p = "
                   f"{welch_test(a, b):.3f}, two-sided p = {welch_test(a, b, 'two-sided'):.3f}."]
+        lines += ["", "Evaluation every 20k learning steps (learning steps = env steps after the "
+                  f"{RANDOM_STEPS:,} random steps; the mean over seeds):", "",
+                  "| learning steps | base | SDP |", "|---|---|---|"]
+        last = max(max(r["steps"]) for r in base + sdp)
+        for step in range(RANDOM_STEPS + 20_000, last + 1, 20_000):
+            a, b = _score_at(sdp, step), _score_at(base, step)
+            if a and b:
+                lines.append(f"| {step - RANDOM_STEPS:,} | {np.mean(b):.1f} | {np.mean(a):.1f} |")
     else:
         lines += ["", "Too few finished seeds for a test yet."]
     lines += ["", "Per seed:", "", "| method | seed file | final | AUC | labels | wall (min) |",
@@ -216,6 +244,11 @@ def summary(root: Path) -> str:
     return text
 
 
+def _results_root(args) -> Path:
+    root = ROOT / "results" / "feedback_efficiency"
+    return root / "short_schedule" if args.schedule == "short" else root
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env-id", default="dmc:cartpole-swingup")
@@ -228,6 +261,10 @@ def main() -> None:
                              "deep_tamer against SDP + R-PEBBLE)")
     parser.add_argument("--baseline-args", nargs="*", default=[],
                         help="Hydra overrides for the baseline arm only")
+    parser.add_argument("--schedule", choices=sorted(SCHEDULES), default="learning",
+                        help="learning: the cpu preset (100k learning steps, the default); "
+                             "short: the first tables' 80k-step schedule, written under "
+                             "results/feedback_efficiency/short_schedule/")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "benchmarks" / "feedback_efficiency")
@@ -238,9 +275,9 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for the recipe")
     args = parser.parse_args()
     if args.summary:
-        print(summary(ROOT / "results" / "feedback_efficiency"))
+        print(summary(_results_root(args)))
         return
-    results = ROOT / "results" / "feedback_efficiency" / _name(args)
+    results = _results_root(args) / _name(args)
     results.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/feedback_efficiency.py " + shlex.join(
         [a for a in sys.argv[1:] if a not in ("--report-only", "--commit")])

@@ -15,6 +15,7 @@ on ``device`` (``auto``: a GPU where torch sees one). A checkpoint resumes on an
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import sys
 import time
@@ -99,10 +100,13 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         print(f"[sac] resumed at env step {done_steps} from {ckpt_dir}")
 
     # The env steps on the CPU; the actor runs, and batches arrive, on `device`.
+    # The block divides the remaining steps: a Collector would round up to whole batches.
+    frames_per_batch = math.gcd(total_steps - done_steps,
+                                int(cfg.frames_per_batch or sac_cfg.frames_per_batch))
     collector = make_collector(
         env,
         agent.actor,
-        frames_per_batch=cfg.frames_per_batch,
+        frames_per_batch=frames_per_batch,
         total_frames=total_steps - done_steps,
         device=device,
         init_random_frames=max(0, cfg.random_steps - done_steps),
@@ -125,7 +129,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     last_eval: dict[str, float] = {}
     side_time = 0.0  # evaluation and checkpoint time, excluded from the training throughput
     start_steps = done_steps
-    updates_per_batch = cfg.frames_per_batch * sac_cfg.updates_per_step
+    updates_per_batch = frames_per_batch * sac_cfg.updates_per_step
     start = time.time()
     bar = tqdm(total=total_steps, initial=done_steps, desc=f"sac {cfg.env_id}", unit="step",
                dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 30.0)

@@ -22,7 +22,8 @@ scale: cpu
 device: auto
 # Which SAC table applies: preference | scalar | human.
 experiment: ${feedback}
-# Env steps of the run; null takes the SAC preset's.
+# Env steps of the run; null: random + exploration + fb.learning_steps where the preset
+# sets learning steps (cpu scale, DMControl), else the SAC preset's total_steps.
 total_steps: null
 # A policy checkpoint (sdp_torchrl.data.save_policy; experiments/export_policy.py makes one
 # from a recipes/sac.py run) whose fb.random_steps transitions replace the random steps as
@@ -49,6 +50,9 @@ fb:
   random_steps: null
   unsup_steps: null
   unsup_as_suboptimal: null
+  # env steps after the random steps and the exploration (the learning window); the run
+  # is random + exploration + learning steps long. The cpu preset: 100000 (DMControl).
+  learning_steps: null
   reward_epochs: null
   reward_stop_accuracy: null
   reward_lr: null
@@ -87,6 +91,8 @@ sac:
   init_temperature: null
   tau: null
   target_update_freq: null
+  actor_scale: null        # bounded_tanh (paper) | biased_softplus (cpu preset)
+  frames_per_batch: null   # env steps collected before their updates (paper 1, cpu 1000)
 eval_every: 10000
 eval_episodes: 10
 # torch threads; null leaves torch's default.

@@ -29,13 +29,15 @@ sac:
   target_update_freq: null
   updates_per_step: null
   log_std_bounds: null
+  actor_scale: null
 # Env steps of the run; null takes the preset's total_steps.
 total_steps: null
 # Uniform random actions before learning starts (PEBBLE's SAC: 5000).
 random_steps: 5000
 # Env steps per collector batch; each batch is followed by frames_per_batch x
 # updates_per_step gradient steps, so the update-to-data ratio stays as the preset says.
-frames_per_batch: 1
+# null: the SAC preset's (paper 1; cpu 1000, the block schedule).
+frames_per_batch: null
 eval_every: 10000
 eval_episodes: 10
 # Record the first evaluation episode of each evaluation as an mp4 (and to wandb).

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
+
+ActorScale = Literal["bounded_tanh", "biased_softplus"]
+ACTOR_SCALES: tuple[str, ...] = ("bounded_tanh", "biased_softplus")
 
 from sdp_torchrl.utils import override_fields
 
@@ -30,7 +33,17 @@ class SACConfig:
         actor_update_freq: actor and temperature step every this many critic steps.
         target_update_freq: the target critics move every this many critic steps.
         updates_per_step: gradient steps per env step.
-        log_std_bounds: bounds of the actor's log standard deviation (BPref's [-5, 2]).
+        log_std_bounds: bounds of the actor's log standard deviation (BPref's [-5, 2]),
+            read with ``actor_scale="bounded_tanh"``.
+        actor_scale: how the actor's second output head becomes a standard deviation:
+            ``"bounded_tanh"`` (BPref/PEBBLE: log-std squashed into ``log_std_bounds``,
+            initial std about 0.22) or ``"biased_softplus"`` (TorchRL's
+            ``biased_softplus_1.0``: softplus shifted so the initial std is about 1,
+            no upper bound).
+        frames_per_batch: env steps collected with the current policy before the
+            ``frames_per_batch * updates_per_step`` gradient steps that follow them
+            (1: an update after every env step, as the paper's SAC; 1000: collect one
+            cartpole episode, then update, the block schedule of the cpu preset).
         total_steps: env steps of the run.
         scale: ``"paper"`` or ``"cpu"``.
         note: how this preset departs from the paper (empty for ``paper`` presets).
@@ -51,9 +64,19 @@ class SACConfig:
     target_update_freq: int = 2
     updates_per_step: int = 1
     log_std_bounds: tuple[float, float] = (-5.0, 2.0)
+    actor_scale: ActorScale = "bounded_tanh"
+    frames_per_batch: int = 1
     total_steps: int = 1_000_000
     scale: str = "paper"
     note: str = ""
+
+    def __post_init__(self) -> None:
+        if self.actor_scale not in ACTOR_SCALES:
+            raise ValueError(f"actor_scale must be one of {ACTOR_SCALES}, not "
+                             f"{self.actor_scale!r}.")
+        if int(self.frames_per_batch) < 1:
+            raise ValueError(f"frames_per_batch must be a positive number of env steps, not "
+                             f"{self.frames_per_batch!r}.")
 
     def override(self, **changes: Any) -> SACConfig:
         """Returns a copy with some fields changed; unknown names raise a clear error.

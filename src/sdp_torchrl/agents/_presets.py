@@ -65,17 +65,24 @@ def _cpu(env_id: str, experiment: Experiment) -> SACConfig:
     depth = len(paper.hidden_sizes)
     note = (
         f"cpu scale for 2 CPU cores: {depth}x256 networks (paper {depth}x"
-        f"{paper.hidden_sizes[0]}), batch 128 (paper {paper.batch_size}), actor/critic/alpha "
+        f"{paper.hidden_sizes[0]}), batch 256 (paper {paper.batch_size}), actor/critic/alpha "
         f"lr 3e-4 (paper {paper.actor_lr:g}/{paper.critic_lr:g}/{paper.alpha_lr:g}; raised "
-        f"because the run is shorter), 100k env steps (paper {paper.total_steps:,}). "
-        "Everything else as the paper."
+        f"because the run is shorter), 100k env steps (paper {paper.total_steps:,}); "
+        "and, as the loop that showed SDP's effect at this scale (results/effect_bisection.md): "
+        "block collection (1000 env steps with the current policy, then 1000 updates; "
+        "paper: an update after every step), the target critics moved after every update "
+        "(paper: every 2nd), and TorchRL's biased-softplus std (initial std 1; paper: "
+        "log-std tanh-bounded to [-5, 2]). Everything else as the paper."
     )
     return paper.override(
         hidden_sizes=(256,) * depth,
-        batch_size=128,
+        batch_size=256,
         actor_lr=3e-4,
         critic_lr=3e-4,
         alpha_lr=3e-4,
+        target_update_freq=1,
+        actor_scale="biased_softplus",
+        frames_per_batch=1000,
         total_steps=100_000 if task.suite.name == "dmc" else 200_000,
         scale="cpu",
         note=note,

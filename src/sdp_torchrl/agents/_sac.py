@@ -9,7 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.data import TensorSpec
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from sdp_torchrl.agents._config import SACConfig
@@ -43,13 +43,16 @@ class BoundedNormalParams(nn.Module):
 def make_actor(cfg: SACConfig, obs_dim: int, action_spec: TensorSpec,
                device: str | torch.device | None = None) -> ProbabilisticActor:
     """A tanh-Gaussian actor reading ``"observation"`` and writing ``"action"``, on
-    ``device`` (None: torch's default device, the CPU unless set)."""
+    ``device`` (None: torch's default device, the CPU unless set); ``cfg.actor_scale``
+    picks the std parametrisation."""
     device = resolve_device(device)
     act_dim = action_spec.shape[-1]
+    params = (BoundedNormalParams(*cfg.log_std_bounds) if cfg.actor_scale == "bounded_tanh"
+              else NormalParamExtractor(scale_mapping="biased_softplus_1.0"))
     net = nn.Sequential(
         MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(cfg.hidden_sizes),
             activation_class=nn.ReLU, device=device),
-        BoundedNormalParams(*cfg.log_std_bounds),
+        params,
     )
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
     # The bounds are plain distribution kwargs, not buffers, so a later .to() would not move

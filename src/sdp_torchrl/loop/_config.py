@@ -50,6 +50,11 @@ class FeedbackConfig:
         unsup_steps: PEBBLE's unsupervised state-entropy exploration steps.
         unsup_as_suboptimal: in SDP runs, the exploration transitions join the
             sub-optimal data (and stay out of the query pool).
+        learning_steps: env steps after the random steps and the exploration phase (SDP's
+            agent update phase and the feedback phase, or the baseline's feedback phase);
+            the run is then ``random_steps + unsup_steps + learning_steps`` long, so a
+            change of the data amount or of the exploration length leaves the learning
+            window as it is. None: the run length is the SAC preset's ``total_steps``.
         reward_epochs: maximum passes over the labels per session.
         reward_stop_accuracy: stop training early above this accuracy (BPref: 0.97).
         reward_lr: Adam learning rate of the reward model.
@@ -88,6 +93,7 @@ class FeedbackConfig:
     random_steps: int = 50_000
     unsup_steps: int = 9_000
     unsup_as_suboptimal: bool = True
+    learning_steps: int | None = None
     reward_epochs: int = 50
     reward_stop_accuracy: float = 0.97
     reward_lr: float = 3e-4
@@ -106,6 +112,9 @@ class FeedbackConfig:
     note: str = ""
 
     def __post_init__(self) -> None:
+        if self.learning_steps is not None and int(self.learning_steps) <= 0:
+            raise ValueError(f"learning_steps must be a positive number of env steps (or None "
+                             f"for the SAC preset's run length), not {self.learning_steps!r}.")
         if self.pretrain_init not in ("pretrain", "zero"):
             raise ValueError(f"pretrain_init must be 'pretrain' or 'zero', not {self.pretrain_init!r}.")
         if self.suboptimal_source not in ("random", "fake"):
@@ -130,6 +139,13 @@ class FeedbackConfig:
             raise ValueError("Neither SDP phase with the prior data relabelled is the baseline: "
                              "use sdp=false; with relabel_prior=false it is the Yu et al. "
                              "(2022) baseline.")
+
+    def run_length(self, default: int) -> int:
+        """Env steps of the whole run: random + exploration + ``learning_steps``, or
+        ``default`` (the SAC preset's ``total_steps``) when ``learning_steps`` is None."""
+        if self.learning_steps is None:
+            return int(default)
+        return int(self.random_steps) + int(self.unsup_steps) + int(self.learning_steps)
 
     def override(self, **changes: Any) -> FeedbackConfig:
         """A copy with some fields changed; unknown names raise a clear error."""
@@ -180,6 +196,8 @@ _TRANSFER_BUDGET_CHOSEN = {"walker-walk": 100, "quadruped-run": 500}
 # cpu scale: Meta-World feedback every 1/5 of the paper's interval, so the paper's budgets
 # are spent within the cpu SAC preset's 200k steps (paper 0.5M-1M).
 _MW_CPU_FREQUENCY_DIVISOR = 5
+# cpu scale, DMControl: the learning window after the random steps and the exploration.
+_CPU_LEARNING_STEPS = 100_000
 
 
 def feedback_preset(
@@ -256,12 +274,24 @@ def feedback_preset(
         return cfg
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
-    notes.append(
-        "cpu scale: feedback every 5000 env steps (paper 20000), 2000 unsupervised "
-        "exploration steps (paper 9000), reward model 3x(4x128) as the paper; random steps "
-        "(the sub-optimal data) 50000 as the paper; the SAC side follows the cpu SAC preset")
-    return cfg.override(feedback_frequency=5_000, unsup_steps=2_000, scale="cpu",
-                        note="; ".join(notes))
+    changes: dict[str, Any] = {"feedback_frequency": 5_000, "unsup_steps": 2_000,
+                               "learning_steps": _CPU_LEARNING_STEPS, "scale": "cpu"}
+    text = ("cpu scale: 100k learning steps after the 50000 random steps (the sub-optimal "
+            "data, as the paper) and the exploration (paper: 1M or 500k steps in all); "
+            "feedback every 5000 env steps, 5% of the learning window (paper 20000 of "
+            "about 450k); 2000 unsupervised exploration steps (paper 9000); reward model "
+            "3x(4x128) as the paper; the SAC side follows the cpu SAC preset")
+    if name == "cartpole-swingup" and not human:
+        # results/effect_bisection.md: the loop that showed SDP's effect on cartpole at this
+        # scale used a tanh output in every phase and no exploration phase.
+        changes.update(unsup_steps=0, feedback_activation="tanh")
+        text += ("; cartpole: tanh reward output in every phase and both arms (paper: leaky "
+                 "ReLU after pre-training) and no unsupervised exploration (paper 9000 steps), "
+                 "as the loop that showed SDP's effect at this scale "
+                 "(results/effect_bisection.md); the 48 labels are spent by 30k of the 100k "
+                 "learning steps")
+    notes.append(text)
+    return cfg.override(note="; ".join(notes), **changes)
 
 
 def _metaworld_preset(

@@ -94,14 +94,16 @@ class HumanInTheLoopTrainer:
     Args:
         env_id: the task.
         sac_cfg: SAC hyperparameters (its ``total_steps`` is the run length unless
-            ``total_steps`` is given).
+            ``total_steps`` or ``fb_cfg.learning_steps`` is given; its ``frames_per_batch``
+            is the collection block of every phase that runs the policy).
         fb_cfg: the reward-model schedule.
         run_dir: where metrics, the feedback store and checkpoints go.
         logger: the run's logger.
         seed: seeds envs, networks and the teacher.
         teacher: a teacher object (e.g. a human teacher); by default the scripted preset
             ``fb_cfg.teacher`` (preference) or the scalar oracle.
-        total_steps: env steps of the run.
+        total_steps: env steps of the run; None: ``fb_cfg.run_length`` (random +
+            exploration + ``learning_steps``, or the SAC preset's ``total_steps``).
         eval_every: env steps between evaluations (paper: 10 000).
         eval_episodes: episodes per evaluation (paper: 10).
         checkpoint_every: env steps between checkpoints in the feedback phase (one is also
@@ -142,7 +144,7 @@ class HumanInTheLoopTrainer:
         self.cfg, self.sac_cfg = fb_cfg, sac_cfg
         self.run_dir = Path(run_dir)
         self.logger = logger
-        self.total_steps = int(total_steps or sac_cfg.total_steps)
+        self.total_steps = int(total_steps or fb_cfg.run_length(sac_cfg.total_steps))
         self.eval_every, self.eval_episodes = eval_every, eval_episodes
         self.progress = progress
         self.env = make_env(env_id, seed=seed)
@@ -259,11 +261,18 @@ class HumanInTheLoopTrainer:
         return self.last_eval
 
     def _collector(self, policy, steps: int, random: bool = False) -> Collector:
-        # Random steps need no update between env steps: collect them in large batches,
-        # sized to divide the count exactly (a Collector rounds up to whole batches).
-        batch = math.gcd(steps, 1000) if random else 1
+        # Random steps need no update between env steps: collect them in large batches.
+        # Policy phases collect the SAC config's block, then update. Either is sized to
+        # divide the count exactly (a Collector rounds up to whole batches).
+        batch = math.gcd(steps, 1000) if random else self._block(steps)
         return make_collector(self.env, policy, frames_per_batch=batch, total_frames=steps,
                               device=self.device, postproc=self._unique_traj_ids)
+
+    def _block(self, steps: int) -> int:
+        """Env steps per collected batch of a policy phase: the SAC config's
+        ``frames_per_batch``, cut so that it divides the phase's steps and the feedback
+        frequency (a session is due at a batch boundary, so it is never late)."""
+        return math.gcd(math.gcd(steps, self.sac_cfg.frames_per_batch), self.cfg.feedback_frequency)
 
     @property
     def _suboptimal_in_pool(self) -> bool:
@@ -422,6 +431,7 @@ class HumanInTheLoopTrainer:
                 query_pool=self.pool, reset_critic=True, reset_updates=cfg.reset_updates,
                 freeze_prior=not (cfg.relabel_prior and cfg.sdp_pretrain),
                 prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
+                frames_per_batch=self._block(steps),
                 on_batch=self._on_env_batch, update_fn=self.agent_step))
             self._end_phase()
         if metrics:
