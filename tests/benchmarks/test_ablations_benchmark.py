@@ -32,7 +32,7 @@ def test_the_snapshots_are_not_ignored_by_git():
 
 def test_ablations_run_the_feedback_efficiency_schedule():
     ablations, efficiency = _benchmark("ablations"), _benchmark("feedback_efficiency")
-    assert ["scale=cpu", *ablations.SCHEDULE] == efficiency.CPU_SCHEDULE
+    assert ["scale=cpu", *ablations.SCHEDULE] == efficiency.SCHEDULES["short"]
     command = ablations.grid_command("ablation_phases", [0, 1], None, ["total_steps=10"])
     # The extra overrides come last, so a smoke run's short schedule wins.
     assert command.index("total_steps=80000") < command.index("total_steps=10")

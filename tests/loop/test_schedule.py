@@ -1,0 +1,122 @@
+"""The learning window (``learning_steps``), block collection (``frames_per_batch``) and the
+actor's std parametrisation (``actor_scale``): the pieces of the cpu preset that let a run
+learn (results/effect_bisection.md)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from sdp_torchrl.agents import SACConfig, sac_preset
+from sdp_torchrl.agents._sac import make_actor
+from sdp_torchrl.envs import make_env
+from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.training import RunLogger
+
+
+def test_run_length_is_random_plus_exploration_plus_learning():
+    fb = FeedbackConfig(random_steps=5_000, unsup_steps=2_000, learning_steps=30_000)
+    assert fb.run_length(default=999) == 37_000
+    # A different data amount leaves the learning window as it is.
+    assert fb.override(random_steps=15_000).run_length(default=999) == 47_000
+    assert FeedbackConfig().run_length(default=999) == 999  # None: the SAC preset's length
+
+
+def test_nonpositive_learning_steps_are_refused():
+    with pytest.raises(ValueError, match="learning_steps must be a positive"):
+        FeedbackConfig(learning_steps=0)
+
+
+def test_the_cpu_cartpole_preset_learns_for_100k_steps_with_five_percent_sessions():
+    for sdp in (True, False):
+        fb = feedback_preset("dmc:cartpole-swingup", "preference", sdp=sdp, scale="cpu")
+        assert fb.learning_steps == 100_000
+        assert fb.feedback_frequency == 5_000  # 5% of the learning window
+        assert fb.unsup_steps == 0 and fb.feedback_activation == "tanh"
+        assert fb.run_length(default=0) == 150_000
+        # The budget is spent in the first 40% of the window.
+        sessions = math.ceil(fb.budget / fb.queries_per_session)
+        assert sessions * fb.feedback_frequency <= 0.4 * fb.learning_steps
+        assert "tanh" in fb.note and "exploration" in fb.note
+    # The paper preset keeps the paper's values.
+    paper = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)
+    assert paper.learning_steps is None and paper.feedback_activation == "leaky_relu"
+    assert paper.unsup_steps == 9_000
+
+
+def test_the_cpu_sac_preset_collects_in_blocks_and_the_paper_preset_per_step():
+    cpu = sac_preset("dmc:cartpole-swingup", "preference", "cpu")
+    paper = sac_preset("dmc:cartpole-swingup", "preference", "paper")
+    assert (cpu.frames_per_batch, cpu.target_update_freq, cpu.batch_size) == (1000, 1, 256)
+    assert cpu.actor_scale == "biased_softplus"
+    assert (paper.frames_per_batch, paper.target_update_freq) == (1, 2)
+    assert paper.actor_scale == "bounded_tanh"
+    assert "block collection" in cpu.note and "softplus" in cpu.note
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("actor_scale", "softplus", "actor_scale must be one of"),
+    ("frames_per_batch", 0, "frames_per_batch must be a positive"),
+])
+def test_bad_sac_choices_are_refused(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        SACConfig(**{field: value})
+
+
+@pytest.mark.parametrize("scale, expected", [("bounded_tanh", math.exp(-1.5)),
+                                             ("biased_softplus", 1.0)])
+def test_the_actor_std_of_a_zero_output_is_the_parametrisations_initial_std(scale, expected):
+    # bounded_tanh: log-std = -5 + 0.5·7·(tanh(0) + 1) = -1.5; biased softplus: softplus
+    # shifted so that 0 maps to 1 (TorchRL's biased_softplus_1.0).
+    env = make_env("dmc:cartpole-swingup")
+    actor = make_actor(SACConfig(hidden_sizes=(8,), actor_scale=scale), 5, env.action_spec)
+    last = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
+    out = actor.module[0](TensorDict({"observation": torch.randn(3, 5)}, [3]))
+    torch.testing.assert_close(out["scale"], torch.full((3, 1), expected), atol=1e-4, rtol=0)
+
+
+class _CountingTrainer(HumanInTheLoopTrainer):
+    """Records the size of every collected batch of the policy phases."""
+
+    def after_env_steps(self, batch):
+        self.batches = [*getattr(self, "batches", []), batch.numel()]
+
+
+def test_policy_phases_collect_in_blocks_and_sessions_stay_on_schedule(tmp_path):
+    sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=100)
+    fb = FeedbackConfig(sdp=True, budget=4, random_steps=200, unsup_steps=0,
+                        learning_steps=600, feedback_frequency=200, queries_per_session=2,
+                        pretrain_max_epochs=1, reward_epochs=2, hidden_sizes=(16,),
+                        num_members=1, reset_updates=2, segment_length=10, pool_episodes=1)
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    trainer = _CountingTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
+                               eval_every=10_000, eval_episodes=1, progress=False)
+    assert trainer.total_steps == 800  # 200 random + 0 exploration + 600 learning
+    summary = trainer.train()
+    assert summary["steps"] == 800
+    # Agent update phase (200) and feedback phase (400), in blocks of 100 env steps.
+    assert trainer.batches == [100] * 6
+    # One update per env step of the learning window, plus the reset updates.
+    assert trainer.agent.num_updates == 600 + fb.reset_updates
+    sessions = [int(s) for s, k, _ in (line.split(",")[:3] for line in
+                (tmp_path / "metrics.csv").read_text().splitlines()[1:])
+                if k == "feedback/sessions"]
+    assert sessions == [400, 600]  # the first session ends the agent update phase
+
+
+def test_a_block_longer_than_the_feedback_frequency_is_cut_to_it(tmp_path):
+    sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=1000)
+    fb = FeedbackConfig(budget=4, random_steps=100, unsup_steps=0, learning_steps=300,
+                        feedback_frequency=150, hidden_sizes=(16,), num_members=1)
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
+                                    progress=False)
+    # 1000 is cut to the largest block that divides both the 300 steps and the 150-step
+    # feedback frequency.
+    assert trainer._block(300) == 50
