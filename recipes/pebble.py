@@ -52,7 +52,11 @@ def make_human_teacher(cfg: DictConfig, run_dir: Path) -> HumanTeacher:
         practice_pairs=cfg.human.practice_pairs, instructions_file=cfg.human.instructions_file,
         advice_file=cfg.human.advice_file, open_browser=cfg.human.open_browser,
         token=cfg.human.token, timeout_s=cfg.human.timeout_s))
-    teacher.start()  # the participant reads the instructions and practises meanwhile
+    try:
+        teacher.start()  # the participant reads the instructions and practises meanwhile
+    except BaseException:
+        teacher.close()  # e.g. the port is taken: free the folder lock
+        raise
     return teacher
 
 
@@ -124,13 +128,17 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     print(f"[pebble] training on {device}")
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None
-    prior_data = make_prior_data(cfg, fb_cfg.random_steps, run_dir)
-    trainer = make_trainer(
-        cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
-        teacher=teacher, seed=cfg.seed, total_steps=cfg.total_steps, eval_every=cfg.eval_every,
-        eval_episodes=cfg.eval_episodes, progress=cfg.progress, prior_data=prior_data,
-        device=device)
-    summary = trainer.train()
+    try:
+        prior_data = make_prior_data(cfg, fb_cfg.random_steps, run_dir)
+        trainer = make_trainer(
+            cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
+            teacher=teacher, seed=cfg.seed, total_steps=cfg.total_steps,
+            eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes, progress=cfg.progress,
+            prior_data=prior_data, device=device)
+        summary = trainer.train()
+    finally:
+        if teacher is not None:  # frees its port and folder, also when training fails
+            teacher.close()
     summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "method": cfg.method,
                     "feedback": cfg.feedback, "sdp": cfg.sdp, "run_dir": str(run_dir)})
     logger.close()

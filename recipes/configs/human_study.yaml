@@ -10,8 +10,8 @@ seed: 0                     # the training seed of both runs (one seed of each a
 # Draws the order with the participant id (SHA-256); keep it secret from participants and
 # change it for a new cohort. A study on disk must be resumed with its recorded salt.
 salt: sdp-human-study
-# Overrides for both runs of the pebble recipe's `human` config, e.g.
-# 'overrides=[scale=paper,device=cuda,human.port=8770,human.open_browser=true]'.
+# Overrides for both runs of the pebble recipe's `human` config, as quoted strings, e.g.
+# 'overrides=["scale=paper","device=cuda","human.port=8770","human.open_browser=true"]'.
 overrides: []
 # After both runs: serve the optional demographic survey (participant.json, apart from
 # the labels) and wait until it is submitted or Ctrl-C.

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import os
 import shutil
+import socket
+import threading
+import time
 
 import pytest
 import torch
@@ -16,6 +19,24 @@ ENV_ID = "dmc:cartpole-swingup"
 # 5 frames of 64x64: enough to decode in a browser, fast to render and encode.
 TINY = HumanTeacherConfig(port=0, clip_size=64, practice_pairs=1, practice_length=5,
                           participant="p01", timeout_s=60)
+
+
+# A run of the pebble recipe's `human` config in seconds: 2 sessions of 1 query, 64 px clips.
+TINY_RUN = ["total_steps=300", "fb.random_steps=100", "fb.unsup_steps=50",
+            "fb.agent_update_steps=50", "fb.feedback_frequency=100", "fb.queries_per_session=1",
+            "fb.budget=2", "fb.segment_length=5", "fb.pool_episodes=1",
+            "fb.pretrain_max_epochs=1", "fb.reward_epochs=2", "fb.hidden_sizes=[16]",
+            "fb.num_members=1", "fb.reset_updates=2", "sac.hidden_sizes=[16,16]",
+            "sac.batch_size=16", "eval_every=300", "eval_episodes=1", "wandb.mode=disabled",
+            "progress=false", "plot=false", "threads=1", "device=cpu", "human.clip_size=64",
+            "human.timeout_s=120"]
+
+
+def free_port() -> int:
+    """A TCP port nobody listens on now (a study's runs share one fixed port)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
 
 
 def make_queries(n: int, length: int = 5, seed: int = 0) -> TensorDict:
@@ -53,6 +74,39 @@ def teacher_factory(tmp_path):
     yield build
     for teacher in made:
         teacher.close()
+
+
+class Participant:
+    """Answers the page's queries in a thread, as a person would; ``stop_after`` answers
+    in, it closes the server instead (the run dies mid-session)."""
+
+    def __init__(self, teacher: HumanTeacher, choice: str, stop_after: int | None = None):
+        self.teacher, self.choice, self.stop_after = teacher, choice, stop_after
+        self.shown: list[list[int]] = []  # the unanswered query ids of each session
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        server, answered, seen = self.teacher.server, 0, set()
+        while not self._stop.is_set():
+            state = server.state()
+            todo = [q["id"] for q in state["queries"] if not q["answered"]]
+            if state["phase"] != "labelling" or not todo or state["session"] in seen:
+                time.sleep(0.01)
+                continue
+            seen.add(state["session"])
+            self.shown.append(todo)
+            for qid in todo:
+                if answered == self.stop_after:
+                    server.close()
+                    return
+                assert server.answer({"query_id": qid, "choice": self.choice})[0] == 200
+                answered += 1
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(10)
 
 
 def _chromium() -> str | None:

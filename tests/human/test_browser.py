@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -19,18 +20,25 @@ from tests.human.conftest import make_queries
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def answer_in_thread(teacher, queries):
-    """Runs the blocking ``teacher.answer`` the way training would, in a worker thread."""
+def in_thread(key, function, *args):
+    """Runs ``function(*args)`` in a daemon thread; its result (or ``"error"``) lands in the
+    returned dict under ``key``."""
     result: dict = {}
 
     def target():
         try:
-            result["answers"] = teacher.answer(queries)
+            result[key] = function(*args)
         except BaseException as exc:  # surfaced by the test
             result["error"] = exc
 
     thread = threading.Thread(target=target, daemon=True)
     thread.start()
+    return thread, result
+
+
+def answer_in_thread(teacher, queries):
+    """Runs the blocking ``teacher.answer`` the way training would, in a worker thread."""
+    thread, result = in_thread("answers", teacher.answer, queries)
     deadline = time.monotonic() + 60
     while teacher.server.state()["phase"] != "labelling":
         assert thread.is_alive(), result
@@ -168,3 +176,175 @@ def test_the_page_is_forbidden_without_the_token(browser, teacher_factory, token
     assert response.status == 403
     assert "Which clip" not in page.content()
     page.close()
+
+
+def visible(page, element_id):
+    page.wait_for_function("id => !document.getElementById(id).classList.contains('hidden')",
+                           arg=element_id, timeout=30_000)
+
+
+def status(page, text):
+    page.wait_for_function("t => document.getElementById('status').textContent.includes(t)",
+                           arg=text, timeout=15_000)
+
+
+def test_the_clip_2_warning_goes_once_clip_2_plays(browser, store_with_queries, teacher_factory):
+    _, queries = store_with_queries
+    teacher = teacher_factory(practice_pairs=0)
+    thread, result = answer_in_thread(teacher, queries[:1])
+    page = browser.new_page()
+    page.goto(teacher.url)
+    page.keyboard.press("Enter")
+    progress(page, "Query 1 of 1")
+    page.keyboard.press("ArrowLeft")
+    status(page, "watch clip 2 first")
+    page.keyboard.press("Space")
+    page.wait_for_function("document.getElementById('status').textContent === ''")
+    page.keyboard.press("ArrowLeft")
+    thread.join(30)
+    assert "error" not in result, result
+    visible(page, "screen-wait")  # the done screen, not a "Query 2 of 1"
+    page.close()
+
+
+def test_an_open_page_outlives_its_server_and_takes_the_next_ones_session(browser, tmp_path):
+    from sdp_torchrl.human import HumanTeacher
+    from tests.human.conftest import ENV_ID, TINY, free_port
+
+    config = TINY.override(port=free_port(), token="shared-token", practice_pairs=0)
+    page = browser.new_page()
+    for number, run in enumerate(("run_A", "run_B")):
+        with FeedbackStore(tmp_path / run / "feedback") as store:
+            ids = store.add_queries(make_queries(1, seed=number), env_step=100, session=1,
+                                    kind="preference")
+            queries = store.pending_queries("preference")
+        assert ids == [0]
+        teacher = HumanTeacher(tmp_path / run / "human", ENV_ID, config)
+        try:
+            thread, result = answer_in_thread(teacher, queries)
+            if number == 0:
+                page.goto(teacher.url)
+                page.keyboard.press("Enter")
+            # Run B: the same tab, no reload and no key, shows the new session by itself.
+            visible(page, "screen-query")
+            progress(page, "Query 1 of 1")
+            page.keyboard.press("Space")
+            page.keyboard.press("ArrowRight")
+            thread.join(30)
+            assert "error" not in result, result
+            visible(page, "screen-wait")
+        finally:
+            teacher.close()
+        # Between the runs nobody serves the page: it says so and keeps polling.
+        status(page, "Server unreachable, retrying")
+        assert not page.inner_text("#progress").startswith("Query 2")
+        assert journal_ids(tmp_path / run / "human") == [0]
+    page.close()
+
+
+def wait_until(check, alive, what, timeout=90):
+    """Polls ``check()`` until true; fails early once ``alive()`` is false."""
+    deadline = time.monotonic() + timeout
+    while not check():
+        assert alive(), f"the run stopped before {what}"
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
+def serving(port):
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=1):
+            return True
+    except OSError:
+        return False
+
+
+def label_next(page, alive, key="ArrowLeft", text="Query"):
+    """Answers the next query the page shows by itself (the run decides when)."""
+    wait_until(lambda: page.evaluate(
+        "t => mode === 'query' && !busy && document.getElementById('progress')"
+        ".textContent.startsWith(t)", text), alive, f"the page to show {text!r}")
+    page.keyboard.press("Space")
+    page.keyboard.press(key)
+
+
+def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
+    sys.path.insert(0, str(ROOT / "recipes"))
+    try:
+        import human_study
+    finally:
+        sys.path.remove(str(ROOT / "recipes"))
+    from omegaconf import OmegaConf
+
+    from sdp_torchrl.human import StudyPlan
+    from tests.human.conftest import TINY_RUN, free_port
+
+    port = free_port()
+    cfg = OmegaConf.create({"participant": "p01", "env_id": "dmc:cartpole-swingup",
+                            "seed": 0, "salt": "sdp-human-study", "form": False,
+                            "form_port": 0, "study_dir": str(tmp_path / "p01"),
+                            "overrides": [*TINY_RUN, f"human.port={port}"]})
+    thread, result = in_thread("plan", human_study.run, cfg)
+    alive = thread.is_alive
+    wait_until(lambda: serving(port), alive, "run A's page")
+    plan = StudyPlan.load(tmp_path / "p01" / "study.json")
+    page = browser.new_page()
+    page.goto(f"http://127.0.0.1:{port}/?token={plan.token}")
+    page.keyboard.press("Enter")
+    for _ in range(2):  # run A's practice round, while it trains
+        label_next(page, alive, text="Practice round")
+    for session in ("run A, 1", "run A, 2", "run B, 1", "run B, 2"):
+        label_next(page, alive, text="Query 1 of 1")
+        wait_until(lambda: page.evaluate("mode === 'wait'"), alive, f"the end of {session}")
+    thread.join(120)
+    assert "error" not in result, result
+    page.close()
+    for name, arm in plan.runs():
+        run_dir = tmp_path / "p01" / name
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["labels"] == 2 and summary["sdp"] == (arm == "sdp_pebble")
+        assert journal_ids(run_dir / "human") == [0, 1]
+
+
+def test_a_kill_in_the_first_session_then_a_restart_loses_and_repeats_nothing(browser, tmp_path):
+    from tests.human.conftest import TINY_RUN, free_port
+
+    port = free_port()
+    command = [sys.executable, str(ROOT / "recipes" / "pebble.py"), "--config-name", "human",
+               *TINY_RUN, "fb.queries_per_session=2", "fb.budget=4", f"run_dir={tmp_path}",
+               f"human.port={port}", "human.token=tok", "human.practice_pairs=0"]
+    env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
+           "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
+    try:
+        alive = lambda: proc.poll() is None  # noqa: E731
+        wait_until(lambda: serving(port), alive, "the page")
+        page = browser.new_page()
+        page.goto(f"http://127.0.0.1:{port}/?token=tok")
+        page.keyboard.press("Enter")
+        label_next(page, alive, "ArrowLeft", "Query 1 of 2")
+        progress(page, "Query 2 of 2")
+        assert journal_ids(tmp_path / "human") == [0]
+    finally:
+        proc.send_signal(signal.SIGKILL)  # a crash in the first session: no cleanup runs
+        proc.wait(10)
+    status(page, "Server unreachable")
+    proc = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
+    try:
+        alive = lambda: proc.poll() is None  # noqa: E731
+        # The same tab picks up the restarted run: only query 1 is asked again.
+        label_next(page, alive, "ArrowRight", "Query 1 of 1")
+        label_next(page, alive, "ArrowDown", "Query 1 of 2")  # session 2
+        label_next(page, alive, "ArrowDown", "Query 2 of 2")
+        assert proc.wait(120) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+    page.close()
+    assert journal_ids(tmp_path / "human") == [0, 1, 2, 3]
+    with FeedbackStore(tmp_path / "feedback") as store:
+        answers = store.answers()
+        assert [r["query_id"] for r in answers] == [0, 1, 2, 3]
+        assert [r["label"] for r in answers] == [0.0, 1.0, 0.5, 0.5]
+    assert json.loads((tmp_path / "summary.json").read_text())["labels"] == 4

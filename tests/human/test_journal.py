@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from sdp_torchrl.human import AlreadyAnsweredError, AnswerJournal
+from sdp_torchrl.human import AlreadyAnsweredError, AnswerJournal, RunMismatchError
 
 
 def test_answers_survive_reopening_and_are_recorded_once(tmp_path):
@@ -54,3 +54,48 @@ def test_invalid_answers_are_refused(tmp_path, choice, time_taken):
     with pytest.raises(ValueError):
         journal.record(0, choice, time_taken_s=time_taken)
     assert len(journal) == 0
+
+
+def test_a_last_line_that_lost_only_its_newline_is_kept_and_ended(tmp_path):
+    path = tmp_path / "answers.jsonl"
+    journal = AnswerJournal(path)
+    journal.record(0, "second", time_taken_s=1.0)
+    journal.close()
+    path.write_bytes(path.read_bytes().rstrip(b"\n"))  # a crash after the line, before "\n"
+    reopened = AnswerJournal(path)
+    assert 0 in reopened
+    reopened.record(1, "first", time_taken_s=1.0)
+    reopened.close()
+    # The next answer has a line of its own, and the journal reopens with both.
+    assert [json.loads(line)["query_id"] for line in path.read_text().splitlines()] == [0, 1]
+    assert len(AnswerJournal(path)) == 2
+
+
+def test_lines_carry_the_run_and_another_runs_answers_are_refused(tmp_path):
+    path = tmp_path / "human" / "answers.jsonl"
+    journal = AnswerJournal(path, run_id="a" * 64)
+    journal.record(0, "first", time_taken_s=1.0)
+    journal.close()
+    assert json.loads(path.read_text())["run_id"] == "a" * 64
+    AnswerJournal(path, run_id="a" * 64).close()  # the same run resumes
+    with pytest.raises(RunMismatchError, match=r"queries 0 from run aaaaaaaaaaaa.*move .*human"):
+        AnswerJournal(path, run_id="b" * 64)
+    unstamped = tmp_path / "old.jsonl"
+    old = AnswerJournal(unstamped)
+    old.record(3, "first", time_taken_s=1.0)
+    with pytest.raises(RunMismatchError, match="before answers carried their run id"):
+        old.bind_run("b" * 64)
+    old.close()
+
+
+def test_a_huge_integer_time_is_refused_not_overflowed(tmp_path):
+    journal = AnswerJournal(tmp_path / "a.jsonl")
+    with pytest.raises(ValueError, match="time_taken_s must be finite"):
+        journal.record(0, "first", time_taken_s=10**400)
+    assert len(journal) == 0
+
+
+def test_the_journal_is_readable_by_its_owner_only(tmp_path):
+    path = tmp_path / "answers.jsonl"
+    AnswerJournal(path).close()
+    assert path.stat().st_mode & 0o777 == 0o600

@@ -18,6 +18,7 @@ from sdp_torchrl.human import (
     import_labels,
     label_folder,
     read_manifest,
+    run_fingerprint,
 )
 from sdp_torchrl.human.offline import main
 from tests.human.conftest import ENV_ID, make_queries
@@ -133,7 +134,7 @@ def test_labels_for_queries_answered_meanwhile_are_refused(exported, store_with_
     store.record(1, {"label": 0.0}, teacher="human:p01", time_taken_s=1.0)
     with pytest.raises(OfflineLabelError, match="query 1 is answered in the run's feedback"):
         import_labels(folder, run_dir)
-    journal = AnswerJournal(run_dir / "human" / "answers.jsonl")
+    journal = AnswerJournal(run_dir / "human" / "answers.jsonl", run_id=run_fingerprint(run_dir))
     journal.record(2, "equal", time_taken_s=1.0)  # given in the browser before a crash
     journal.close()
     with pytest.raises(OfflineLabelError, match="query 2 has an answer"):
@@ -168,3 +169,46 @@ def test_export_refuses_runs_without_pending_queries(store_with_queries, tmp_pat
         export_queries(tmp_path, tmp_path / "out", env_id=ENV_ID, clip_size=64)
     with pytest.raises(FileNotFoundError, match="no feedback queries"):
         export_queries(tmp_path / "nowhere", tmp_path / "out2", env_id=ENV_ID)
+
+
+def test_labels_that_are_not_utf8_are_refused_naming_the_file(exported, capsys):
+    run_dir, folder = exported
+    label(folder, "1\n")
+    with open(folder / "labels.jsonl", "ab") as handle:
+        handle.write(b'{"query_id": 1, "choice": "first\xff", "time_taken_s": 1.0}\n')
+    assert main(["import", str(folder), str(run_dir)]) == 2
+    err = capsys.readouterr().err
+    assert str(folder / "labels.jsonl") in err and "line 2: not UTF-8" in err
+    assert journal_lines(run_dir) == []
+
+
+def test_a_huge_integer_time_is_a_problem_of_the_file_not_a_traceback(exported, capsys):
+    run_dir, folder = exported
+    label(folder, "1\n")
+    with open(folder / "labels.jsonl", "a") as handle:
+        handle.write('{"query_id": 1, "choice": "first", "label": 0.0, "time_taken_s": '
+                     + "9" * 400 + "}\n")
+    assert main(["import", str(folder), str(run_dir)]) == 2
+    err = capsys.readouterr().err
+    assert "line 2: time_taken_s must be a finite number" in err and "Traceback" not in err
+    assert journal_lines(run_dir) == []
+
+
+def test_labels_and_imports_carry_the_run_and_another_runs_journal_is_refused(exported):
+    run_dir, folder = exported
+    label(folder, "1\n2\n")
+    run_id = read_manifest(folder)["run_id"]
+    assert {json.loads(line)["run_id"] for line in
+            (folder / "labels.jsonl").read_text().splitlines()} == {run_id}
+    assert import_labels(folder, run_dir) == 2
+    assert {r["run_id"] for r in journal_lines(run_dir)} == {run_id}
+    # The run's human folder answered another run's queries: export and import refuse it.
+    with open(run_dir / "human" / "answers.jsonl", "a") as handle:
+        handle.write(json.dumps({"query_id": 2, "choice": "first", "label": 0.0,
+                                 "skipped": False, "time_taken_s": 1.0,
+                                 "run_id": "f" * 64}) + "\n")
+    with pytest.raises(OfflineLabelError, match="from run ffffffffffff"):
+        export_queries(run_dir, run_dir / "again", clip_size=64)
+    label(folder, "1\n")
+    with pytest.raises(OfflineLabelError, match="from run ffffffffffff"):
+        import_labels(folder, run_dir)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import http.client
 import json
+import socket
+import time
 from urllib.parse import urlsplit
 
 import pytest
@@ -111,3 +113,60 @@ def test_a_replayed_answer_is_refused_and_the_session_ends_when_all_are_in(serve
     assert post(server, {"query_id": 0, "choice": "skip"}) == 200
     assert server.wait(timeout=1)
     assert len(server.journal) == 2
+
+
+def test_a_huge_integer_time_gets_400_and_no_traceback(server, capfd):
+    raw = b'{"query_id": 0, "choice": "first", "time_taken_s": ' + b"9" * 400 + b"}"
+    assert post(server, raw) == 400
+    assert len(server.journal) == 0
+    assert "Traceback" not in capfd.readouterr().err
+
+
+def test_the_log_holds_paths_but_never_the_token_and_is_private(server):
+    request(server, "GET", "/api/state?token=tok")
+    request(server, "GET", "/api/state?token=wrong")
+    post(server, {"query_id": 0, "choice": "first"})
+    # A malformed request line, which the stdlib logs whole.
+    with socket.create_connection((server.host, server.port), timeout=5) as sock:
+        sock.sendall(b"GET /?token=tok HTTP/9\r\n\r\n")
+        sock.recv(1024)
+    log = server.log_file.read_text()
+    assert '"GET /api/state" 200' in log and '"POST /api/answer" 200' in log
+    assert "tok" not in log.replace("<token>", "") and "wrong" not in log
+    assert server.log_file.stat().st_mode & 0o777 == 0o600
+
+
+def test_a_request_that_never_sends_its_body_times_out(tmp_path, capfd):
+    journal = AnswerJournal(tmp_path / "answers.jsonl")
+    app = LabelServer(tmp_path / "clips", journal, study_texts("dmc:cartpole-swingup"),
+                      "dmc:cartpole-swingup", port=0, token="tok")
+    app.request_timeout_s = 0.5
+    app.start()
+    try:
+        with socket.create_connection((app.host, app.port), timeout=10) as sock:
+            sock.sendall(b"POST /api/answer?token=tok HTTP/1.1\r\nContent-Type: "
+                         b"application/json\r\nContent-Length: 50\r\n\r\n{")
+            started = time.monotonic()
+            assert sock.recv(1024) == b""  # the server hung up on it
+            assert time.monotonic() - started < 5
+    finally:
+        app.close()
+        journal.close()
+    assert "timed out" in app.log_file.read_text()
+    assert capfd.readouterr().err == ""
+
+
+def test_errors_in_a_handler_go_to_the_log_not_the_console(server, capfd, monkeypatch):
+    def broken():
+        raise BrokenPipeError("the client hung up")
+
+    monkeypatch.setattr(server, "state", broken)
+    with pytest.raises(http.client.RemoteDisconnected):
+        request(server, "GET", "/api/state?token=tok")
+    for _ in range(50):  # the handler thread logs after the connection drops
+        if "BrokenPipeError" in server.log_file.read_text():
+            break
+        time.sleep(0.05)
+    assert "Traceback" in server.log_file.read_text()
+    assert "BrokenPipeError" in server.log_file.read_text()
+    assert "Traceback" not in capfd.readouterr().err

@@ -123,3 +123,14 @@ def test_both_runs_share_one_page_token(tmp_path):
     plan.save(tmp_path / "study.json")
     assert StudyPlan.load(tmp_path / "study.json").token == plan.token
     assert StudyPlan.new("p07", "dmc:cartpole-swingup").token != plan.token
+
+
+def test_the_study_folder_and_its_plan_are_its_owners_only(human_study, tmp_path):
+    human_study.run(study_cfg(tmp_path, "p08"), run_one=lambda c: None)
+    folder = tmp_path / "p08"
+    # study.json and the runs' config.yaml inside it hold the page's token.
+    assert folder.stat().st_mode & 0o777 == 0o700
+    assert (folder / "study.json").stat().st_mode & 0o777 == 0o600
+    folder.chmod(0o755)  # a study made before: fixed on resume
+    human_study.run(study_cfg(tmp_path, "p08"), run_one=lambda c: None)
+    assert folder.stat().st_mode & 0o777 == 0o700

@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from sdp_torchrl.utils import override_fields
+
 ActorScale = Literal["bounded_tanh", "biased_softplus"]
 ACTOR_SCALES: tuple[str, ...] = ("bounded_tanh", "biased_softplus")
-
-from sdp_torchrl.utils import override_fields
 
 
 @dataclass(frozen=True)

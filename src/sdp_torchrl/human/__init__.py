@@ -23,6 +23,8 @@ from sdp_torchrl.human._journal import (
     AlreadyAnsweredError,
     AnswerJournal,
     FolderInUseError,
+    RunMismatchError,
+    run_fingerprint,
 )
 from sdp_torchrl.human._offline import (
     OfflineLabelError,
@@ -31,7 +33,6 @@ from sdp_torchrl.human._offline import (
     label_folder,
     label_in_browser,
     read_manifest,
-    run_fingerprint,
 )
 from sdp_torchrl.human._server import LabelServer
 from sdp_torchrl.human._study import ARMS, RUN_NAMES, StudyPlan, arm_order
@@ -54,6 +55,7 @@ __all__ = [
     "ParticipantForm",
     "RUN_NAMES",
     "RecordPhysicsState",
+    "RunMismatchError",
     "SessionAborted",
     "StudyPlan",
     "StudyTexts",

@@ -137,6 +137,7 @@ def write_mp4(path: str | Path, frames: Sequence[np.ndarray], fps: float = DEFAU
             writer.append_data(np.asarray(frame, dtype=np.uint8))
     finally:
         writer.close()
+    os.chmod(tmp, 0o600)  # a participant's clips are nobody else's business on the machine
     os.replace(tmp, path)
     return path
 

@@ -18,7 +18,7 @@ from http.server import ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
-from sdp_torchrl.human._journal import now_iso
+from sdp_torchrl.human._journal import now_iso, open_private
 from sdp_torchrl.human._server import _Handler, _LocalApp
 from sdp_torchrl.human._study import PARTICIPANT_FILE
 
@@ -208,7 +208,8 @@ class ParticipantForm(_LocalApp):
             if self.submitted:
                 return 409, {"error": "the survey was submitted already"}
             tmp = self.path.with_name(f".{self.path.name}.tmp")
-            tmp.write_text(json.dumps(record, indent=2) + "\n")
+            with open_private(tmp, "w", encoding="utf-8") as handle:  # personal data: 0600
+                handle.write(json.dumps(record, indent=2) + "\n")
             os.replace(tmp, self.path)
         self.done.set()
         return 200, {"ok": True}

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import math
 import os
 import threading
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from sdp_torchrl.feedback._store import _now_iso
 
@@ -28,6 +29,78 @@ class FolderInUseError(RuntimeError):
     """A live process (a labelling page) holds the human folder of a run."""
 
 
+class RunMismatchError(ValueError):
+    """A human folder (its journal or its clips) belongs to another run than the store's."""
+
+
+def run_fingerprint(run_dir: str | os.PathLike) -> str:
+    """A run's identity: the SHA-256 of its first persisted query file.
+
+    Query files are written once (atomically) and never changed, and a new run draws new
+    segments at a new time, so two runs never share it; no extra state is needed.
+
+    Raises:
+        FileNotFoundError: ``run_dir`` has no feedback store with queries.
+    """
+    files = sorted((Path(run_dir) / "feedback" / "queries").glob("*.pt"))
+    if not files:
+        raise FileNotFoundError(f"{run_dir} holds no feedback queries (no "
+                                "feedback/queries/*.pt): not a run that has asked anything.")
+    return hashlib.sha256(files[0].read_bytes()).hexdigest()
+
+
+def check_run(records: dict[int, dict[str, Any]], run_id: str, path: str | os.PathLike) -> None:
+    """Refuses answers in ``records`` (read from ``path``) that another run gave.
+
+    Raises:
+        RunMismatchError: a record carries another ``run_id``, or none (a line written
+            before answers were stamped with their run).
+    """
+    foreign = sorted(qid for qid, record in records.items() if record.get("run_id") != run_id)
+    if not foreign:
+        return
+    other = records[foreign[0]].get("run_id")
+    shown = ", ".join(map(str, foreign[:5])) + (", ..." if len(foreign) > 5 else "")
+    whose = (f"run {other[:12]}..." if isinstance(other, str)
+             else "no run (written before answers carried their run id)")
+    raise RunMismatchError(
+        f"{path} holds answers to queries {shown} from {whose}, not from this run "
+        f"({run_id[:12]}...): they were never given to this run's queries. If the feedback "
+        f"store was moved away to start afresh, move {Path(path).parent} away too; to resume "
+        "the other run, put its feedback store back.")
+
+
+def private_dir(path: str | os.PathLike) -> Path:
+    """Creates ``path`` (and parents) and makes it readable by its owner only (0700).
+
+    The human folder holds the page's log and the participant's answers: other local users
+    have no business there.
+    """
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True, mode=0o700)
+    os.chmod(path, 0o700)
+    return path
+
+
+def open_private(path: str | os.PathLike, mode: str = "a", **kwargs: Any) -> IO[Any]:
+    """``open(path, mode)`` for a file that only its owner may read (created 0600).
+
+    Args:
+        path: the file.
+        mode: ``"a"``, ``"ab"``, ``"a+"``, ``"w"`` or ``"wb"``.
+        **kwargs: passed to :func:`os.fdopen` (``encoding=``).
+    """
+    flags = os.O_CREAT | (os.O_RDWR if "+" in mode else os.O_WRONLY)
+    flags |= os.O_APPEND if mode.startswith("a") else os.O_TRUNC
+    fd = os.open(path, flags, 0o600)
+    try:
+        os.fchmod(fd, 0o600)  # an existing file keeps its mode otherwise
+        return os.fdopen(fd, mode, **kwargs)
+    except BaseException:
+        os.close(fd)
+        raise
+
+
 def lock_folder(folder: str | os.PathLike) -> Any:
     """Takes the run's human folder for this process; returns the handle that holds it.
 
@@ -38,7 +111,7 @@ def lock_folder(folder: str | os.PathLike) -> Any:
         FolderInUseError: another live process (or teacher) holds the folder.
     """
     path = Path(folder) / LOCK_FILE
-    handle = open(path, "a+")
+    handle = open_private(path, "a+")
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -53,8 +126,26 @@ def lock_folder(folder: str | os.PathLike) -> Any:
 now_iso = _now_iso
 
 
-def _parse(path: Path) -> tuple[dict[int, dict[str, Any]], int, bool]:
-    """(records by query id, bytes of whole good lines, whether the last line is cut)."""
+def is_duration(value: Any) -> bool:
+    """Whether ``value`` is a real number of seconds: finite, >= 0, and no bool.
+
+    A JSON integer can have hundreds of digits; ``float`` of it overflows, which counts as
+    not finite here instead of raising.
+    """
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(float(value)) and value >= 0
+    except OverflowError:
+        return False
+
+
+def _parse(path: Path) -> tuple[dict[int, dict[str, Any]], int, str]:
+    """(records by query id, bytes of whole good lines, the state of the last line).
+
+    The state is ``"ok"``, ``"cut"`` (a write was cut short: drop it) or ``"unterminated"``
+    (a whole record whose newline was lost: keep it, and add the newline).
+    """
     records: dict[int, dict[str, Any]] = {}
     lines = path.read_bytes().split(b"\n")
     good_bytes = 0
@@ -68,14 +159,16 @@ def _parse(path: Path) -> tuple[dict[int, dict[str, Any]], int, bool]:
             query_id = int(record["query_id"])
         except (ValueError, KeyError, TypeError) as exc:
             if last:  # no newline yet: the write was cut short
-                return records, good_bytes, True
+                return records, good_bytes, "cut"
             raise ValueError(f"{path}, line {number}: not an answer record "
                              f"({type(exc).__name__}: {exc}).") from exc
         if query_id in records:
             raise ValueError(f"{path}, line {number}: query {query_id} answered twice.")
         records[query_id] = record
         good_bytes += len(line) + (0 if last else 1)
-    return records, good_bytes, False
+        if last:  # a whole record, but the newline after it never reached the disk
+            return records, good_bytes, "unterminated"
+    return records, good_bytes, "ok"
 
 
 class AnswerJournal:
@@ -86,10 +179,17 @@ class AnswerJournal:
     answered, and :meth:`record` refuses a second answer to the same query id.
 
     A truncated final line (a crash during a write) is dropped with a warning and cut from
-    the file; any other unreadable line raises ``ValueError`` naming the file and line.
+    the file; a whole final line that lost only its newline is kept and the newline added
+    (as :class:`~sdp_torchrl.feedback.FeedbackStore` does), so the next answer starts a
+    line of its own. Any other unreadable line raises ``ValueError`` naming the file and
+    line. The file is created readable by its owner only (0600).
+
+    Once bound to a run (``run_id``, or :meth:`bind_run`), every line written carries the
+    run's fingerprint (:func:`run_fingerprint`), and answers of another run are refused.
 
     Args:
         path: the ``.jsonl`` file (created with its folder if missing).
+        run_id: the run whose answers this journal holds; None binds none yet.
 
     Examples:
         >>> import tempfile, os
@@ -100,23 +200,47 @@ class AnswerJournal:
         (True, 1)
     """
 
-    def __init__(self, path: str | os.PathLike) -> None:
+    def __init__(self, path: str | os.PathLike, run_id: str | None = None) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._lock = threading.Lock()
         self._records: dict[int, dict[str, Any]] = {}
+        self.run_id: str | None = None
         self._load()
-        self._handle = open(self.path, "ab")
+        self._handle = open_private(self.path, "ab")
+        if run_id is not None:
+            try:
+                self.bind_run(run_id)
+            except RunMismatchError:
+                self._handle.close()
+                raise
 
     def _load(self) -> None:
         if not self.path.exists():
             return
-        self._records, good_bytes, truncated = _parse(self.path)
-        if truncated:
+        self._records, good_bytes, last = _parse(self.path)
+        if last == "cut":
             warnings.warn(f"{self.path}: dropping a truncated last line (a crash while "
                           "writing it); that query is asked again.", stacklevel=3)
             with open(self.path, "r+b") as handle:
                 handle.truncate(good_bytes)
+        elif last == "unterminated":
+            with open(self.path, "ab") as handle:
+                handle.write(b"\n")
+                handle.flush()
+                os.fsync(handle.fileno())
+
+    def bind_run(self, run_id: str) -> None:
+        """Ties the journal to the run ``run_id``: later lines carry it, and it must be the
+        run of every line already written.
+
+        Raises:
+            RunMismatchError: a line was written for another run (or before lines carried
+                their run).
+        """
+        with self._lock:
+            check_run(self._records, run_id, self.path)
+            self.run_id = run_id
 
     @staticmethod
     def read(path: str | os.PathLike) -> dict[int, dict[str, Any]]:
@@ -147,13 +271,15 @@ class AnswerJournal:
         """
         if choice not in CHOICES:
             raise ValueError(f"choice must be one of {sorted(CHOICES)}, got {choice!r}.")
+        if not is_duration(time_taken_s):
+            raise ValueError(f"time_taken_s must be finite and >= 0, got {time_taken_s!r:.40}.")
         time_taken_s = float(time_taken_s)
-        if not math.isfinite(time_taken_s) or time_taken_s < 0:
-            raise ValueError(f"time_taken_s must be finite and >= 0, got {time_taken_s}.")
         query_id = int(query_id)
         record = {"query_id": query_id, "choice": choice, "label": CHOICES[choice],
                   "skipped": choice == "skip", "time_taken_s": time_taken_s,
                   "wall_time": now_iso(), **extra}
+        if self.run_id is not None:
+            record["run_id"] = self.run_id
         line = (json.dumps(record, allow_nan=False) + "\n").encode("utf-8")
         with self._lock:
             if query_id in self._records:

@@ -10,9 +10,7 @@ without a journal line).
 
 from __future__ import annotations
 
-import hashlib
 import json
-import math
 import os
 import sys
 import time
@@ -24,7 +22,17 @@ import yaml
 
 from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.human._clips import DEFAULT_FPS, ClipRenderer
-from sdp_torchrl.human._journal import CHOICES, AnswerJournal, lock_folder, now_iso
+from sdp_torchrl.human._journal import (
+    CHOICES,
+    AnswerJournal,
+    RunMismatchError,
+    check_run,
+    is_duration,
+    lock_folder,
+    now_iso,
+    private_dir,
+    run_fingerprint,
+)
 from sdp_torchrl.human._server import LabelServer
 from sdp_torchrl.human._teacher import JOURNAL_FILE
 from sdp_torchrl.human._texts import StudyTexts, study_texts
@@ -42,22 +50,6 @@ KEYS: dict[str, str] = {"1": "first", "first": "first", "2": "second", "second":
 
 class OfflineLabelError(ValueError):
     """An export folder or its labels do not fit the run (each problem is listed)."""
-
-
-def run_fingerprint(run_dir: str | os.PathLike) -> str:
-    """A run's identity: the SHA-256 of its first persisted query file.
-
-    Query files are written once (atomically) and never changed, and a new run draws new
-    segments at a new time, so two runs never share it; no extra state is needed.
-
-    Raises:
-        FileNotFoundError: ``run_dir`` has no feedback store with queries.
-    """
-    files = sorted((Path(run_dir) / "feedback" / "queries").glob("*.pt"))
-    if not files:
-        raise FileNotFoundError(f"{run_dir} holds no feedback queries (no "
-                                "feedback/queries/*.pt): not a run that has asked anything.")
-    return hashlib.sha256(files[0].read_bytes()).hexdigest()
 
 
 def _run_env_id(run_dir: Path, env_id: str | None) -> str:
@@ -100,14 +92,20 @@ def export_queries(run_dir: str | os.PathLike, folder: str | os.PathLike, *,
     Raises:
         FileNotFoundError: ``run_dir`` has no feedback store with queries.
         FileExistsError: ``folder`` is not empty.
-        OfflineLabelError: nothing is pending, or pending queries are not preferences.
+        OfflineLabelError: nothing is pending, pending queries are not preferences, or
+            the run's journal holds another run's answers.
     """
     run_dir, folder = Path(run_dir), Path(folder)
     run_id = run_fingerprint(run_dir)
     env_id = _run_env_id(run_dir, env_id)
     if folder.exists() and any(folder.iterdir()):
         raise FileExistsError(f"{folder} is not empty; export into a new folder.")
-    journal = AnswerJournal.read(run_dir / "human" / JOURNAL_FILE)
+    journal_path = run_dir / "human" / JOURNAL_FILE
+    journal = AnswerJournal.read(journal_path)
+    try:
+        check_run(journal, run_id, journal_path)
+    except RunMismatchError as exc:
+        raise OfflineLabelError(str(exc)) from None
     store = FeedbackStore(run_dir / "feedback")
     try:
         if len(store.pending()) != len(store.pending("preference")):
@@ -120,8 +118,7 @@ def export_queries(run_dir: str | os.PathLike, folder: str | os.PathLike, *,
             if qid not in journal]
     if not rows:
         raise OfflineLabelError(f"{run_dir} has no unanswered queries to export.")
-    clips = folder / "clips"
-    clips.mkdir(parents=True, exist_ok=True)
+    clips = private_dir(folder / "clips")
     renderer = ClipRenderer(env_id, size=clip_size, fps=fps, speed=speed)
     entries = []
     try:
@@ -218,7 +215,7 @@ def label_folder(folder: str | os.PathLike, *, stdin: IO[str] | None = None,
     stdin, stdout = stdin or sys.stdin, stdout or sys.stdout
     manifest = read_manifest(folder)
     texts = StudyTexts(tuple(manifest["instructions"]), tuple(manifest["advice"]))
-    journal = AnswerJournal(folder / LABELS_FILE)
+    journal = AnswerJournal(folder / LABELS_FILE, run_id=manifest["run_id"])
     todo = [q for q in manifest["queries"] if q["query_id"] not in journal]
     try:
         if todo:
@@ -255,7 +252,7 @@ def label_in_browser(folder: str | os.PathLike, *, port: int = 8765,
     """
     folder = Path(folder)
     manifest = read_manifest(folder)
-    journal = AnswerJournal(folder / LABELS_FILE)
+    journal = AnswerJournal(folder / LABELS_FILE, run_id=manifest["run_id"])
     texts = StudyTexts(tuple(manifest["instructions"]), tuple(manifest["advice"]))
     server = LabelServer(folder / "clips", journal, texts, manifest["env_id"],
                          participant=manifest.get("participant") or "anonymous", port=port)
@@ -272,13 +269,22 @@ def label_in_browser(folder: str | os.PathLike, *, port: int = 8765,
         journal.close()
 
 
-def _read_labels(path: Path) -> tuple[list[dict[str, Any]], list[str]]:
-    """The label lines of ``path`` and the problems found in them (read-only, strict)."""
+def _read_labels(path: Path, run_id: str) -> tuple[list[dict[str, Any]], list[str]]:
+    """The label lines of ``path`` and the problems found in them (read-only, strict).
+
+    ``run_id`` is the export's run: a line stamped with another run is a problem.
+    """
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: label the folder first "
                                 "(`python -m sdp_torchrl.human.offline label`).")
     labels, problems, seen = [], [], {}
-    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for number, raw in enumerate(path.read_bytes().splitlines(), start=1):
+        try:
+            line = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            problems.append(f"line {number}: not UTF-8 text ({exc.reason} at byte "
+                            f"{exc.start})")
+            continue
         if not line.strip():
             continue
         try:
@@ -287,13 +293,16 @@ def _read_labels(path: Path) -> tuple[list[dict[str, Any]], list[str]]:
         except (ValueError, KeyError, TypeError) as exc:
             problems.append(f"line {number}: not a label ({type(exc).__name__}: {exc})")
             continue
-        if type(qid) is not int or choice not in CHOICES:
+        if record.get("run_id", run_id) != run_id:
+            problems.append(f"line {number}: labelled for another run "
+                            f"({str(record['run_id'])[:12]}...)")
+        elif type(qid) is not int or choice not in CHOICES:
             problems.append(f"line {number}: query_id must be an integer and choice one of "
                             f"{list(CHOICES)}")
         elif record.get("label", CHOICES[choice]) != CHOICES[choice]:
             problems.append(f"line {number}: label {record.get('label')!r} contradicts "
                             f"choice {choice!r}")
-        elif type(taken) not in (int, float) or not math.isfinite(taken) or taken < 0:
+        elif not is_duration(taken):
             problems.append(f"line {number}: time_taken_s must be a finite number >= 0")
         elif qid in seen:
             problems.append(f"line {number}: query {qid} is labelled twice (first on line "
@@ -318,9 +327,11 @@ def import_labels(folder: str | os.PathLike, run_dir: str | os.PathLike) -> int:
         How many labels were imported.
 
     Raises:
-        OfflineLabelError: the manifest is from another run, or a label names a query the
-            export or the run does not hold, repeats a query, or answers one the run has
-            answered already (the message lists every problem).
+        OfflineLabelError: the manifest is from another run, a line of ``labels.jsonl`` is
+            not UTF-8 or not a label, a label names a query the export or the run does not
+            hold, repeats a query, or answers one the run has answered already, or the
+            run's journal holds another run's answers (the message lists every problem
+            and names the file).
         FolderInUseError: the run is live (its labelling page holds the folder).
     """
     folder, run_dir = Path(folder), Path(run_dir)
@@ -330,14 +341,16 @@ def import_labels(folder: str | os.PathLike, run_dir: str | os.PathLike) -> int:
         raise OfflineLabelError(
             f"{folder / MANIFEST_FILE} was exported from another run (run id "
             f"{manifest['run_id'][:12]}...), not from {run_dir} ({run_id[:12]}...).")
-    labels, problems = _read_labels(folder / LABELS_FILE)
+    labels, problems = _read_labels(folder / LABELS_FILE, run_id)
     if not labels and not problems:
         raise OfflineLabelError(f"{folder / LABELS_FILE} holds no labels to import.")
-    human = run_dir / "human"
-    human.mkdir(parents=True, exist_ok=True)
+    human = private_dir(run_dir / "human")
     lock = lock_folder(human)
     try:
-        journal = AnswerJournal(human / JOURNAL_FILE)
+        try:
+            journal = AnswerJournal(human / JOURNAL_FILE, run_id=run_id)
+        except RunMismatchError as exc:
+            raise OfflineLabelError(str(exc)) from None
         store = FeedbackStore(run_dir / "feedback")
         try:
             exported = {q["query_id"] for q in manifest["queries"]}

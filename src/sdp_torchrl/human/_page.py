@@ -48,7 +48,11 @@ PAGE_HTML = r"""<!doctype html>
 const token = new URLSearchParams(location.search).get("token") || "";
 const $ = id => document.getElementById(id);
 let st = null, offset = 0, mode = "start", queue = [], idx = 0, clip = 0, seen2 = false;
-let busy = false, practice = false, shownAt = 0, pollTimer = null;
+let busy = false, practice = false, shownAt = 0, pollTimer = null, queueFrom = null;
+// The server goes away between the study's two runs and while a crashed run restarts: the
+// page then says so and keeps polling, and picks up the next session by itself.
+const UNREACHABLE = "Server unreachable, retrying\u2026";
+const WATCH2 = "Please watch clip 2 first (Space).";
 
 async function api(path, body) {
   const init = {headers: {"X-Token": token}};
@@ -56,13 +60,16 @@ async function api(path, body) {
     init.method = "POST"; init.body = JSON.stringify(body);
     init.headers["Content-Type"] = "application/json";
   }
-  const r = await fetch(path, init);
+  let r;
+  try { r = await fetch(path, init); } catch (e) { return {status: 0, data: {error: "server unreachable"}}; }
   let data = {}; try { data = await r.json(); } catch (e) {}
   return {status: r.status, data};
 }
 async function refresh() {
   const r = await api("/api/state");
+  if (r.status === 0) { $("status").textContent = UNREACHABLE; return null; }
   if (r.status !== 200) { $("status").textContent = "Error " + r.status + ": " + (r.data.error || ""); return null; }
+  if ($("status").textContent === UNREACHABLE) $("status").textContent = "";
   st = r.data; offset = st.server_time - Date.now() / 1000;
   fill("instructions", st.instructions); fill("advice", st.advice);
   if (st.layout === "side_by_side") document.body.classList.add("side");
@@ -73,7 +80,7 @@ function fill(id, items) { const el = $(id); el.innerHTML = "";
 function show(screen) { for (const s of ["start", "query", "wait"]) $("screen-" + s).classList.toggle("hidden", s !== screen); }
 function fmt(s) { s = Math.max(0, Math.floor(s)); return Math.floor(s / 60) + ":" + String(s % 60).padStart(2, "0"); }
 function progress() {
-  if (mode !== "query") return;
+  if (mode !== "query" || idx >= queue.length) return;
   const q = queue[idx];
   if (practice) { $("progress").innerHTML = '<span class="practice">Practice round</span> pair ' + (idx + 1) + " of " + queue.length + " (these answers are not used)"; return; }
   const done = st.queries.length - queue.length + idx;
@@ -84,6 +91,7 @@ setInterval(progress, 1000);
 function side() { return st && st.layout === "side_by_side"; }
 function setClip(k) {
   clip = k; if (k === 1) seen2 = true;
+  if (seen2 && $("status").textContent === WATCH2) $("status").textContent = "";
   for (const j of [0, 1]) {
     $("fig" + j).classList.toggle("hidden", !side() && j !== k);
     $("v" + j).classList.toggle("current", side() || j === k);
@@ -100,10 +108,10 @@ function showItem() {
   setClip(0); progress();
 }
 async function begin() {
-  await refresh(); if (!st) return;
+  if (!await refresh()) return waitScreen();  // unreachable: wait, polling
   if (!st.practice_done && st.practice.length) { practice = true; queue = st.practice; }
   else {
-    practice = false; queue = st.queries.filter(q => !q.answered);
+    practice = false; queue = st.queries.filter(q => !q.answered); queueFrom = st.session_started;
     if (st.phase !== "labelling" || !queue.length) return waitScreen();
   }
   idx = 0; mode = "query"; show("query"); showItem();
@@ -113,24 +121,31 @@ function waitScreen() {
   $("wait-title").textContent = st && st.phase === "preparing" ? "Preparing clips\u2026" : "Thank you!";
   clearTimeout(pollTimer);
   pollTimer = setTimeout(async () => {
-    await refresh();
-    if (st && st.phase === "labelling" && st.queries.some(q => !q.answered)) begin(); else waitScreen();
+    const now = await refresh();
+    if (now && now.phase === "labelling" && now.queries.some(q => !q.answered)) begin(); else waitScreen();
   }, 1000);
 }
 async function next() {
   idx += 1;
   if (idx < queue.length) return showItem();
-  if (practice) { await api("/api/practice_done", {}); $("status").textContent = "Practice done. The real queries start now."; }
-  begin();
+  if (practice) {
+    await api("/api/practice_done", {});
+    $("status").textContent = "Practice done. The real queries start now.";
+    return begin();
+  }
+  waitScreen();  // every query of the session is answered: the done screen, polling
 }
 async function answer(choice) {
   if (busy) return;  // a second key press while the first is in flight
-  if (!seen2) { $("status").textContent = "Please watch clip 2 first (Space)."; return; }
+  if (!seen2) { $("status").textContent = WATCH2; return; }
   busy = true;
   const q = queue[idx];
   if (practice) return next();
   const r = await api("/api/answer", {query_id: q.id, choice: choice, time_taken_s: (performance.now() - shownAt) / 1000});
   if (r.status === 200 || r.status === 409) return next();  // 409: it was recorded already
+  // Unreachable, or the session is gone (404): wait for the server and ask it again what
+  // is unanswered (an answer that did not arrive is shown again).
+  if (r.status === 0 || r.status === 404) { busy = false; return waitScreen(); }
   $("status").textContent = "Not recorded (" + r.status + "): " + (r.data.error || "") + ". Try again.";
   busy = false;
 }
@@ -148,6 +163,14 @@ document.addEventListener("keydown", ev => {
   else if (k === "ArrowDown") { ev.preventDefault(); answer("equal"); }
   else if (k === "s") answer("skip");
 });
-refresh();
+// While a query is shown, check on the server too: say when it is gone, and when a restarted
+// run serves its session anew, show that session's unanswered queries.
+setInterval(async () => {
+  if (mode !== "query" || busy) return;
+  const now = await refresh();
+  if (now && mode === "query" && !busy && !practice && now.session_started !== queueFrom) begin();
+}, 2000);
+function boot() { refresh().then(now => { if (!now && mode === "start") setTimeout(boot, 1000); }); }
+boot();
 </script></body></html>
 """

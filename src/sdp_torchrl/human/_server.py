@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import hmac
 import json
-import math
 import re
 import secrets
 import threading
 import time
+import traceback
 from dataclasses import dataclass, field
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -16,21 +16,50 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs, unquote, urlsplit
 
-from sdp_torchrl.human._journal import CHOICES, AlreadyAnsweredError, AnswerJournal
+from sdp_torchrl.human._journal import (
+    CHOICES,
+    AlreadyAnsweredError,
+    AnswerJournal,
+    is_duration,
+    open_private,
+)
 from sdp_torchrl.human._page import PAGE_HTML
 from sdp_torchrl.human._texts import StudyTexts
 
 _MAX_BODY = 4096
 _CLIP_NAME = re.compile(r"^[A-Za-z0-9_]+\.mp4$")
 _RANGE = re.compile(r"^bytes=(\d*)-(\d*)$")
+# Seconds a connection may sit idle mid-request (a body that never comes) before it is
+# dropped; a browser sends a whole request at once.
+REQUEST_TIMEOUT_S = 30.0
+
+
+class _Server(ThreadingHTTPServer):
+    """A threading HTTP server whose handler errors go to the app's log, not stderr.
+
+    The stdlib prints every exception of a handler (a client that hung up: BrokenPipe) as
+    a traceback on stderr, which is the training console here.
+    """
+
+    app: Any
+    daemon_threads = True
+
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        self.app.log(f"error while serving {client_address[0]}:\n"
+                     f"{traceback.format_exc().rstrip()}")
 
 
 def serve_in_thread(app: Any, handler: type[BaseHTTPRequestHandler], host: str, port: int,
                     name: str) -> ThreadingHTTPServer:
-    """Serves ``handler`` bound to ``app`` (its ``app`` attribute) from a daemon thread."""
-    bound = type(f"_Bound{handler.__name__}", (handler,), {"app": app})
-    httpd = ThreadingHTTPServer((host, int(port)), bound)
-    httpd.daemon_threads = True
+    """Serves ``handler`` bound to ``app`` (its ``app`` attribute) from a daemon thread.
+
+    Each connection times out after ``app.request_timeout_s`` seconds without data, and a
+    handler's errors go to ``app.log``.
+    """
+    bound = type(f"_Bound{handler.__name__}", (handler,),
+                 {"app": app, "timeout": app.request_timeout_s})
+    server = type("_BoundServer", (_Server,), {"app": app})
+    httpd = server((host, int(port)), bound)
     threading.Thread(target=httpd.serve_forever, name=name, daemon=True).start()
     return httpd
 
@@ -50,6 +79,7 @@ class _LocalApp:
     log_file: Path
     _lock: threading.Lock
     _httpd: ThreadingHTTPServer | None
+    request_timeout_s: float = REQUEST_TIMEOUT_S
 
     @property
     def url(self) -> str:
@@ -78,7 +108,9 @@ class _LocalApp:
         return given is not None and hmac.compare_digest(given.encode(), self.token.encode())
 
     def log(self, line: str) -> None:
-        with self._lock, open(self.log_file, "a", encoding="utf-8") as handle:
+        """Appends ``line`` to :attr:`log_file` (0600), the secret token blanked out."""
+        line = line.replace(self.token, "<token>")
+        with self._lock, open_private(self.log_file, "a", encoding="utf-8") as handle:
             handle.write(line + "\n")
 
 
@@ -110,6 +142,11 @@ class LabelServer(_LocalApp):
     header), else 403. Clips are served only from ``clips_dir`` by plain file name; an
     answer must name a query of the current session that has no answer yet (404 / 409
     otherwise), and malformed bodies get 400, 411, 413 or 415.
+
+    Requests are logged to ``server.log`` beside ``clips_dir`` (paths without their query
+    string, the token blanked out, the file 0600), and so are a handler's errors (a client
+    that hung up), which stay off the training console. A connection that sends nothing
+    for :attr:`request_timeout_s` seconds mid-request is dropped.
 
     Args:
         clips_dir: folder of the mp4 clips; nothing outside it is ever served.
@@ -152,7 +189,7 @@ class LabelServer(_LocalApp):
         if layout not in ("sequential", "side_by_side"):
             raise ValueError(f"layout must be 'sequential' or 'side_by_side', got {layout!r}.")
         self.clips_dir = Path(clips_dir).resolve()
-        self.clips_dir.mkdir(parents=True, exist_ok=True)
+        self.clips_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
         self.journal, self.texts, self.env_id = journal, texts, env_id
         self.participant, self.layout = participant, layout
         self.host, self.port = host, int(port)
@@ -234,8 +271,7 @@ class LabelServer(_LocalApp):
         if choice not in CHOICES:
             return 400, {"error": f"choice must be one of {sorted(CHOICES)}"}
         client_time = body.get("time_taken_s")
-        if client_time is not None and (type(client_time) not in (int, float)
-                                        or not math.isfinite(client_time) or client_time < 0):
+        if client_time is not None and not is_duration(client_time):
             return 400, {"error": "time_taken_s must be a finite number >= 0"}
         with self._lock:
             session = self._session
@@ -261,7 +297,8 @@ class LabelServer(_LocalApp):
     def mark_practice_done(self) -> None:
         if self.practice_done_file is not None:
             self.practice_done_file.parent.mkdir(parents=True, exist_ok=True)
-            self.practice_done_file.write_text(json.dumps({"done": True}) + "\n")
+            with open_private(self.practice_done_file, "w", encoding="utf-8") as handle:
+                handle.write(json.dumps({"done": True}) + "\n")
 
     def clip_path(self, name: str) -> Path | None:
         """The clip file ``name`` inside :attr:`clips_dir`, or None."""
@@ -280,8 +317,17 @@ class _Handler(BaseHTTPRequestHandler):
     sys_version = ""
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 (stdlib's name)
-        # Requests go to the run's server.log, not the training console.
+        # Requests go to the run's server.log, not the training console (app.log also
+        # blanks the token out of what the stdlib logs, e.g. a malformed request line).
         self.app.log(f"{self.log_date_time_string()} {self.address_string()} {format % args}")
+
+    def log_request(self, code: int | str = "-", size: int | str = "-") -> None:
+        # The path without its query string: the token is in the query, and the log is
+        # not the place for it.
+        path = urlsplit(getattr(self, "path", "")).path
+        code = getattr(code, "value", code)
+        self.log_message('"%s %s" %s %s', getattr(self, "command", None) or "-", path, code,
+                         size)
 
     def _send(self, status: int, body: bytes, content_type: str,
               headers: dict[str, str] | None = None) -> None:

@@ -16,7 +16,7 @@ import secrets
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from sdp_torchrl.human._journal import now_iso
+from sdp_torchrl.human._journal import now_iso, open_private, private_dir
 
 STUDY_FILE = "study.json"
 PARTICIPANT_FILE = "participant.json"
@@ -126,12 +126,14 @@ class StudyPlan:
         return out
 
     def save(self, path: str | os.PathLike) -> None:
-        """Writes the plan as JSON (temp file, then an atomic rename)."""
+        """Writes the plan as JSON (temp file, then an atomic rename), readable by its owner
+        only (0600, in a 0700 folder): it holds the page's token."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        private_dir(path.parent)
         tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(json.dumps({"format": _FORMAT, **asdict(self),
-                                   "runs": dict(self.runs())}, indent=2) + "\n")
+        with open_private(tmp, "w", encoding="utf-8") as handle:
+            handle.write(json.dumps({"format": _FORMAT, **asdict(self),
+                                     "runs": dict(self.runs())}, indent=2) + "\n")
         os.replace(tmp, path)
 
     @classmethod
@@ -161,12 +163,13 @@ class StudyPlan:
         """The participant's plan from ``study_dir/study.json``, written first if missing.
 
         Resuming with another task, seed or salt than the recorded ones is refused: the
-        runs already on disk belong to the recorded plan.
+        runs already on disk belong to the recorded plan. ``study_dir`` is made readable by
+        its owner only (0700): the plan and the runs' ``config.yaml`` hold the page's token.
 
         Raises:
             ValueError: the recorded plan disagrees with the arguments, or is corrupt.
         """
-        path = Path(study_dir) / STUDY_FILE
+        path = private_dir(study_dir) / STUDY_FILE
         if not path.exists():
             plan = cls.new(participant, env_id, seed=seed, salt=salt)
             plan.save(path)

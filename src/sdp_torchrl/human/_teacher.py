@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
 import webbrowser
 from dataclasses import dataclass
@@ -14,13 +15,29 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from sdp_torchrl.human._clips import DEFAULT_FPS, ClipRenderer, write_mp4
-from sdp_torchrl.human._journal import AnswerJournal, lock_folder, now_iso
+from sdp_torchrl.human._journal import (
+    AnswerJournal,
+    RunMismatchError,
+    lock_folder,
+    now_iso,
+    open_private,
+    private_dir,
+    run_fingerprint,
+)
 from sdp_torchrl.human._server import LabelServer, _Item
 from sdp_torchrl.human._texts import study_texts
 from sdp_torchrl.utils import override_fields
 
 JOURNAL_FILE = "answers.jsonl"
 SESSIONS_FILE = "sessions.jsonl"
+# A query's clips carry the run's fingerprint (its first 16 hex digits) beside the store's
+# query id: ids restart at 0 in every run, so an id alone cannot tell two runs apart.
+_QUERY_CLIP = re.compile(r"^q(\d+)_(?:([0-9a-f]{16})_)?[01]\.mp4$")
+
+
+def clip_names(query_id: int, run_id: str) -> tuple[str, str]:
+    """The file names of query ``query_id``'s two clips in the run ``run_id``."""
+    return f"q{query_id}_{run_id[:16]}_0.mp4", f"q{query_id}_{run_id[:16]}_1.mp4"
 
 
 class SessionAborted(RuntimeError):
@@ -68,7 +85,14 @@ class HumanTeacher:
       the store's pending queries and this teacher shows only those without a journal line;
     * a double key press or a replayed request is refused (409), never counted twice;
     * one teacher at a time holds the folder (``teacher.lock``), so an offline import
-      (:mod:`sdp_torchrl.human.offline`) never writes to a journal a live page writes to.
+      (:mod:`sdp_torchrl.human.offline`) never writes to a journal a live page writes to;
+    * journal lines and clip files carry the run's fingerprint
+      (:func:`~sdp_torchrl.human.run_fingerprint` of ``run_dir``), and a folder holding
+      another run's answers or clips is refused (:class:`RunMismatchError`), so a new run
+      never takes an old run's answers for its own queries of the same ids.
+
+    The folder is made readable by its owner only (0700; its files 0600): it holds the
+    participant's answers and the page's log.
 
     The queries must carry ``"query_id"`` (the ids :meth:`FeedbackStore.add_queries`
     returned; :meth:`FeedbackStore.pending_queries` adds them). The returned answers hold
@@ -85,6 +109,8 @@ class HumanTeacher:
         folder: where clips, the journal and logs live (e.g. ``<run_dir>/human``).
         env_id: the task being labelled (renders clips, picks the instructions).
         config: the settings; defaults to :class:`HumanTeacherConfig`.
+        run_dir: the run whose ``feedback/`` store the queries come from; ``folder``'s
+            parent if None.
 
     Examples:
         >>> import tempfile
@@ -98,10 +124,11 @@ class HumanTeacher:
     kind: Literal["preference", "scalar"] = "preference"
 
     def __init__(self, folder: str | os.PathLike, env_id: str,
-                 config: HumanTeacherConfig | None = None) -> None:
+                 config: HumanTeacherConfig | None = None, *,
+                 run_dir: str | os.PathLike | None = None) -> None:
         self.config = config or HumanTeacherConfig()
-        self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
+        self.folder = private_dir(folder)
+        self.run_dir = Path(run_dir) if run_dir is not None else self.folder.parent
         self.env_id = env_id
         self.name = f"human:{self.config.participant}"
         # One writer per journal: an offline import refuses while this lock is held.
@@ -117,6 +144,15 @@ class HumanTeacher:
             token=self.config.token, layout=self.config.layout,
             practice_done_file=self.folder / "practice_done.json")
         self.last_session: dict[str, float] = {}
+
+    @property
+    def run_id(self) -> str | None:
+        """The run's fingerprint, once the first session has found the run's first query.
+
+        (A property, not an attribute: the trainer's checkpoint restores a teacher's plain
+        attributes, and a restored id would skip the checks of :meth:`_bind_run`.)
+        """
+        return self.journal.run_id
 
     @property
     def url(self) -> str:
@@ -152,12 +188,40 @@ class HumanTeacher:
         return 1 + (sum(1 for line in path.read_text().splitlines() if line.strip())
                     if path.exists() else 0)
 
+    def _bind_run(self) -> str:
+        """The run's fingerprint; checks that the journal and the clips are this run's.
+
+        Raises:
+            FileNotFoundError: :attr:`run_dir` holds no persisted query.
+            RunMismatchError: the folder holds another run's answers or clips.
+        """
+        if self.run_id is not None:
+            return self.run_id
+        try:
+            found = run_fingerprint(self.run_dir)
+        except FileNotFoundError as exc:
+            raise FileNotFoundError(
+                f"HumanTeacher answers the queries of the feedback store in {self.run_dir} "
+                f"(pass run_dir= if it lives elsewhere): {exc}") from None
+        self.journal.bind_run(found)  # the answers first: they matter most
+        foreign = sorted(path.name for path in self.server.clips_dir.glob("q*.mp4")
+                         if (m := _QUERY_CLIP.match(path.name)) and m.group(2) != found[:16])
+        if foreign:
+            self.journal.run_id = None  # still unbound: the next session checks again
+            raise RunMismatchError(
+                f"{self.server.clips_dir} holds clips of another run ({', '.join(foreign[:4])}"
+                f"{', ...' if len(foreign) > 4 else ''}), not of this run ({found[:16]}...). "
+                f"If the feedback store was moved away to start afresh, move {self.folder} "
+                "away too.")
+        return found
+
     def _render(self, queries: TensorDictBase, ids: list[int]) -> list[tuple[int, tuple[str, str]]]:
+        run_id = self._bind_run()
         todo = [(row, qid) for row, qid in enumerate(ids) if qid not in self.journal]
         items = []
         for done, (row, qid) in enumerate(todo):
             self.server.preparing = (done, len(todo))
-            names = (f"q{qid}_0.mp4", f"q{qid}_1.mp4")
+            names = clip_names(qid, run_id)
             for name, key in zip(names, ("segment_0", "segment_1"), strict=True):
                 path = self.server.clips_dir / name
                 if not path.exists():  # rendered before a restart: reuse
@@ -179,6 +243,7 @@ class HumanTeacher:
         Raises:
             KeyError: the queries carry no ``query_id``.
             SessionAborted: the server was closed or ``timeout_s`` passed first.
+            RunMismatchError: the folder holds answers or clips of another run.
         """
         if "query_id" not in queries.keys():
             raise KeyError("HumanTeacher needs the store's 'query_id' with each query, so that "
@@ -214,7 +279,7 @@ class HumanTeacher:
                                   if asked else 0.0),
         }
         if items:
-            with open(self.folder / SESSIONS_FILE, "a", encoding="utf-8") as handle:
+            with open_private(self.folder / SESSIONS_FILE, "a", encoding="utf-8") as handle:
                 handle.write(json.dumps({**self.last_session, "participant":
                                          self.config.participant, "wall_time": now_iso()}) + "\n")
             print(f"[human] session {number} done in {self.last_session['session_time_s']:.0f} s "

@@ -508,6 +508,11 @@ class HumanInTheLoopTrainer:
         return float(torch.corrcoef(torch.stack([learned, true]))[0, 1])
 
     # ------------------------------------------------------------ checkpoints
+    # True in the checkpoint written right before the first feedback session: a resume from
+    # it finishes that session (and PEBBLE's critic reset) before the feedback phase.
+    _first_session_due: bool = False
+    _first_session_answered: bool = False  # resume() answered the first session's queries
+
     @property
     def checkpoint_dir(self) -> Path:
         return self.run_dir / "checkpoint"
@@ -537,6 +542,7 @@ class HumanInTheLoopTrainer:
             "teacher": teacher_state, "generator": self.generator.get_state(),
             "bonus": vars(self.bonus.stats), "rng": rng_state(), "last_eval": self.last_eval,
             "timings": self.timings, "extra": self.extra_state(),
+            "queries": self.store.num_queries, "first_session_due": self._first_session_due,
         })
         # Swap in the new checkpoint so that a complete one exists at every instant.
         old = self.run_dir / "checkpoint.old"
@@ -551,7 +557,9 @@ class HumanInTheLoopTrainer:
         """Restores the last checkpoint, if any; returns whether it did.
 
         Labels given after the checkpoint are still in the store: unanswered queries are
-        served again first, and the reward model is refit on every stored label.
+        served again first, and the reward model is refit on every stored label. From the
+        checkpoint written before the first session, queries stored after it are that
+        session's: answering them completes it (:meth:`train` then finishes the start).
         """
         old = self.run_dir / "checkpoint.old"
         if not (self.checkpoint_dir / "state.pt").exists() and (old / "state.pt").exists():
@@ -580,6 +588,7 @@ class HumanInTheLoopTrainer:
         self._traj_offset = state["traj_offset"]
         self.last_eval, self.timings = state["last_eval"], state["timings"]
         self.load_extra_state(state.get("extra", {}))
+        self._first_session_due = state.get("first_session_due", False)
         pending = self.store.pending(self.cfg.feedback)
         if pending:
             queries = self.store.pending_queries(self.cfg.feedback)
@@ -591,6 +600,12 @@ class HumanInTheLoopTrainer:
         if self.store.num_labels() != state["labels"]:
             self.fit_reward()
             self._relabel()
+        if self._first_session_due and self.store.num_queries > state.get("queries", 0):
+            # The first session had stored its queries when the run stopped: now answered,
+            # it counts as held here (it is never asked anew).
+            self.sessions += 1
+            self._last_feedback_step = self.step
+            self._first_session_answered = True
         self._end_phase()  # the next collector's trajectory ids start past the stored ones
         self._last_save_step = self.step
         print(f"[loop] resumed at env step {self.step} with {self.store.num_labels()} labels")
@@ -599,15 +614,22 @@ class HumanInTheLoopTrainer:
     def train(self) -> dict[str, Any]:
         """Runs every phase to ``total_steps``; returns a summary.
 
-        A run with a checkpoint in ``run_dir`` resumes in its feedback phase. One that
-        stopped before its first checkpoint (before the first feedback session) restarts.
+        A run with a checkpoint in ``run_dir`` resumes where it was saved: right before the
+        first feedback session (a crash, or a stop to label offline, while a person answers
+        it), or in its feedback phase. One that stopped before its first checkpoint (before
+        the first feedback session) restarts.
         """
         start = time.time()
-        if not self.resume():
+        if self.resume():
+            if self._first_session_due:
+                self._first_session(asked=self._first_session_answered)
+                self.save()
+        else:
             if self.store.num_queries:
                 raise RuntimeError(
                     f"{self.store.path} holds feedback but {self.checkpoint_dir} holds no "
-                    "checkpoint to resume from; move the store away to start afresh.")
+                    "checkpoint to resume from; move the store (and the run's human/ folder, "
+                    "if any) away to start afresh.")
             self._start()
             self.save()
         self._feedback_phase()
@@ -619,20 +641,30 @@ class HumanInTheLoopTrainer:
                 "wall_time_s": time.time() - start}
 
     def _start(self) -> None:
-        """Phases 1-3 and the first feedback session."""
+        """Phases 1-3, a checkpoint, and the first feedback session."""
         self.collect_random()
         self.explore_unsupervised()
         if self.cfg.sdp:
             self.run_sdp_phases()
-        if self.cfg.sdp and self.cfg.sdp_agent_update:
+        # A person may take long over the first session, or stop to label offline: with a
+        # checkpoint here a restart asks only the queries still unanswered.
+        self._first_session_due = True
+        self.save()
+        self._first_session()
+
+    def _first_session(self, asked: bool = False) -> None:
+        """The first feedback session (unless ``asked``: answered while resuming), then
+        PEBBLE's critic reset."""
+        if not asked:
             self.feedback_session()
-        else:
+        if not (self.cfg.sdp and self.cfg.sdp_agent_update):
             # PEBBLE: first session at the end of exploration (or of SDP's pre-training, when
-            # its agent update phase is ablated), then critic reset.
-            self.feedback_session()
+            # its agent update phase is ablated), then critic reset. (SDP's agent update
+            # phase reset the critic already.)
             self.agent.reset_critic()
             for _ in range(self.cfg.reset_updates):
                 self.agent_step(self.buffer.sample())
+        self._first_session_due = False
 
     def _feedback_phase(self) -> None:
         """Phase 4: SAC on the learned reward, with feedback sessions on schedule."""

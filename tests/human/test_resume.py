@@ -1,0 +1,59 @@
+"""A run stopped during its first feedback session resumes, asking only what is unanswered."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import pytest
+
+from sdp_torchrl.agents import SACConfig
+from sdp_torchrl.feedback import FeedbackStore
+from sdp_torchrl.human import HumanTeacher, SessionAborted
+from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
+from sdp_torchrl.training import RunLogger
+from tests.human.conftest import ENV_ID, TINY, Participant
+
+SAC = SACConfig(hidden_sizes=(16, 16), batch_size=16)
+# Two sessions of two queries: the first after exploration (and SDP's agent update phase),
+# the second 100 env steps later.
+FB = FeedbackConfig(budget=4, queries_per_session=2, random_steps=100, unsup_steps=50,
+                    agent_update_steps=50, feedback_frequency=100, pretrain_max_epochs=1,
+                    reward_epochs=2, hidden_sizes=(16,), num_members=1, reset_updates=2,
+                    segment_length=5, pool_episodes=1)
+
+
+def trainer(run_dir, sdp: bool) -> tuple[HumanInTheLoopTrainer, HumanTeacher]:
+    teacher = HumanTeacher(run_dir / "human", ENV_ID, TINY.override(practice_pairs=0))
+    logger = RunLogger(run_dir, {}, wandb_mode="disabled")
+    return HumanInTheLoopTrainer(ENV_ID, SAC, FB.override(sdp=sdp), run_dir, logger,
+                                 teacher=teacher, total_steps=300, eval_every=10_000,
+                                 eval_episodes=1, progress=False), teacher
+
+
+@pytest.mark.parametrize("sdp", [True, False])
+def test_a_crash_in_the_first_session_resumes_and_loses_or_repeats_no_label(tmp_path, sdp):
+    first, teacher = trainer(tmp_path, sdp)
+    person = Participant(teacher, "first", stop_after=1)
+    with pytest.raises(SessionAborted, match="1 of 2 queries unanswered"):
+        first.train()
+    person.stop()
+    teacher.close()
+    assert person.shown == [[0, 1]]
+    # The restart: only query 1 is asked again, then the run goes on to its second session.
+    again, teacher = trainer(tmp_path, sdp)
+    person = Participant(teacher, "second")
+    try:
+        summary = again.train()
+    finally:
+        person.stop()
+        teacher.close()
+    assert person.shown == [[1], [2, 3]]
+    assert summary["steps"] == 300 and summary["labels"] == 4 and summary["sessions"] == 2
+    with FeedbackStore(tmp_path / "feedback") as store:
+        answers = store.answers()
+        assert store.num_queries == 4 and store.pending() == []
+        assert sorted(Counter(r["query_id"] for r in answers).items()) == [
+            (0, 1), (1, 1), (2, 1), (3, 1)]
+        # The answer given before the crash is the one kept: "first" is label 0.
+        assert {r["query_id"]: r["label"] for r in answers} == {0: 0.0, 1: 1.0, 2: 1.0, 3: 1.0}
+        assert [s["session"] for s in store.sessions()] == [1, 2]
