@@ -29,6 +29,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
@@ -38,7 +39,9 @@ from sdp_torchrl.analysis import (  # noqa: E402
     auc,
     ci95,
     final_score,
+    learning_auc,
     plot_curves,
+    score_at,
     welch_test,
 )
 from sdp_torchrl.training import read_metrics  # noqa: E402
@@ -119,8 +122,10 @@ def _launch(args, results: Path) -> None:
             continue
         steps, scores = read_metrics(run_dir)["eval/score"]
         summary = json.loads((run_dir / "summary.json").read_text())
+        fb = yaml.safe_load((run_dir / "config.yaml").read_text())["resolved_feedback"]
         out.write_text(json.dumps({"steps": steps.tolist(), "scores": scores.tolist(),
                                    "final": final_score(scores), "auc": auc(scores),
+                                   "learning_start": fb["random_steps"] + fb["unsup_steps"],
                                    "labels": summary["labels"],
                                    "wall_time_s": summary["wall_time_s"]}, indent=2))
         print(f"done: {out.name} final {final_score(scores):.1f}", flush=True)
@@ -135,19 +140,21 @@ def _launch(args, results: Path) -> None:
 RANDOM_STEPS = 50_000  # the presets' random steps (the sub-optimal data)
 
 
+def _start(run: dict) -> int:
+    """Where a run's learning window starts: after its random steps and exploration (runs
+    recorded before the field was kept had 50k random steps)."""
+    return int(run.get("learning_start", RANDOM_STEPS))
+
+
 def _learning_auc(runs: list[dict]) -> list[float]:
-    return [float(sum(v for step, v in zip(r["steps"], r["scores"], strict=True)
-                      if step > RANDOM_STEPS)) for r in runs]
+    return [learning_auc(r["steps"], r["scores"], _start(r)) for r in runs]
 
 
-def _score_at(runs: list[dict], step: int) -> list[float]:
-    """Each run's evaluation at env step ``step`` (runs that did not reach it are left out)."""
-    out = []
-    for r in runs:
-        scores = dict(zip(r["steps"], r["scores"], strict=True))
-        if step in scores:
-            out.append(float(scores[step]))
-    return out
+def _score_at(runs: list[dict], learning_steps: int) -> list[float]:
+    """Each run's evaluation after ``learning_steps`` learning steps (runs that have none
+    there are left out)."""
+    values = [score_at(r["steps"], r["scores"], _start(r) + learning_steps) for r in runs]
+    return [v for v in values if v is not None]
 
 
 def _report(args, results: Path, command: str) -> None:
@@ -177,18 +184,19 @@ def _report(args, results: Path, command: str) -> None:
         # Not the paper's AUC: the evaluations during the random steps are the same for
         # both arms of a seed (the actor has not been trained), so they only add noise.
         a, b = _learning_auc(sdp), _learning_auc(base)
-        lines += ["", f"Secondary, not a paper statistic: AUC over the evaluations after the "
-                  f"{RANDOM_STEPS:,} random steps: {np.mean(b):.0f} ± {ci95(b):.0f} (base) vs "
+        lines += ["", f"Secondary, not a paper statistic: AUC over the learning window (the "
+                  f"evaluations after the random steps and the exploration): {np.mean(b):.0f} ± {ci95(b):.0f} (base) vs "
                   f"{np.mean(a):.0f} ± {ci95(a):.0f} (SDP); Welch one-sided p = "
                   f"{welch_test(a, b):.3f}, two-sided p = {welch_test(a, b, 'two-sided'):.3f}."]
-        lines += ["", "Evaluation every 20k learning steps (learning steps = env steps after the "
-                  f"{RANDOM_STEPS:,} random steps; the mean over seeds):", "",
-                  "| learning steps | base | SDP |", "|---|---|---|"]
-        last = max(max(r["steps"]) for r in base + sdp)
-        for step in range(RANDOM_STEPS + 20_000, last + 1, 20_000):
+        lines += ["", "Score at equal learning steps (env steps after the random steps and the "
+                  "exploration), mean ± 95% interval over seeds:", "",
+                  "| learning steps | base | SDP | Welch one-sided p |", "|---|---|---|---|"]
+        last = max(max(r["steps"]) - _start(r) for r in base + sdp)
+        for step in range(20_000, last + 1, 20_000):
             a, b = _score_at(sdp, step), _score_at(base, step)
-            if a and b:
-                lines.append(f"| {step - RANDOM_STEPS:,} | {np.mean(b):.1f} | {np.mean(a):.1f} |")
+            if len(a) >= 2 and len(b) >= 2:
+                lines.append(f"| {step:,} | {np.mean(b):.1f} ± {ci95(b):.1f} | "
+                             f"{np.mean(a):.1f} ± {ci95(a):.1f} | {welch_test(a, b):.3f} |")
     else:
         lines += ["", "Too few finished seeds for a test yet."]
     lines += ["", "Per seed:", "", "| method | seed file | final | AUC | labels | wall (min) |",

@@ -109,3 +109,20 @@ def test_paired_test_is_a_t_test_on_the_differences():
     assert math.isnan(paired_test([1.0], [0.0]))
     with pytest.raises(ValueError, match="one baseline value per treatment value"):
         paired_test([1.0, 2.0], [1.0])
+
+
+def test_learning_auc_sums_only_the_evaluations_after_the_learning_window_starts():
+    from sdp_torchrl.analysis import learning_auc
+
+    steps = [10_000, 50_000, 60_000, 70_000]
+    scores = [16.0, 16.0, 150.0, 400.0]
+    # 50k random steps: the evaluations at 10k and 50k are of the untrained actor.
+    assert learning_auc(steps, scores, start=50_000) == 550.0
+    assert learning_auc(steps, scores, start=0) == 582.0
+
+
+def test_score_at_finds_the_evaluation_at_a_step_or_none():
+    from sdp_torchrl.analysis import score_at
+
+    assert score_at([10, 20, 30], [1.0, 5.0, 7.0], 20) == 5.0
+    assert score_at([10, 20, 30], [1.0, 5.0, 7.0], 25) is None

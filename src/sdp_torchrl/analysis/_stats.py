@@ -38,6 +38,35 @@ def auc(scores: Sequence[float]) -> float:
     return float(np.sum(np.asarray(scores, dtype=float)))
 
 
+def learning_auc(steps: Sequence[int], scores: Sequence[float], start: int) -> float:
+    """The AUC over the learning window: the sum of the evaluations after env step
+    ``start`` (the random steps and the exploration; ``FeedbackConfig.run_length``).
+
+    Not a paper statistic: the evaluations before ``start`` are of an untrained actor,
+    the same in both arms of a seed, so they only add to both sides.
+
+    Examples:
+        >>> learning_auc([10, 20, 30], [1.0, 5.0, 7.0], start=10)
+        12.0
+    """
+    steps_arr, scores_arr = np.asarray(steps), np.asarray(scores, dtype=float)
+    return float(scores_arr[steps_arr > start].sum())
+
+
+def score_at(steps: Sequence[int], scores: Sequence[float], step: int) -> float | None:
+    """The evaluation at env step ``step`` (None if the run has none there): the score at
+    equal learning steps, when ``step`` is counted from the end of the exploration.
+
+    Examples:
+        >>> score_at([10, 20], [1.0, 5.0], 20)
+        5.0
+    """
+    for s, v in zip(steps, scores, strict=True):
+        if int(s) == int(step):
+            return float(v)
+    return None
+
+
 def ci95(values: Sequence[float]) -> float:
     """Half-width of the paper's 95% interval: ``1.96 * std(ddof=0) / sqrt(n)``."""
     v = np.asarray(values, dtype=float)
