@@ -121,7 +121,7 @@ def fill(buffer: AgentReplayBuffer, rows: int, seed: int) -> None:
 
 
 def stored(buffer: AgentReplayBuffer, key) -> torch.Tensor:
-    return buffer.storage._storage.get(key)[: len(buffer)]
+    return buffer.rows().get(key)
 
 
 def stacked_weights(model: RewardEnsemble, device) -> list[tuple[torch.Tensor, torch.Tensor]]:

@@ -133,7 +133,7 @@ def draw(args: argparse.Namespace, env_id: str, feedback: str, command: str) -> 
 
     # -- random steps (and exploration): the sub-optimal data, with their true rewards
     trainer.collect_random()
-    stored = trainer.buffer.storage._storage[: len(trainer.buffer)]
+    stored = trainer.buffer.rows()
     random_rewards = stored.get(("next", "reward"))[stored.get(PRIOR_KEY).reshape(-1)]
     trainer.explore_unsupervised()
     reward_fig = plot_true_reward_distribution(

@@ -103,3 +103,16 @@ def test_a_large_buffer_is_memory_mapped_only_on_the_cpu(monkeypatch, tmp_path, 
     if device.type != "cpu":
         with pytest.raises(ValueError, match="memmap=True keeps the buffer on the CPU"):
             make_agent_buffer(100, 8, memmap=True, device=device)
+
+
+def test_rows_are_a_view_of_every_stored_row_in_order():
+    from sdp_torchrl.data import make_agent_buffer
+
+    buffer = make_agent_buffer(10, 2)
+    rows = TensorDict({"observation": torch.arange(4.0).reshape(4, 1)}, [4])
+    buffer.extend(rows)
+    view = buffer.rows()
+    assert view.batch_size == torch.Size([4])
+    assert view.get("observation").reshape(-1).tolist() == [0.0, 1.0, 2.0, 3.0]
+    view.get("observation").zero_()  # a view: the storage sees the write
+    assert buffer.rows().get("observation").abs().sum() == 0

@@ -75,6 +75,12 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
         device = getattr(self.storage, "device", None)
         return device if isinstance(device, torch.device) else None
 
+    def rows(self) -> TensorDictBase:
+        """Every stored row, in the order written: a view of the storage (no copy), so the
+        trainer reads whole columns (trajectory ids, observations, the prior flag) at once.
+        The one place that reads TorchRL's private ``storage._storage``."""
+        return self.storage._storage[: len(self)]
+
     def _on_storage_device(self, data: TensorDictBase) -> TensorDictBase:
         device = self.device
         if device is not None and data.device != device:

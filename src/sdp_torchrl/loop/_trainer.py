@@ -238,9 +238,8 @@ class HumanInTheLoopTrainer:
         return batch
 
     def _end_phase(self) -> None:
-        stored = self.buffer.storage._storage
         if len(self.buffer):
-            ids = stored.get(TRAJ_KEY)[: len(self.buffer)]
+            ids = self.buffer.rows().get(TRAJ_KEY)
             self._traj_offset = int(ids.abs().max()) + 2
 
     def _on_env_batch(self, batch: TensorDictBase) -> None:
@@ -374,7 +373,7 @@ class HumanInTheLoopTrainer:
                         disable=not self.progress)
         for batch in collector:
             self._store(batch, prior=as_prior, to_pool=not as_prior or self._suboptimal_in_pool)
-            stored_obs = self.buffer.storage._storage.get("observation")[: len(self.buffer)]
+            stored_obs = self.buffer.rows().get("observation")
             for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
                 sample = self.buffer.sample()
                 # BPref's state entropy: k-NN distance of the sampled s_t to all stored
@@ -394,7 +393,7 @@ class HumanInTheLoopTrainer:
         """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
         ``suboptimal_source="fake"`` as many N(0, 1) observations and actions
         (``sec:fake_input_study``; the paper drew 50 000, its number of random steps)."""
-        stored = self.buffer.storage._storage[: len(self.buffer)]
+        stored = self.buffer.rows()
         prior = stored.get(PRIOR_KEY).reshape(-1)
         if self.cfg.suboptimal_source == "random":
             return stored[prior].select("observation", "action", TRAJ_KEY)
@@ -497,7 +496,7 @@ class HumanInTheLoopTrainer:
     def reward_correlation(self) -> float:
         """Pearson correlation between learned and true reward over the online rows of the
         buffer: a diagnostic no reference logs."""
-        stored = self.buffer.storage._storage[: len(self.buffer)]
+        stored = self.buffer.rows()
         online = ~stored.get(PRIOR_KEY).reshape(-1)
         if online.sum() < 2:
             return float("nan")
