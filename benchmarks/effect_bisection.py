@@ -16,7 +16,8 @@ the new preset itself (the headline's SDP arm, ``benchmarks/feedback_efficiency.
 
 Each run is its own process (one torch thread). A finished run's curve goes to
 ``results/effect_bisection/<step>_seed<k>.json`` at once; re-running skips finished runs.
-The report, ``results/effect_bisection.md``, gives per step the final return, the AUC over
+The report, ``results/effect_bisection_runs.md`` (``results/effect_bisection.md`` reads
+it), gives per step the final return, the AUC over
 the learning window, the best evaluation and whether the run left the plateau (an
 evaluation above ``PLATEAU``), with the command.
 """
@@ -34,11 +35,11 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
 
-from sdp_torchrl.analysis import auc, ci95, final_score  # noqa: E402
+from sdp_torchrl.analysis import ci95, final_score, learning_auc  # noqa: E402
 from sdp_torchrl.training import read_metrics  # noqa: E402
 
-RANDOM_STEPS = 50_000
 PLATEAU = 300.0  # the swing-up plateau ends near 200; balancing scores 500-850
 BASE = ["env_id=dmc:cartpole-swingup", "method=pebble", "feedback=preference", "sdp=true",
         "fb.budget=48", "scale=cpu", "eval_every=10000", "eval_episodes=5", "threads=1",
@@ -75,12 +76,17 @@ def commands(steps: list[str], seeds: list[int], runs: Path, results: Path):
 
 def _finish(result: Path, run_dir: Path) -> None:
     steps, scores = read_metrics(run_dir)["eval/score"]
-    learning = [s for t, s in zip(steps.tolist(), scores.tolist(), strict=True)
-                if t > RANDOM_STEPS]
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    start = config["resolved_feedback"]["random_steps"] + config["resolved_feedback"]["unsup_steps"]
+    # On the 10k grid only: a run whose length is no multiple of it adds a last evaluation.
+    on_grid = [(t, s) for t, s in zip(steps.tolist(), scores.tolist(), strict=True)
+               if t % 10_000 == 0]
+    learning = [s for t, s in on_grid if t > start]
     result.write_text(json.dumps({
         "steps": steps.tolist(), "scores": scores.tolist(), "final": final_score(scores),
-        "learning_auc": auc(learning), "best": float(max(learning, default=float("nan"))),
-        "code_version": yaml.safe_load((run_dir / "config.yaml").read_text()).get("code_version"),
+        "learning_auc": learning_auc([t for t, _ in on_grid], [s for _, s in on_grid], start),
+        "best": float(max(learning, default=float("nan"))),
+        "code_version": config.get("code_version"),
     }, indent=2))
 
 

@@ -56,10 +56,19 @@ SCHEDULES = {
     # every step, target every 2nd update, tanh-bounded log-std, leaky-ReLU output). Every
     # arm, the SAC oracle included, is still on the swing-up plateau at its end.
     "short": ["scale=cpu", "total_steps=80000", "fb.feedback_frequency=4000",
-              "fb.unsup_steps=2000", "sac.batch_size=128", "sac.frames_per_batch=1",
-              "sac.target_update_freq=2", "sac.actor_scale=bounded_tanh",
-              "fb.feedback_activation=leaky_relu", "eval_every=10000", "eval_episodes=5"],
+              "sac.batch_size=128", "sac.frames_per_batch=1", "sac.target_update_freq=2",
+              "sac.actor_scale=bounded_tanh", "eval_every=10000", "eval_episodes=5"],
 }
+# The old cartpole preference preset, which the short schedule's tables ran: exploration
+# and a leaky-ReLU output after pre-training (the cpu preset now has neither).
+SHORT_CARTPOLE_PREFERENCE = ["fb.unsup_steps=2000", "fb.feedback_activation=leaky_relu"]
+
+
+def _schedule(args) -> list[str]:
+    """The schedule's overrides for this table's env and feedback."""
+    extra = (SHORT_CARTPOLE_PREFERENCE if args.schedule == "short" and args.feedback ==
+             "preference" and args.env_id == "dmc:cartpole-swingup" else [])
+    return [*SCHEDULES[args.schedule], *extra]
 
 
 TAMER_SEGMENT = 50  # DeepTAMERConfig.segment_size: per-step labels per segment of budget
@@ -106,7 +115,7 @@ def _launch(args, results: Path) -> None:
                    f"seed={seed}", f"method={method}", f"feedback={args.feedback}",
                    f"sdp={str(sdp).lower()}", f"fb.budget={budget}", "threads=1",
                    "progress=false", "wandb.mode=disabled", f"run_dir={run_dir}",
-                   *SCHEDULES[args.schedule], *args.overrides, *extra]
+                   *_schedule(args), *args.overrides, *extra]
             pending.append((out, run_dir, cmd))
     running = []
     while pending or running:
@@ -151,10 +160,15 @@ def _learning_auc(runs: list[dict]) -> list[float]:
 
 
 def _score_at(runs: list[dict], learning_steps: int) -> list[float]:
-    """Each run's evaluation after ``learning_steps`` learning steps (runs that have none
-    there are left out)."""
-    values = [score_at(r["steps"], r["scores"], _start(r) + learning_steps) for r in runs]
-    return [v for v in values if v is not None]
+    """Each run's first evaluation at or after ``learning_steps`` learning steps (the
+    evaluations lie on multiples of eval_every, the learning window may start between
+    them); runs that end before are left out."""
+    values = []
+    for r in runs:
+        at = [s for s in r["steps"] if s >= _start(r) + learning_steps]
+        if at:
+            values.append(score_at(r["steps"], r["scores"], at[0]))
+    return values
 
 
 def _report(args, results: Path, command: str) -> None:
@@ -164,7 +178,7 @@ def _report(args, results: Path, command: str) -> None:
     lines = [f"# Feedback efficiency: {_method(args, False)} vs {_method(args, True)}, "
              f"`{args.env_id}`, {args.budget} labels", "",
              f"Command: `{command}`", "",
-             f"Schedule ({args.schedule}): " + " ".join(SCHEDULES[args.schedule]) + " (see recipes/configs/pebble.yaml "
+             f"Schedule ({args.schedule}): " + " ".join(_schedule(args)) + " (see recipes/configs/pebble.yaml "
              "and the presets' notes). Scores are true returns, 5 deterministic episodes per "
              "evaluation.", "",
              "| method | seeds | final return | AUC |", "|---|---|---|---|"]

@@ -253,7 +253,8 @@ def agent_update_phase(
        does both at this point);
     3. for ``num_steps`` env steps (by default the feedback frequency, as the paper's
        training details say): act, store ``(s, a, r̂, s')`` in the agent buffer and
-       ``(s, a)`` in the query pool, and take one SAC update per step.
+       ``(s, a)`` in the query pool, and take ``updates_per_step`` SAC updates per env
+       step, after each batch of ``frames_per_batch`` steps.
 
     Args:
         agent: the SAC agent; its critic must read ``learned_reward``.

@@ -120,3 +120,26 @@ def test_a_block_longer_than_the_feedback_frequency_is_cut_to_it(tmp_path):
     # 1000 is cut to the largest block that divides both the 300 steps and the 150-step
     # feedback frequency.
     assert trainer._block(300) == 50
+
+
+def test_scalar_cartpole_keeps_an_unbounded_output_and_deep_tamer_too():
+    # Ratings are not bounded to (-1, 1) (Deep TAMER's are Q* values, ~0-100): the tanh
+    # output of the preference preset would saturate on them.
+    from sdp_torchrl.methods import method_config, method_feedback_config
+
+    scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
+    assert scalar.feedback_activation == "leaky_relu" and scalar.unsup_steps == 2_000
+    assert scalar.learning_steps == 100_000
+    tamer = method_feedback_config("deep_tamer", scalar,
+                                   method_config("deep_tamer", "dmc:cartpole-swingup", "cpu", {}))
+    assert tamer.feedback_activation == "leaky_relu"
+
+
+def test_a_block_cut_far_below_the_preset_warns(tmp_path):
+    sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=1000)
+    fb = FeedbackConfig(budget=4, random_steps=100, unsup_steps=0, learning_steps=300,
+                        feedback_frequency=4096, hidden_sizes=(16,), num_members=1)
+    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path,
+                                    RunLogger(tmp_path, {}, wandb_mode="disabled"), progress=False)
+    with pytest.warns(UserWarning, match="cut the 1000-step collection block to 8"):
+        assert trainer._block(123_000) == 8

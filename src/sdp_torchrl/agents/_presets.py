@@ -63,11 +63,14 @@ def _cpu(env_id: str, experiment: Experiment) -> SACConfig:
     paper = _paper(env_id, experiment)
     task = get_task(env_id)
     depth = len(paper.hidden_sizes)
+    steps = 100_000 if task.suite.name == "dmc" else 200_000
     note = (
         f"cpu scale for 2 CPU cores: {depth}x256 networks (paper {depth}x"
         f"{paper.hidden_sizes[0]}), batch 256 (paper {paper.batch_size}), actor/critic/alpha "
         f"lr 3e-4 (paper {paper.actor_lr:g}/{paper.critic_lr:g}/{paper.alpha_lr:g}; raised "
-        f"because the run is shorter), 100k env steps (paper {paper.total_steps:,}); "
+        f"because the run is shorter), {steps // 1000}k env steps for SAC alone (paper "
+        f"{paper.total_steps:,}; feedback runs: 100k learning steps after the random steps on "
+        "DMControl, fb.learning_steps); "
         "and, as the loop that showed SDP's effect at this scale (results/effect_bisection.md): "
         "block collection (1000 env steps with the current policy, then 1000 updates; "
         "paper: an update after every step), the target critics moved after every update "
@@ -83,7 +86,7 @@ def _cpu(env_id: str, experiment: Experiment) -> SACConfig:
         target_update_freq=1,
         actor_scale="biased_softplus",
         frames_per_batch=1000,
-        total_steps=100_000 if task.suite.name == "dmc" else 200_000,
+        total_steps=steps,
         scale="cpu",
         note=note,
     )

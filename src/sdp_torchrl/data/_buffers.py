@@ -76,7 +76,8 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
         return device if isinstance(device, torch.device) else None
 
     def rows(self) -> TensorDictBase:
-        """Every stored row, in the order written: a view of the storage (no copy), so the
+        """Every stored row, in storage order (the order written, until a full buffer
+        wraps): a view of the storage (no copy), so the
         trainer reads whole columns (trajectory ids, observations, the prior flag) at once.
         The one place that reads TorchRL's private ``storage._storage``."""
         return self.storage._storage[: len(self)]

@@ -281,9 +281,10 @@ def feedback_preset(
             "feedback every 5000 env steps, 5% of the learning window (paper 20000 of "
             "about 450k); 2000 unsupervised exploration steps (paper 9000); reward model "
             "3x(4x128) as the paper; the SAC side follows the cpu SAC preset")
-    if name == "cartpole-swingup" and not human:
+    if name == "cartpole-swingup" and not human and feedback == "preference":
         # results/effect_bisection.md: the loop that showed SDP's effect on cartpole at this
-        # scale used a tanh output in every phase and no exploration phase.
+        # scale used a tanh output in every phase and no exploration phase. Preferences
+        # only: scalar ratings (Deep TAMER's Q* ratings reach ~100) need an unbounded output.
         changes.update(unsup_steps=0, feedback_activation="tanh")
         text += ("; cartpole: tanh reward output in every phase and both arms (paper: leaky "
                  "ReLU after pre-training) and no unsupervised exploration (paper 9000 steps), "

@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 import shutil
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -271,7 +272,15 @@ class HumanInTheLoopTrainer:
         """Env steps per collected batch of a policy phase: the SAC config's
         ``frames_per_batch``, cut so that it divides the phase's steps and the feedback
         frequency (a session is due at a batch boundary, so it is never late)."""
-        return math.gcd(math.gcd(steps, self.sac_cfg.frames_per_batch), self.cfg.feedback_frequency)
+        wanted = self.sac_cfg.frames_per_batch
+        block = math.gcd(math.gcd(steps, wanted), self.cfg.feedback_frequency)
+        if block < wanted and block < 100:
+            # Same updates per env step, but collected nearly step by step: slower, and
+            # not the block schedule the preset names.
+            warnings.warn(f"{steps} env steps with feedback every {self.cfg.feedback_frequency} "
+                          f"cut the {wanted}-step collection block to {block}; use step counts "
+                          f"that are multiples of {wanted} to keep it.", stacklevel=2)
+        return block
 
     @property
     def _suboptimal_in_pool(self) -> bool:
