@@ -53,6 +53,9 @@ STEPS: dict[str, list[str]] = {
     "target_every_2": ["sac.target_update_freq=2"],
     "bounded_tanh_std": ["sac.actor_scale=bounded_tanh"],
     "exploration_2000": ["fb.unsup_steps=2000"],
+    # Not a setting of the old preset: a difference the table of results/effect_bisection.md
+    # missed. TorchRL's SACLoss defaults to a Huber TD loss; the paper's (and ours) is MSE.
+    "smooth_l1_critic": ["sac.critic_loss=smooth_l1"],
     "old_preset": ["fb.feedback_activation=leaky_relu", "sac.batch_size=128",
                    "sac.frames_per_batch=1", "sac.target_update_freq=2",
                    "sac.actor_scale=bounded_tanh", "fb.unsup_steps=2000"],

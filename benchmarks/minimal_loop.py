@@ -73,6 +73,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--per-step", action="store_true", help="an update after every env step")
     p.add_argument("--leaky-output", action="store_true",
                    help="leaky-ReLU reward output after pre-training (the paper's)")
+    p.add_argument("--critic-loss", choices=["l2", "smooth_l1"], default="l2",
+                   help="the critics' TD loss (TorchRL SACLoss's default: smooth_l1)")
     p.add_argument("--eval-every", type=int, default=10_000)
     p.add_argument("--eval-episodes", type=int, default=5)
     p.add_argument("--out", type=Path, default=None)
@@ -95,7 +97,8 @@ def run(args: argparse.Namespace) -> dict:
     eval_env = make_env(ENV_ID, seed=args.seed + 10_000)
     obs_dim, act_dim = env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1]
     r_min = env.task.r_min
-    sac_cfg = sac_preset(ENV_ID, "preference", "cpu").override(batch_size=args.batch_size)
+    sac_cfg = sac_preset(ENV_ID, "preference", "cpu").override(batch_size=args.batch_size,
+                                                               critic_loss=args.critic_loss)
     if args.tiny:
         sac_cfg = sac_cfg.override(hidden_sizes=(16, 16))
     model = RewardEnsemble(obs_dim, act_dim, num_members=3,

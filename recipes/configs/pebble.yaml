@@ -92,6 +92,7 @@ sac:
   tau: null
   target_update_freq: null
   actor_scale: null        # bounded_tanh (paper) | biased_softplus (cpu preset)
+  critic_loss: null        # l2 (paper) | smooth_l1 (TorchRL SACLoss's default)
   frames_per_batch: null   # env steps collected before their updates (paper 1, cpu 1000)
 eval_every: 10000
 eval_episodes: 10

@@ -30,6 +30,7 @@ sac:
   updates_per_step: null
   log_std_bounds: null
   actor_scale: null
+  critic_loss: null
 # Env steps of the run; null takes the preset's total_steps.
 total_steps: null
 # Uniform random actions before learning starts (PEBBLE's SAC: 5000).

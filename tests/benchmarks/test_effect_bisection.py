@@ -19,12 +19,15 @@ def test_each_step_puts_back_one_old_setting_and_old_preset_puts_back_all(bisect
     steps = bisection["STEPS"]
     singles = [o for name, o in steps.items() if name not in ("full", "old_preset")]
     assert steps["full"] == [] and all(len(o) == 1 for o in singles)
-    assert sorted(steps["old_preset"]) == sorted(o[0] for o in singles)
+    # Every single step but the one that is no old setting (the Huber TD loss) is in the
+    # old preset, and nothing else is.
+    old = [o[0] for o in singles if o != ["sac.critic_loss=smooth_l1"]]
+    assert sorted(steps["old_preset"]) == sorted(old)
     # Every override names a field the recipe really reads (a typo would be refused by
     # the config's override, but only at run time).
     from sdp_torchrl.agents import SACConfig
     from sdp_torchrl.loop import FeedbackConfig
-    for override in steps["old_preset"]:
+    for override in [o[0] for o in singles]:
         group, field = override.split("=")[0].split(".")
         assert field in (SACConfig if group == "sac" else FeedbackConfig).__dataclass_fields__
 

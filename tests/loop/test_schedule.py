@@ -60,6 +60,7 @@ def test_the_cpu_sac_preset_collects_in_blocks_and_the_paper_preset_per_step():
 @pytest.mark.parametrize("field, value, match", [
     ("actor_scale", "softplus", "actor_scale must be one of"),
     ("frames_per_batch", 0, "frames_per_batch must be a positive"),
+    ("critic_loss", "huber", "critic_loss must be one of"),
 ])
 def test_bad_sac_choices_are_refused(field, value, match):
     with pytest.raises(ValueError, match=match):
@@ -143,3 +144,12 @@ def test_a_block_cut_far_below_the_preset_warns(tmp_path):
                                     RunLogger(tmp_path, {}, wandb_mode="disabled"), progress=False)
     with pytest.warns(UserWarning, match="cut the 1000-step collection block to 8"):
         assert trainer._block(123_000) == 8
+
+
+def test_the_critic_loss_reaches_sacloss():
+    env = make_env("dmc:cartpole-swingup")
+    from sdp_torchrl.agents import SACAgent
+
+    for name in ("l2", "smooth_l1"):
+        agent = SACAgent(SACConfig(hidden_sizes=(8,), critic_loss=name), 5, env.action_spec)
+        assert agent.loss.loss_function == name

@@ -9,6 +9,8 @@ from sdp_torchrl.utils import override_fields
 
 ActorScale = Literal["bounded_tanh", "biased_softplus"]
 ACTOR_SCALES: tuple[str, ...] = ("bounded_tanh", "biased_softplus")
+CriticLoss = Literal["l2", "smooth_l1"]
+CRITIC_LOSSES: tuple[str, ...] = ("l2", "smooth_l1")
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,8 @@ class SACConfig:
             initial std about 0.22) or ``"biased_softplus"`` (TorchRL's
             ``biased_softplus_1.0``: softplus shifted so the initial std is about 1,
             no upper bound).
+        critic_loss: the critics' TD loss: ``"l2"`` (the paper's and BPref's MSE) or
+            ``"smooth_l1"`` (Huber, TorchRL ``SACLoss``'s default).
         frames_per_batch: env steps collected with the current policy before the
             ``frames_per_batch * updates_per_step`` gradient steps that follow them
             (1: an update after every env step, as the paper's SAC; 1000: collect one
@@ -65,6 +69,7 @@ class SACConfig:
     updates_per_step: int = 1
     log_std_bounds: tuple[float, float] = (-5.0, 2.0)
     actor_scale: ActorScale = "bounded_tanh"
+    critic_loss: CriticLoss = "l2"
     frames_per_batch: int = 1
     total_steps: int = 1_000_000
     scale: str = "paper"
@@ -74,6 +79,9 @@ class SACConfig:
         if self.actor_scale not in ACTOR_SCALES:
             raise ValueError(f"actor_scale must be one of {ACTOR_SCALES}, not "
                              f"{self.actor_scale!r}.")
+        if self.critic_loss not in CRITIC_LOSSES:
+            raise ValueError(f"critic_loss must be one of {CRITIC_LOSSES}, not "
+                             f"{self.critic_loss!r}.")
         if int(self.frames_per_batch) < 1:
             raise ValueError(f"frames_per_batch must be a positive number of env steps, not "
                              f"{self.frames_per_batch!r}.")

@@ -137,7 +137,7 @@ class SACAgent:
             self.actor,
             self.qvalue,
             num_qvalue_nets=2,
-            loss_function="l2",
+            loss_function=cfg.critic_loss,
             alpha_init=cfg.init_temperature,
             action_spec=action_spec,
             delay_qvalue=True,
