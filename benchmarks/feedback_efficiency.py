@@ -44,8 +44,8 @@ from sdp_torchrl.analysis import (  # noqa: E402
     score_at,
     welch_test,
 )
+from sdp_torchrl.recipes import slug  # noqa: E402
 from sdp_torchrl.training import read_metrics  # noqa: E402
-from sdp_torchrl.utils import slug  # noqa: E402
 
 # The cpu preset's schedule: 50k random steps (the paper's sub-optimal data), then the
 # preset's exploration and 100k learning steps (fb.learning_steps), feedback every 5000.

@@ -37,8 +37,8 @@ sys.path.insert(0, str(ROOT / "src"))
 import numpy as np  # noqa: E402
 
 from sdp_torchrl.analysis import auc, ci95, ci95_curve, final_score, welch_test  # noqa: E402
+from sdp_torchrl.recipes import slug  # noqa: E402
 from sdp_torchrl.training import read_metrics  # noqa: E402
-from sdp_torchrl.utils import slug  # noqa: E402
 
 TASKS = ["hammer", "door-unlock", "door-lock", "drawer-open", "window-open"]
 # The paper's final success rates of the two arms (mean, 95% CI), for the report.

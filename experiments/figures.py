@@ -46,8 +46,8 @@ from sdp_torchrl.analysis import (  # noqa: E402
 )
 from sdp_torchrl.data import PRIOR_KEY  # noqa: E402
 from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset  # noqa: E402
+from sdp_torchrl.recipes import slug  # noqa: E402
 from sdp_torchrl.training import RunLogger  # noqa: E402
-from sdp_torchrl.utils import slug  # noqa: E402
 
 
 def _shown(path: str | Path) -> str:

@@ -26,20 +26,20 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from sdp_torchrl.agents import SACConfig, sac_preset
+from sdp_torchrl.analysis import plot_curve
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal
 from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
-from sdp_torchrl.training import RunLogger, config_key, copy_finished_run, find_finished_run
-from sdp_torchrl.utils import (
+from sdp_torchrl.recipes import print_config_notes, register_resolvers, set_fields
+from sdp_torchrl.training import (
+    RunLogger,
     code_version,
-    plot_curve,
-    print_config_notes,
-    register_resolvers,
-    resolve_device,
-    set_fields,
-    write_text_atomic,
+    config_key,
+    copy_finished_run,
+    find_finished_run,
 )
+from sdp_torchrl.utils import resolve_device, write_text_atomic
 
 register_resolvers()
 

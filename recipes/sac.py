@@ -31,6 +31,7 @@ from tqdm.auto import tqdm
 from sdp_torchrl import make_env
 from sdp_torchrl.agents import SACAgent, sac_preset
 from sdp_torchrl.data import make_agent_buffer
+from sdp_torchrl.recipes import register_resolvers, set_fields
 from sdp_torchrl.training import (
     RunLogger,
     evaluate,
@@ -40,7 +41,7 @@ from sdp_torchrl.training import (
     save_checkpoint,
     set_rng_state,
 )
-from sdp_torchrl.utils import register_resolvers, resolve_device, set_fields, write_text_atomic
+from sdp_torchrl.utils import resolve_device, write_text_atomic
 
 register_resolvers()
 

@@ -46,14 +46,9 @@ from sdp_torchrl import make_env
 from sdp_torchrl.agents import SACAgent, SACConfig, sac_preset
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, save_policy
 from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.recipes import print_config_notes, register_resolvers, set_fields
 from sdp_torchrl.training import RunLogger, load_checkpoint
-from sdp_torchrl.utils import (
-    print_config_notes,
-    register_resolvers,
-    resolve_device,
-    set_fields,
-    write_text_atomic,
-)
+from sdp_torchrl.utils import resolve_device, write_text_atomic
 
 try:
     import fcntl

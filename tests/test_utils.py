@@ -1,13 +1,17 @@
 """sdp_torchrl.utils: resolve_device (the one place that turns the recipes' ``device=``
-into a torch device) and code_version."""
+into a torch device) and package_version (the one version source)."""
 
 from __future__ import annotations
 
+import re
+from importlib import metadata
+from pathlib import Path
+
 import pytest
 import torch
-from omegaconf import OmegaConf
 
-from sdp_torchrl.utils import resolve_device, set_fields
+import sdp_torchrl
+from sdp_torchrl.utils import package_version, resolve_device
 
 from .conftest import requires_cuda
 
@@ -54,22 +58,11 @@ def test_cuda_comes_back_with_its_index():
         resolve_device(f"cuda:{torch.cuda.device_count()}")
 
 
-def test_code_version_is_this_checkouts_commit():
-    import subprocess
-    from pathlib import Path
-
-    from sdp_torchrl.utils import code_version
-
+def test_the_version_is_written_only_in_pyproject():
     root = Path(__file__).resolve().parents[1]
-    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                          text=True)
-    if head.returncode != 0:
-        pytest.skip("not a git checkout: code_version is the package version")
-    assert code_version().removesuffix("+dirty") == head.stdout.strip()
-
-
-def test_set_fields_keeps_only_the_entries_a_user_set():
-    section = OmegaConf.create({"lr": 0.1, "batch_size": None, "hidden_sizes": [64, 64], "tau": 0})
-    # None means "keep the preset's value"; a falsy value such as 0 is still a setting.
-    assert set_fields(section) == {"lr": 0.1, "hidden_sizes": [64, 64], "tau": 0}
-    assert set_fields(OmegaConf.create({"lr": None})) == {}
+    written = re.search(r'^version = "([^"]+)"$', (root / "pyproject.toml").read_text(), re.M)
+    # A mismatch with pyproject.toml means a stale install: `pip install -e .` again.
+    assert sdp_torchrl.__version__ == package_version() == metadata.version("sdp_torchrl") \
+        == written.group(1)
+    for path in (root / "src").rglob("*.py"):
+        assert f'"{written.group(1)}"' not in path.read_text(), f"{path} writes the version"

@@ -28,8 +28,10 @@ from sdp_torchrl.rewards import (  # noqa: E402
     relabel_buffer_,
 )
 from sdp_torchrl.sdp import agent_update_phase, pretrain_reward_model, start_feedback_phase  # noqa: E402
+from sdp_torchrl.utils import package_version  # noqa: E402
 
-__version__ = "0.1.0"
+# pyproject.toml is the one place the version is written; the installed metadata carries it.
+__version__ = package_version()
 
 __all__ = [
     "TASKS",

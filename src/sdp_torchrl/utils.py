@@ -1,16 +1,14 @@
-"""Small helpers shared by the recipes."""
+"""Small helpers the library's own modules share: frozen-config overrides, the device, atomic
+writes, the package version."""
 
 from __future__ import annotations
 
-import functools
-import re
-import subprocess
 from dataclasses import fields, replace
+from importlib import metadata
 from pathlib import Path
 from typing import Any, TypeVar
 
 import torch
-from omegaconf import DictConfig, OmegaConf
 
 T = TypeVar("T")
 
@@ -88,6 +86,20 @@ def resolve_device(device: str | torch.device | None = "auto") -> torch.device:
     return torch.device("cuda", index)
 
 
+def package_version() -> str:
+    """The installed package's version, from its metadata (``pyproject.toml`` is the one place
+    it is written); ``"unknown"`` for a source tree that was never installed.
+
+    Examples:
+        >>> package_version() != ""
+        True
+    """
+    try:
+        return metadata.version("sdp_torchrl")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Writes ``text`` to ``path`` through a temporary file and a rename, so that a reader
     (another grid looking for finished runs) never sees a half-written file."""
@@ -95,103 +107,6 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     partial = path.with_name(path.name + ".partial")
     partial.write_text(text)
     partial.replace(path)
-    return path
-
-
-@functools.cache
-def code_version() -> str:
-    """The code this process runs, for a run's ``config.yaml``: the git commit of the
-    checkout the package lies in, with ``+dirty`` when tracked files under ``src/`` or
-    ``recipes/`` differ from it; the package version outside a git checkout."""
-    from sdp_torchrl import __version__
-
-    here = Path(__file__).resolve().parent
-    root = here.parents[1]
-    if here != root / "src" / "sdp_torchrl":
-        return __version__  # an installed copy: a git repo around it is not its source
-    try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True,
-                                capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "src",
-                                "recipes"], capture_output=True, timeout=10).returncode != 0
-    except (OSError, subprocess.SubprocessError):
-        return __version__
-    return commit + ("+dirty" if dirty else "")
-
-
-def slug(text: str) -> str:
-    """A file-name-safe form of ``text``: ``"dmc:walker-walk"`` -> ``"dmc_walker-walk"``."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(text))
-
-
-def register_resolvers() -> None:
-    """Registers the OmegaConf resolvers the recipes' YAML uses (``${slug:...}``, ``${sdp_name:...}``)."""
-    if not OmegaConf.has_resolver("slug"):
-        OmegaConf.register_new_resolver("slug", slug)
-    if not OmegaConf.has_resolver("sdp_name"):
-        OmegaConf.register_new_resolver("sdp_name", sdp_name)
-
-
-def sdp_name(sdp: bool) -> str:
-    """``"sdp"`` or ``"base"``, for run folder names."""
-    return "sdp" if sdp else "base"
-
-
-def set_fields(section: DictConfig) -> dict[str, Any]:
-    """The fields a recipe's config section sets: its entries that are not ``None``.
-
-    The ``sac``, ``fb`` and ``prior_sac`` sections list every preset field a user may
-    override as ``null``, so only the set ones replace a preset's value; ``method_args``
-    starts empty and takes ``+key=value``.
-    """
-    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
-
-
-def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, Any]) -> None:
-    """Prints a recipe's preset notes, then which preset values the command line replaced
-    (a note describes its preset, so it names the preset's values, not the run's).
-
-    Args:
-        tag: the recipe's name, printed as ``[tag]``.
-        notes: the presets' notes; empty ones are skipped.
-        overridden: the command line's overrides of the presets' fields.
-    """
-    for note in notes:
-        if note:
-            print(f"[{tag}] {note}")
-    if overridden:
-        print(f"[{tag}] overridden on the command line: "
-              + ", ".join(f"{k}={v}" for k, v in overridden.items()))
-
-
-def plot_curve(run_dir, title: str, key: str = "eval/score"):
-    """Plots a run's evaluation curve from its ``metrics.csv`` to ``run_dir/curve.png``."""
-    from pathlib import Path
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from sdp_torchrl.training import read_metrics
-
-    metrics = read_metrics(run_dir)
-    fig, ax = plt.subplots(figsize=(6, 4))
-    if key in metrics:
-        steps, values = metrics[key]
-        ax.plot(steps, values, marker="o")
-    if "feedback/labels" in metrics:
-        twin = ax.twinx()
-        steps, labels = metrics["feedback/labels"]
-        twin.step(steps, labels, where="post", color="gray", alpha=0.5)
-        twin.set_ylabel("labels used", color="gray")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel(key)
-    ax.set_title(title)
-    fig.tight_layout()
-    path = Path(run_dir) / "curve.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

@@ -20,8 +20,8 @@ from sdp_torchrl.data import save_policy
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import method_config, method_feedback_config
+from sdp_torchrl.recipes import register_resolvers
 from sdp_torchrl.training import config_key
-from sdp_torchrl.utils import register_resolvers
 
 from ..recipes.conftest import compose_config, load_recipe
 

@@ -115,3 +115,17 @@ def test_a_copy_of_a_copy_names_the_run_that_trained_and_warns_of_leftovers(tmp_
     assert summary["reused_from"] == str(source)
     assert (second / "REUSED_FROM").read_text().strip() == str(source)
     assert (second / "checkpoint").is_dir()  # kept, never deleted
+
+
+def test_code_version_is_this_checkouts_commit():
+    import subprocess
+    from pathlib import Path
+
+    from sdp_torchrl.training import code_version
+
+    root = Path(__file__).resolve().parents[2]
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                          text=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout: code_version is the package version")
+    assert code_version().removesuffix("+dirty") == head.stdout.strip()

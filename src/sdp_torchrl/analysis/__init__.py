@@ -2,8 +2,9 @@
 
 Statistics (AUC, 95% intervals, Welch tests) in ``_stats``; reading run folders back
 (:func:`load_runs`); table rows (:func:`compare`) in Markdown or LaTeX; learning curves
-with 95% bands and bar charts; the appendix's other figures (state distributions around the
-agent update phase, true reward of random data, reward-model weights) in ``_figures``; the
+with 95% bands, one run's curve (:func:`plot_curve`, the recipes' ``curve.png``) and bar
+charts; the appendix's other figures (state distributions around the agent update phase,
+true reward of random data, reward-model weights) in ``_figures``; the
 human study's participants (:func:`load_study`), its SDP + PEBBLE vs PEBBLE comparison with
 a paired test, and its demographic breakdowns in ``_human``, ``_human_stats`` and
 ``_human_tables``.
@@ -34,7 +35,7 @@ from sdp_torchrl.analysis._human_tables import (
     comparison_markdown,
     participants_markdown,
 )
-from sdp_torchrl.analysis._plots import arm_bars, bar_chart, plot_curves, plot_paired
+from sdp_torchrl.analysis._plots import arm_bars, bar_chart, plot_curve, plot_curves, plot_paired
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
     auc,
@@ -84,6 +85,7 @@ __all__ = [
     "load_study",
     "paired_test",
     "participants_markdown",
+    "plot_curve",
     "plot_curves",
     "plot_paired",
     "plot_state_distributions",

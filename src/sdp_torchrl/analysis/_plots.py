@@ -1,5 +1,5 @@
-"""Learning curves with 95% bands, bar charts like the paper's preference-results figure, and
-the human study's per-participant pairs."""
+"""One run's learning curve, learning curves with 95% bands, bar charts like the paper's
+preference-results figure, and the human study's per-participant pairs."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from sdp_torchrl.analysis._human_stats import StudyComparison
 from sdp_torchrl.analysis._runs import RunRecord
 from sdp_torchrl.analysis._stats import ci95_curve
 from sdp_torchrl.analysis._tables import Arm, Comparison, arm_stats, arm_title
+from sdp_torchrl.training import read_metrics
 
 
 def _pyplot():
@@ -31,6 +32,47 @@ def _save(plt, fig, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_curve(run_dir: str | Path, title: str, key: str = "eval/score") -> Path:
+    """Plots one run's evaluation curve from its ``metrics.csv`` to ``run_dir/curve.png``.
+
+    The labels used so far (``feedback/labels``), where the run logged them, are drawn as a
+    grey step line on a second axis.
+
+    Args:
+        run_dir: the run's folder, holding ``metrics.csv``.
+        title: the figure's title.
+        key: the metric on the main axis.
+
+    Returns:
+        The path of the written figure.
+
+    Examples:
+        >>> from sdp_torchrl.training import RunLogger
+        >>> import tempfile
+        >>> run_dir = tempfile.mkdtemp()
+        >>> logger = RunLogger(run_dir, wandb_mode="disabled")
+        >>> logger.log({"eval/score": 1.0}, 100); logger.log({"eval/score": 2.0}, 200)
+        >>> logger.close()
+        >>> plot_curve(run_dir, "a run").name
+        'curve.png'
+    """
+    plt = _pyplot()
+    metrics = read_metrics(run_dir)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if key in metrics:
+        steps, values = metrics[key]
+        ax.plot(steps, values, marker="o")
+    if "feedback/labels" in metrics:
+        twin = ax.twinx()
+        steps, labels = metrics["feedback/labels"]
+        twin.step(steps, labels, where="post", color="gray", alpha=0.5)
+        twin.set_ylabel("labels used", color="gray")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(key)
+    ax.set_title(title)
+    return _save(plt, fig, Path(run_dir) / "curve.png")
 
 
 def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],

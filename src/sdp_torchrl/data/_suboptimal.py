@@ -24,7 +24,6 @@ import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +38,7 @@ from tqdm.auto import tqdm
 from sdp_torchrl.agents import SACConfig, make_actor
 from sdp_torchrl.envs import ENV_DEVICE, get_task, make_env
 from sdp_torchrl.training import make_collector
-from sdp_torchrl.utils import resolve_device
+from sdp_torchrl.utils import package_version, resolve_device
 
 __all__ = [
     "LEARNED_REWARD_KEY",
@@ -123,13 +122,6 @@ def _describe_fields(data: TensorDictBase) -> dict[str, dict[str, Any]]:
         _key_name(key): {"shape": list(value.shape[nb:]), "dtype": _dtype_name(value.dtype)}
         for key, value in data.items(include_nested=True, leaves_only=True)
     }
-
-
-def _library_version() -> str:
-    try:
-        return importlib_metadata.version("sdp_torchrl")
-    except importlib_metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def _check_finite(data: TensorDictBase, where: str) -> None:
@@ -452,7 +444,7 @@ def save_policy(
         "action_dim": linears[-1].out_features // 2,
         "sac_config": dataclasses.asdict(sac_cfg),
         "state_dict": {k: v.detach().cpu() for k, v in actor.state_dict().items()},
-        "library_version": _library_version(),
+        "library_version": package_version(),
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -555,7 +547,7 @@ def _base_metadata(env: EnvBase, *, source: str, seed: int, checkpoint: str | No
         "r_min": None,
         "pseudo_label_key": None,
         "traj_key": _key_name(TRAJ_KEY),
-        "library_version": _library_version(),
+        "library_version": package_version(),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
 

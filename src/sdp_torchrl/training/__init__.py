@@ -9,11 +9,17 @@ from sdp_torchrl.training._checkpoint import (
 from sdp_torchrl.training._collect import make_collector
 from sdp_torchrl.training._evaluation import evaluate
 from sdp_torchrl.training._logging import WANDB_MODES, RunLogger, read_metrics
-from sdp_torchrl.training._reuse import config_key, copy_finished_run, find_finished_run
+from sdp_torchrl.training._reuse import (
+    code_version,
+    config_key,
+    copy_finished_run,
+    find_finished_run,
+)
 
 __all__ = [
     "WANDB_MODES",
     "RunLogger",
+    "code_version",
     "config_key",
     "copy_finished_run",
     "evaluate",

@@ -8,23 +8,25 @@ elsewhere copies that run's results instead of training again.
 Two runs match when their resolved configs (``config.yaml``) agree on everything that
 decides what is computed. The folder, the arm's display name, progress bars, plots,
 logging and the raw override sections do not count (the ``resolved_*`` sections hold the
-values that were used). The code does count: the recipe stores ``code_version`` (the git
+values that were used). The code does count: the recipe stores :func:`code_version` (the git
 commit) in ``config.yaml``, so a run made by other code is never copied. Files named by
 path (a ``prior_policy``, a ``teacher_checkpoint``) count by their path, not their content.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import shutil
+import subprocess
 import warnings
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from sdp_torchrl.utils import write_text_atomic
+from sdp_torchrl.utils import package_version, write_text_atomic
 
 # Keys of a recipe's config.yaml that do not change what a run computes. fb, sac and
 # method_args are the raw overrides: their effect is in resolved_feedback, resolved_sac
@@ -39,6 +41,30 @@ _NOTE = "note"
 # whole replay buffer), the labels and the logs stay with the source, which REUSED_FROM
 # names.
 _COPIED = ("metrics.csv", "curve.png")
+
+
+@functools.cache
+def code_version() -> str:
+    """The code this process runs, for a run's ``config.yaml``: the git commit of the
+    checkout the package lies in, with ``+dirty`` when tracked files under ``src/`` or
+    ``recipes/`` differ from it; the package version outside a git checkout.
+
+    Examples:
+        >>> code_version() != ""
+        True
+    """
+    package = Path(__file__).resolve().parents[1]
+    root = package.parents[1]
+    if package != root / "src" / "sdp_torchrl":
+        return package_version()  # an installed copy: a git repo around it is not its source
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True,
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "src",
+                                "recipes"], capture_output=True, timeout=10).returncode != 0
+    except (OSError, subprocess.SubprocessError):
+        return package_version()
+    return commit + ("+dirty" if dirty else "")
 
 
 def config_key(config_text: str) -> str:

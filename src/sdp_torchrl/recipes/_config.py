@@ -1,0 +1,83 @@
+"""What the recipes' Hydra configs need: the YAML's resolvers, the overridden fields of a
+section, and the printed preset notes."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+
+def slug(text: str) -> str:
+    """A file-name-safe form of ``text``: ``"dmc:walker-walk"`` -> ``"dmc_walker-walk"``.
+
+    Examples:
+        >>> slug("dmc:walker-walk")
+        'dmc_walker-walk'
+    """
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(text))
+
+
+def sdp_name(sdp: bool) -> str:
+    """``"sdp"`` or ``"base"``, for run folder names.
+
+    Examples:
+        >>> sdp_name(True), sdp_name(False)
+        ('sdp', 'base')
+    """
+    return "sdp" if sdp else "base"
+
+
+def register_resolvers() -> None:
+    """Registers the OmegaConf resolvers the recipes' YAML uses (``${slug:...}``,
+    ``${sdp_name:...}``); registering twice is harmless.
+
+    Examples:
+        >>> register_resolvers()
+        >>> OmegaConf.create({"d": "${slug:dmc:cartpole-swingup}"}).d
+        'dmc_cartpole-swingup'
+    """
+    if not OmegaConf.has_resolver("slug"):
+        OmegaConf.register_new_resolver("slug", slug)
+    if not OmegaConf.has_resolver("sdp_name"):
+        OmegaConf.register_new_resolver("sdp_name", sdp_name)
+
+
+def set_fields(section: DictConfig) -> dict[str, Any]:
+    """The fields a recipe's config section sets: its entries that are not ``None``.
+
+    The ``sac``, ``fb`` and ``prior_sac`` sections list every preset field a user may
+    override as ``null``, so only the set ones replace a preset's value; ``method_args``
+    starts empty and takes ``+key=value``.
+
+    Args:
+        section: the config section.
+
+    Examples:
+        >>> set_fields(OmegaConf.create({"budget": 100, "sampling": None}))
+        {'budget': 100}
+    """
+    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
+
+
+def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, Any]) -> None:
+    """Prints a recipe's preset notes, then which preset values the command line replaced
+    (a note describes its preset, so it names the preset's values, not the run's).
+
+    Args:
+        tag: the recipe's name, printed as ``[tag]``.
+        notes: the presets' notes; empty ones are skipped.
+        overridden: the command line's overrides of the presets' fields.
+
+    Examples:
+        >>> print_config_notes("pebble", ("cpu scale", ""), {"budget": 10})
+        [pebble] cpu scale
+        [pebble] overridden on the command line: budget=10
+    """
+    for note in notes:
+        if note:
+            print(f"[{tag}] {note}")
+    if overridden:
+        print(f"[{tag}] overridden on the command line: "
+              + ", ".join(f"{k}={v}" for k, v in overridden.items()))
