@@ -63,6 +63,7 @@ from sdp_torchrl.feedback import (
 )
 from sdp_torchrl.feedback._pool import dump_pool, load_pool
 from sdp_torchrl.loop._config import FeedbackConfig
+from sdp_torchrl.loop._fairness import Destination, destination
 from sdp_torchrl.loop._reward_training import fit_reward_model
 from sdp_torchrl.rewards import (
     BradleyTerryLoss,
@@ -282,12 +283,10 @@ class HumanInTheLoopTrainer:
                           f"that are multiples of {wanted} to keep it.", stacklevel=2)
         return block
 
-    @property
-    def _suboptimal_in_pool(self) -> bool:
-        """Whether the sub-optimal data enter the query pool: in baselines (fairness rule),
-        and in SDP runs without the agent update phase, which alone fills the pool in SDP
-        (without it the first session would have nothing to ask about)."""
-        return not self.cfg.sdp or not self.cfg.sdp_agent_update
+    def _destination(self, phase: str) -> Destination:
+        """Where ``phase``'s transitions go in this run (the fairness table)."""
+        return destination(phase, sdp=self.cfg.sdp, agent_update_phase=self.cfg.sdp_agent_update,
+                           exploration_as_suboptimal=self.cfg.unsup_as_suboptimal)
 
     def _relabel(self) -> None:
         """Relabels the agent buffer with the current reward model; with
@@ -296,12 +295,14 @@ class HumanInTheLoopTrainer:
         relabel_buffer_(self.buffer, self.reward_model, freeze_prior=not self.cfg.relabel_prior,
                         prior_value=self.r_min)
 
-    def _store(self, batch: TensorDictBase, *, prior: bool, to_pool: bool) -> None:
+    def _store(self, batch: TensorDictBase, phase: str) -> None:
+        """Stores a phase's batch where the fairness table sends it."""
+        where = self._destination(phase)
         batch = batch.reshape(-1).exclude("loc", "scale")
-        batch.set(PRIOR_KEY, torch.full((*batch.batch_size, 1), prior, dtype=torch.bool,
+        batch.set(PRIOR_KEY, torch.full((*batch.batch_size, 1), where.prior, dtype=torch.bool,
                                         device=batch.device))
         self.buffer.extend(batch)
-        if to_pool:
+        if where.query_pool:
             self.pool.extend(batch)
 
     def _prior_batch(self, dataset: SuboptimalDataset) -> TensorDictBase:
@@ -342,7 +343,7 @@ class HumanInTheLoopTrainer:
         prev = self.step
         if self.prior_data is not None:
             batch = self._prior_batch(self.prior_data)[: self.total_steps]
-            self._store(self._unique_traj_ids(batch), prior=True, to_pool=False)
+            self._store(self._unique_traj_ids(batch), "prior_data")
             self.step += batch.numel()
         else:
             steps = min(self.cfg.random_steps, self.total_steps)
@@ -350,10 +351,8 @@ class HumanInTheLoopTrainer:
             bar = _progress(total=steps, desc="random steps", unit="step",
                             disable=not self.progress)
             for batch in collector:
-                # SDP: these are D_sub, marked prior and kept out of the query pool. Baselines
-                # get the same transitions as ordinary seed steps, in the pool too (fairness
-                # rule).
-                self._store(batch, prior=self.cfg.sdp, to_pool=self._suboptimal_in_pool)
+                # SDP: D_sub; the baseline: the same transitions as seed steps (FAIRNESS).
+                self._store(batch, "random")
                 self.step += batch.numel()
                 bar.update(batch.numel())
             bar.close()
@@ -375,13 +374,12 @@ class HumanInTheLoopTrainer:
         if steps <= 0:
             return
         start = time.time()
-        as_prior = self.cfg.sdp and self.cfg.unsup_as_suboptimal
         self.agent.set_reward_key("intrinsic_reward")
         collector = self._collector(self.agent.actor, steps)
         bar = _progress(total=steps, desc="unsupervised exploration", unit="step",
                         disable=not self.progress)
         for batch in collector:
-            self._store(batch, prior=as_prior, to_pool=not as_prior or self._suboptimal_in_pool)
+            self._store(batch, "exploration")
             stored_obs = self.buffer.rows().get("observation")
             for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
                 sample = self.buffer.sample()
@@ -436,7 +434,8 @@ class HumanInTheLoopTrainer:
             # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
             metrics.update(agent_update_phase(
                 self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
-                query_pool=self.pool, reset_critic=True, reset_updates=cfg.reset_updates,
+                query_pool=self.pool if self._destination("agent_update").query_pool else None,
+                reset_critic=True, reset_updates=cfg.reset_updates,
                 freeze_prior=not (cfg.relabel_prior and cfg.sdp_pretrain),
                 prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
                 frames_per_batch=self._block(steps),
@@ -683,7 +682,7 @@ class HumanInTheLoopTrainer:
             bar = _progress(total=remaining, desc="feedback phase", unit="step",
                             disable=not self.progress)
             for batch in collector:
-                self._store(batch, prior=False, to_pool=True)
+                self._store(batch, "feedback")
                 for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
                     self.agent_step(self.buffer.sample())
                 bar.update(batch.numel())

@@ -1,0 +1,80 @@
+"""The fairness table: each phase's transitions land where ``FAIRNESS`` says, in both arms
+and under the two ablations that move them."""
+
+from __future__ import annotations
+
+import pytest
+
+from sdp_torchrl.agents import SACConfig
+from sdp_torchrl.data import PRIOR_KEY, TRAJ_KEY
+from sdp_torchrl.loop import (
+    FAIRNESS,
+    PHASES,
+    Destination,
+    FeedbackConfig,
+    HumanInTheLoopTrainer,
+    destination,
+)
+from sdp_torchrl.training import RunLogger
+
+RANDOM, EXPLORATION, AGENT_UPDATE, LEARNING = 200, 100, 200, 400
+
+
+def test_the_table_covers_every_phase_of_both_arms_but_the_baselines_agent_update():
+    assert {(p, a) for p in PHASES for a in ("sdp", "baseline")} - set(FAIRNESS) == {
+        ("agent_update", "baseline")}
+    with pytest.raises(ValueError, match="only SDP runs it"):
+        destination("agent_update", sdp=False)
+    with pytest.raises(ValueError, match="Unknown phase"):
+        destination("warmup", sdp=True)
+
+
+def test_sdp_keeps_its_random_steps_from_the_teacher_and_the_baseline_does_not():
+    assert destination("random", sdp=True) == Destination(query_pool=False, prior=True)
+    assert destination("random", sdp=False) == Destination(query_pool=True, prior=False)
+    assert destination("exploration", sdp=True) == Destination(query_pool=False, prior=True)
+    assert destination("exploration", sdp=True, exploration_as_suboptimal=False) == Destination(
+        query_pool=True, prior=False)
+    # Without the agent update phase nothing else would fill SDP's pool before a session.
+    assert destination("random", sdp=True, agent_update_phase=False) == Destination(True, True)
+    # Another task's data is never rated, in either arm.
+    for sdp in (True, False):
+        assert destination("prior_data", sdp=sdp, agent_update_phase=False) == Destination(
+            False, True)
+
+
+def _phases(cfg: FeedbackConfig) -> list[tuple[str, int]]:
+    phases = [("random", RANDOM), ("exploration", EXPLORATION)]
+    if cfg.sdp and cfg.sdp_agent_update:
+        return [*phases, ("agent_update", AGENT_UPDATE), ("feedback", LEARNING - AGENT_UPDATE)]
+    return [*phases, ("feedback", LEARNING)]
+
+
+@pytest.mark.parametrize("arm", [
+    {"sdp": True}, {"sdp": False}, {"sdp": True, "sdp_agent_update": False},
+    {"sdp": True, "unsup_as_suboptimal": False}], ids=["sdp", "baseline", "sdp-no-agent-update",
+                                                       "sdp-exploration-online"])
+def test_each_phases_transitions_land_where_the_table_says(arm, tmp_path):
+    sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=100)
+    fb = FeedbackConfig(budget=4, random_steps=RANDOM, unsup_steps=EXPLORATION,
+                        learning_steps=LEARNING, feedback_frequency=AGENT_UPDATE,
+                        queries_per_session=2, pretrain_max_epochs=1, reward_epochs=1,
+                        hidden_sizes=(16,), num_members=1, reset_updates=2,
+                        segment_length=10, pool_episodes=1, **arm)
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
+                                    eval_every=10_000, eval_episodes=1, progress=False)
+    trainer.train()
+    rows = trainer.buffer.rows()
+    pool_ids = set(trainer.pool._buffer.storage[:len(trainer.pool)].get(TRAJ_KEY).tolist())
+    assert len(rows) == RANDOM + EXPLORATION + LEARNING  # every transition in the buffer
+    start = 0
+    for phase, n in _phases(fb):
+        part = rows[start:start + n]
+        start += n
+        want = destination(phase, sdp=fb.sdp, agent_update_phase=fb.sdp_agent_update,
+                           exploration_as_suboptimal=fb.unsup_as_suboptimal)
+        prior = part.get(PRIOR_KEY).reshape(-1)
+        assert bool(prior.all()) == want.prior and bool(prior.any()) == want.prior, phase
+        ids = set(part.get(TRAJ_KEY).tolist())
+        assert (ids <= pool_ids if want.query_pool else not ids & pool_ids), phase
