@@ -15,6 +15,7 @@ import logging
 import math
 import sys
 import time
+from collections.abc import Callable
 from typing import Any, Literal, Protocol
 
 import torch
@@ -27,6 +28,7 @@ from sdp_torchrl.data import AgentReplayBuffer, SuboptimalDataset
 from sdp_torchrl.data._suboptimal import TRAJ_KEY
 from sdp_torchrl.rewards import PretrainMSELoss, RewardEnsemble, relabel_buffer_
 from sdp_torchrl.training import make_collector
+from sdp_torchrl.training._collect import collect_and_update
 
 log = logging.getLogger("sdp_torchrl.sdp")
 
@@ -231,6 +233,7 @@ def agent_update_phase(
     *,
     num_steps: int,
     query_pool: TransitionSink | None = None,
+    store: Callable[[TensorDictBase], None] | None = None,
     reset_critic: bool = True,
     reset_updates: int = 100,
     relabel: bool = True,
@@ -264,6 +267,8 @@ def agent_update_phase(
         reward_model: the pre-trained ensemble.
         num_steps: env steps of the phase.
         query_pool: receives every collected batch (the reward model's ``D_RM``).
+        store: writes each collected batch instead of the default (the agent buffer, then
+            ``query_pool``); the trainer passes its fairness-table store.
         reset_critic: reset the critics before the phase.
         reset_updates: gradient steps right after the reset.
         relabel: relabel the buffer with the pre-trained model first.
@@ -297,6 +302,7 @@ def agent_update_phase(
         relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior,
                         prior_value=prior_value)
     metrics: dict[str, Any] = {}
+    out = None
     if reset_critic:
         agent.reset_critic()
         for _ in range(reset_updates):
@@ -304,22 +310,26 @@ def agent_update_phase(
     collector = make_collector(env, agent.actor, frames_per_batch=frames_per_batch,
                                total_frames=num_steps, device=getattr(agent, "device", None),
                                postproc=postproc)
-    bar = _progress(total=num_steps, desc="SDP agent update", unit="step", disable=not progress)
     done = 0
-    out = None
-    for batch in collector:
+
+    def store_default(batch):
         batch = batch.reshape(-1).exclude("loc", "scale")
         buffer.extend(batch)
         if query_pool is not None:
             query_pool.extend(batch)
-        for _ in range(batch.numel() * agent.cfg.updates_per_step):
-            out = update(buffer.sample())
+
+    def after_batch(batch):
+        nonlocal done
         done += batch.numel()
-        bar.update(batch.numel())
         if on_batch is not None:
             on_batch(batch)
-    bar.close()
-    collector.shutdown(close_env=False)
+
+    last = collect_and_update(
+        collector, store=store or store_default, update=lambda: update(buffer.sample()),
+        updates_per_step=agent.cfg.updates_per_step, after_batch=after_batch,
+        bar=_progress(total=num_steps, desc="SDP agent update", unit="step",
+                      disable=not progress))
+    out = out if last is None else last
     if out is not None:
         metrics.update({f"train/{k}": float(v) for k, v in out.items()})
     metrics["train/agent_update_steps"] = done

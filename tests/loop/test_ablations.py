@@ -62,10 +62,22 @@ def test_the_defaults_are_the_full_sdp_and_the_yu2022_combination_is_valid():
     FeedbackConfig(sdp=False)  # the baseline keeps every default
 
 
+def _sdp_phases(trainer) -> dict:
+    return {**trainer.pretrain_reward(), **trainer.agent_update()}
+
+
+def _before_feedback(trainer) -> None:
+    """Every step of train() before the feedback phase."""
+    trainer.collect_random()
+    trainer.explore_unsupervised()
+    _sdp_phases(trainer)
+    trainer.first_feedback_session()
+
+
 def test_zero_init_leaves_every_output_at_zero_before_feedback(tmp_path):
     trainer = _trainer(tmp_path, pretrain_init="zero")
     trainer.collect_random()
-    metrics = trainer.run_sdp_phases()
+    metrics = _sdp_phases(trainer)
     assert metrics["reward_model/pretrain_zero_init"] == 1.0
     assert all((p == 0).all() for p in trainer.reward_model.parameters())
     stored, _ = _rows(trainer)
@@ -79,7 +91,7 @@ def test_zero_init_leaves_every_output_at_zero_before_feedback(tmp_path):
 def test_pretraining_is_not_zero_init(tmp_path):
     trainer = _trainer(tmp_path)
     trainer.collect_random()
-    trainer.run_sdp_phases()
+    _sdp_phases(trainer)
     assert any((p != 0).any() for p in trainer.reward_model.parameters())
 
 
@@ -94,7 +106,7 @@ def test_fake_source_pretrains_on_normal_inputs_and_keeps_the_true_data(tmp_path
     monkeypatch.setattr(trainer_module, "pretrain_reward_model", capture)
     before, prior = _rows(trainer)
     real_obs = before.get("observation").clone()
-    trainer.run_sdp_phases()
+    _sdp_phases(trainer)
     data = seen["data"]
     # As many fake rows as prior rows, drawn as fake_transitions draws them: N(0, 1).
     expected = fake_transitions(trainer.env, int(prior.sum()), seed=trainer.seed).data
@@ -113,13 +125,13 @@ def test_fake_segment_sum_pretraining_runs(tmp_path):
     trainer = _trainer(tmp_path, suboptimal_source="fake", pretrain_form="segment_sum",
                        sdp_agent_update=False)
     trainer.collect_random()
-    assert trainer.run_sdp_phases()["reward_model/pretrain_epochs"] >= 1
+    assert _sdp_phases(trainer)["reward_model/pretrain_epochs"] >= 1
 
 
 @pytest.mark.parametrize("relabel_prior", [True, False])
 def test_relabel_prior_false_keeps_prior_rows_at_r_min_after_a_session(tmp_path, relabel_prior):
     trainer = _trainer(tmp_path, relabel_prior=relabel_prior)
-    trainer._start()
+    _before_feedback(trainer)
     assert trainer.store.num_labels() == 4
     stored, prior = _rows(trainer)
     prior_rewards, online = stored.get(LEARNED)[prior], stored.get(LEARNED)[~prior]
@@ -140,7 +152,7 @@ def _predict(trainer, rows) -> torch.Tensor:
 
 def test_pretrain_only_skips_the_agent_update_and_puts_the_data_in_the_pool(tmp_path):
     trainer = _trainer(tmp_path, sdp_agent_update=False)
-    trainer._start()
+    _before_feedback(trainer)
     # No agent-update steps; the first session asked about the random data themselves.
     assert trainer.step == RANDOM and len(trainer.buffer) == RANDOM
     assert len(trainer.pool) == RANDOM
@@ -151,7 +163,7 @@ def test_pretrain_only_skips_the_agent_update_and_puts_the_data_in_the_pool(tmp_
 def test_pretrain_only_runs_pretraining(tmp_path):
     trainer = _trainer(tmp_path, sdp_agent_update=False)
     trainer.collect_random()
-    assert "reward_model/pretrain_epochs" in trainer.run_sdp_phases()
+    assert "reward_model/pretrain_epochs" in _sdp_phases(trainer)
 
 
 def test_agent_update_only_keeps_the_random_model_and_prior_rows_at_r_min(tmp_path,
@@ -159,7 +171,7 @@ def test_agent_update_only_keeps_the_random_model_and_prior_rows_at_r_min(tmp_pa
     trainer = _trainer(tmp_path, sdp_pretrain=False)
     trainer.collect_random()
     initial = [p.clone() for p in trainer.reward_model.parameters()]
-    trainer.run_sdp_phases()
+    _sdp_phases(trainer)
     assert all(torch.equal(a, b) for a, b in zip(initial, trainer.reward_model.parameters(), strict=True))
     stored, prior = _rows(trainer)
     assert trainer.step == RANDOM + UPDATE and int(prior.sum()) == RANDOM
@@ -171,7 +183,7 @@ def test_agent_update_only_keeps_the_random_model_and_prior_rows_at_r_min(tmp_pa
 def test_yu2022_is_pebble_with_frozen_r_min_prior_data(tmp_path, no_pretraining):
     trainer = _trainer(tmp_path, sdp_pretrain=False, sdp_agent_update=False,
                        relabel_prior=False)
-    trainer._start()
+    _before_feedback(trainer)
     stored, prior = _rows(trainer)
     assert trainer.step == RANDOM and prior.all() and len(trainer.pool) == RANDOM
     assert trainer.store.num_labels() == 4

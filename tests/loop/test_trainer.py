@@ -60,7 +60,8 @@ def test_sdp_pretrains_on_the_prior_data(tmp_path, stand_data):
     trainer.collect_random()
     trainer.cfg = trainer.cfg.override(pretrain_max_epochs=1, agent_update_steps=20,
                                        reset_updates=1)
-    trainer.run_sdp_phases()
+    trainer.pretrain_reward()
+    trainer.agent_update()
     assert trainer.step == 320
 
 

@@ -87,6 +87,7 @@ from sdp_torchrl.training import (
     save_checkpoint,
     set_rng_state,
 )
+from sdp_torchrl.training._collect import collect_and_update
 from sdp_torchrl.utils import resolve_device
 
 
@@ -248,6 +249,13 @@ class HumanInTheLoopTrainer:
         self._advance(batch)
         self.after_env_steps(batch)
 
+    def _count(self, batch: TensorDictBase) -> None:
+        """Counts env steps (the random phase: no evaluation in it, see collect_random)."""
+        self.step += batch.numel()
+
+    def _bar(self, steps: int, desc: str):
+        return _progress(total=steps, desc=desc, unit="step", disable=not self.progress)
+
     def _advance(self, batch: TensorDictBase) -> None:
         """Counts env steps and runs the evaluation schedule."""
         prev, self.step = self.step, self.step + batch.numel()
@@ -348,15 +356,9 @@ class HumanInTheLoopTrainer:
         else:
             steps = min(self.cfg.random_steps, self.total_steps)
             collector = self._collector(RandomPolicy(self.env.action_spec), steps, random=True)
-            bar = _progress(total=steps, desc="random steps", unit="step",
-                            disable=not self.progress)
-            for batch in collector:
-                # SDP: D_sub; the baseline: the same transitions as seed steps (FAIRNESS).
-                self._store(batch, "random")
-                self.step += batch.numel()
-                bar.update(batch.numel())
-            bar.close()
-            collector.shutdown(close_env=False)
+            # SDP: D_sub; the baseline: the same transitions as seed steps (FAIRNESS).
+            collect_and_update(collector, store=lambda batch: self._store(batch, "random"),
+                               after_batch=self._count, bar=self._bar(steps, "random steps"))
         self._end_phase()
         self.timings["random"] = time.time() - start
         # The actor does not change during this phase: one evaluation stands for every
@@ -375,23 +377,24 @@ class HumanInTheLoopTrainer:
             return
         start = time.time()
         self.agent.set_reward_key("intrinsic_reward")
-        collector = self._collector(self.agent.actor, steps)
-        bar = _progress(total=steps, desc="unsupervised exploration", unit="step",
-                        disable=not self.progress)
-        for batch in collector:
+        stored = {}
+
+        def store(batch):
             self._store(batch, "exploration")
-            stored_obs = self.buffer.rows().get("observation")
-            for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
-                sample = self.buffer.sample()
-                # BPref's state entropy: k-NN distance of the sampled s_t to all stored
-                # states (s_t is stored itself, hence the (k+1)-th neighbour).
-                sample.set(("next", "intrinsic_reward"),
-                           self.bonus(sample.get("observation"), stored_obs))
-                self.agent.update(sample)
-            bar.update(batch.numel())
-            self._advance(batch)
-        bar.close()
-        collector.shutdown(close_env=False)
+            stored["observation"] = self.buffer.rows().get("observation")
+
+        def update():
+            sample = self.buffer.sample()
+            # BPref's state entropy: k-NN distance of the sampled s_t to all stored states
+            # (s_t is stored itself, hence the (k+1)-th neighbour).
+            sample.set(("next", "intrinsic_reward"),
+                       self.bonus(sample.get("observation"), stored["observation"]))
+            return self.agent.update(sample)
+
+        collect_and_update(self._collector(self.agent.actor, steps), store=store, update=update,
+                           updates_per_step=self.sac_cfg.updates_per_step,
+                           after_batch=self._advance,
+                           bar=self._bar(steps, "unsupervised exploration"))
         self.agent.set_reward_key("learned_reward")
         self._end_phase()
         self.timings["unsup"] = time.time() - start
@@ -411,8 +414,9 @@ class HumanInTheLoopTrainer:
         fake.set(TRAJ_KEY, torch.zeros(n, dtype=torch.long))
         return fake.select("observation", "action", TRAJ_KEY)
 
-    def run_sdp_phases(self) -> dict[str, Any]:
-        """Phase 3: SDP's reward pre-training and agent update phase (each can be ablated)."""
+    def pretrain_reward(self) -> dict[str, Any]:
+        """SDP phase 1: r̂ regressed on ``r_min`` over the sub-optimal data (or zero-init,
+        the ablation), then the feedback phase's output activation."""
         cfg = self.cfg
         metrics: dict[str, Any] = {}
         if cfg.sdp_pretrain and cfg.pretrain_init == "zero":
@@ -427,22 +431,29 @@ class HumanInTheLoopTrainer:
                 activation=cfg.pretrain_activation, max_epochs=cfg.pretrain_max_epochs,
                 segment_length=cfg.segment_length, seed=self.seed, progress=self.progress))
         start_feedback_phase(self.reward_model, cfg.feedback_activation)
-        if cfg.sdp_agent_update:
-            steps = min(cfg.agent_update_steps or cfg.feedback_frequency,
-                        self.total_steps - self.step)
-            # Without pre-training the model has learned nothing about the prior rows: they
-            # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
-            metrics.update(agent_update_phase(
-                self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
-                query_pool=self.pool if self._destination("agent_update").query_pool else None,
-                reset_critic=True, reset_updates=cfg.reset_updates,
-                freeze_prior=not (cfg.relabel_prior and cfg.sdp_pretrain),
-                prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
-                frames_per_batch=self._block(steps),
-                on_batch=self._on_env_batch, update_fn=self.agent_step))
-            self._end_phase()
         if metrics:
             self.logger.log(metrics, self.step)
+        return metrics
+
+    def agent_update(self) -> dict[str, Any]:
+        """SDP phase 2: the agent learns on the prefilled buffer, relabelled by the
+        pre-trained r̂, for ``agent_update_steps`` (default: one feedback period)."""
+        cfg = self.cfg
+        if not cfg.sdp_agent_update:
+            return {}
+        steps = min(cfg.agent_update_steps or cfg.feedback_frequency, self.total_steps - self.step)
+        # Without pre-training the model has learned nothing about the prior rows: they
+        # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
+        metrics = agent_update_phase(
+            self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
+            store=lambda batch: self._store(batch, "agent_update"), reset_critic=True,
+            reset_updates=cfg.reset_updates,
+            freeze_prior=not (cfg.relabel_prior and cfg.sdp_pretrain),
+            prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
+            frames_per_batch=self._block(steps),
+            on_batch=self._on_env_batch, update_fn=self.agent_step)
+        self._end_phase()
+        self.logger.log(metrics, self.step)
         return metrics
 
     def feedback_session(self) -> dict[str, float]:
@@ -632,14 +643,14 @@ class HumanInTheLoopTrainer:
                 self._first_session(asked=self._first_session_answered)
                 self.save()
         else:
-            if self.store.num_queries:
-                raise RuntimeError(
-                    f"{self.store.path} holds feedback but {self.checkpoint_dir} holds no "
-                    "checkpoint to resume from; move the store (and the run's human/ folder, "
-                    "if any) away to start afresh.")
-            self._start()
-            self.save()
-        self._feedback_phase()
+            self._refuse_orphan_feedback()
+            self.collect_random()  # the sub-optimal data (SDP), the seed steps (baseline)
+            self.explore_unsupervised()  # PEBBLE's state-entropy exploration
+            if self.cfg.sdp:
+                self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
+                self.agent_update()  # SDP phase 2: the agent learns on them
+            self.first_feedback_session()
+        self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
         if self.step % self.eval_every:
             self.evaluate()
         self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
@@ -647,17 +658,21 @@ class HumanInTheLoopTrainer:
                 "labels": self.store.num_labels(), "sessions": self.sessions,
                 "wall_time_s": time.time() - start}
 
-    def _start(self) -> None:
-        """Phases 1-3, a checkpoint, and the first feedback session."""
-        self.collect_random()
-        self.explore_unsupervised()
-        if self.cfg.sdp:
-            self.run_sdp_phases()
+    def _refuse_orphan_feedback(self) -> None:
+        if self.store.num_queries:
+            raise RuntimeError(
+                f"{self.store.path} holds feedback but {self.checkpoint_dir} holds no "
+                "checkpoint to resume from; move the store (and the run's human/ folder, "
+                "if any) away to start afresh.")
+
+    def first_feedback_session(self) -> None:
+        """A checkpoint, the first feedback session, then PEBBLE's critic reset."""
         # A person may take long over the first session, or stop to label offline: with a
         # checkpoint here a restart asks only the queries still unanswered.
         self._first_session_due = True
         self.save()
         self._first_session()
+        self.save()
 
     def _first_session(self, asked: bool = False) -> None:
         """The first feedback session (unless ``asked``: answered while resuming), then
@@ -673,29 +688,28 @@ class HumanInTheLoopTrainer:
                 self.agent_step(self.buffer.sample())
         self._first_session_due = False
 
-    def _feedback_phase(self) -> None:
+    def feedback_phase(self) -> None:
         """Phase 4: SAC on the learned reward, with feedback sessions on schedule."""
         remaining = self.total_steps - self.step
         if remaining > 0:
             main_start = time.time()
-            collector = self._collector(self.agent.actor, remaining)
-            bar = _progress(total=remaining, desc="feedback phase", unit="step",
-                            disable=not self.progress)
-            for batch in collector:
-                self._store(batch, "feedback")
-                for _ in range(batch.numel() * self.sac_cfg.updates_per_step):
-                    self.agent_step(self.buffer.sample())
-                bar.update(batch.numel())
+            bar = self._bar(remaining, "feedback phase")
+
+            def after_batch(batch):
                 self._on_env_batch(batch)
                 if self.step - self._last_feedback_step >= self.cfg.feedback_frequency:
                     if self.feedback_session():
                         self.save()
                 if self.step - self._last_save_step >= self.checkpoint_every:
                     self.save()
-                if self.last_eval:
+                if self.last_eval and bar is not None:
                     bar.set_postfix(score=f"{self.last_eval['eval/score']:.1f}",
                                     sessions=self.sessions, refresh=False)
-            bar.close()
-            collector.shutdown(close_env=False)
+
+            collect_and_update(self._collector(self.agent.actor, remaining),
+                               store=lambda batch: self._store(batch, "feedback"),
+                               update=lambda: self.agent_step(self.buffer.sample()),
+                               updates_per_step=self.sac_cfg.updates_per_step,
+                               after_batch=after_batch, bar=bar)
             self.timings["feedback_phase"] = self.timings.get("feedback_phase", 0.0) + time.time() - main_start
 

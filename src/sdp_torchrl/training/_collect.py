@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import torch
+from tensordict import TensorDictBase
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
@@ -84,3 +86,47 @@ def make_collector(
     return Collector(env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames,
                      env_device=ENV_DEVICE, policy_device=policy_device, storing_device=storing_device,
                      **kwargs)
+
+
+def collect_and_update(
+    collector: Collector,
+    *,
+    store: Callable[[TensorDictBase], None],
+    update: Callable[[], Any] | None = None,
+    updates_per_step: int = 1,
+    after_batch: Callable[[TensorDictBase], None] | None = None,
+    bar=None,
+) -> Any:
+    """Every phase's loop: for each collected batch, store it, then take
+    ``updates_per_step`` updates per env step of it, then call ``after_batch``.
+
+    One loop for the random steps (``update=None``), PEBBLE's exploration, SDP's agent update
+    phase and the feedback phase, so a change of the schedule (blocks, updates per step)
+    reaches them all. The collector is shut down at the end, its env left open (the next
+    phase steps it on).
+
+    Args:
+        collector: from :func:`make_collector`; its ``frames_per_batch`` is the block.
+        store: writes a batch where it belongs (agent buffer, query pool...).
+        update: one gradient step; its return value is kept (None: no updates).
+        updates_per_step: gradient steps per env step of a batch.
+        after_batch: called after a batch's updates (step counting, evaluation, sessions).
+        bar: a progress bar to move by each batch's size (None: none).
+
+    Returns:
+        The last update's return value (None if there was none).
+    """
+    out = None
+    for batch in collector:
+        store(batch)
+        if update is not None:
+            for _ in range(batch.numel() * updates_per_step):
+                out = update()
+        if bar is not None:
+            bar.update(batch.numel())
+        if after_batch is not None:
+            after_batch(batch)
+    if bar is not None:
+        bar.close()
+    collector.shutdown(close_env=False)
+    return out
