@@ -242,3 +242,24 @@ def test_teachers_satisfy_the_protocol():
     assert isinstance(make_teacher("oracle"), Teacher)
     assert isinstance(ScriptedScalarTeacher(), Teacher)
     assert make_teacher("oracle").kind == "preference"
+
+
+def _pair_batch(n: int = 64) -> TensorDict:
+    gen = torch.Generator().manual_seed(3)
+    seg = lambda: TensorDict(reward=torch.rand(n, 5, 1, generator=gen), batch_size=[n, 5])  # noqa: E731
+    return TensorDict(segment_0=seg(), segment_1=seg(), batch_size=[n])
+
+
+def test_a_restored_teacher_answers_on_as_the_original_would():
+    original = make_teacher("mistake", seed=0)
+    original.observe_returns(40.0, 1000)
+    original.answer(_pair_batch())  # moves the generator
+    restored = make_teacher("mistake", seed=99)
+    restored.load_state_dict(original.state_dict())
+    assert restored.state_dict()["thres_skip"] == original.thres_skip
+    queries = _pair_batch()
+    assert torch.equal(restored.answer(queries)["label"], original.answer(queries)["label"])
+
+
+def test_stateless_teachers_save_nothing():
+    assert ScriptedScalarTeacher().state_dict() == {}

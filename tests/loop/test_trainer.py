@@ -159,3 +159,24 @@ def test_a_tiny_run_trains_on_cuda_and_resumes_on_the_cpu(tmp_path, method):
         trainer, summary = _run_on(tmp_path / f"{first}_{then}", first, method, resume_on=then)
         assert summary["steps"] == 300 and summary["labels"] == 4
         assert not _off_device(trainer, resolve_device(then))
+
+
+class _AnswerOnlyTeacher:
+    """Answers preferences, but cannot be checkpointed."""
+
+    name, kind = "answer-only", "preference"
+
+    def answer(self, queries):
+        raise AssertionError("never asked")
+
+    def observe_returns(self, mean_return, episode_length):
+        pass
+
+
+def test_a_teacher_without_state_dict_is_refused_before_training(tmp_path):
+    fb = FeedbackConfig(budget=4, random_steps=100, unsup_steps=0, hidden_sizes=(16,),
+                        num_members=1)
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    with pytest.raises(TypeError, match=r"lacks \['state_dict', 'load_state_dict'\]"):
+        HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                              total_steps=300, progress=False, teacher=_AnswerOnlyTeacher())

@@ -53,6 +53,15 @@ class Teacher(Protocol):
         """
         ...
 
+    def state_dict(self) -> dict[str, Any]:
+        """What a resumed run needs to answer on as if never stopped (tensors and plain
+        values; ``{}`` for a teacher without such state). Saved with every checkpoint."""
+        ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restores what :meth:`state_dict` returned."""
+        ...
+
 
 def _segment_rewards(segment: TensorDictBase, where: str) -> torch.Tensor:
     """The true per-step rewards of a ``[B, T]`` segment as a ``[B, T]`` float tensor."""
@@ -216,6 +225,20 @@ class ScriptedPreferenceTeacher:
         self.thres_equal = margin * self.eps_equal**power
         self.num_threshold_updates += 1
 
+    def state_dict(self) -> dict[str, Any]:
+        """The adaptive thresholds, their update count and the generator's state."""
+        return {"thres_skip": self.thres_skip, "thres_equal": self.thres_equal,
+                "num_threshold_updates": self.num_threshold_updates,
+                "generator": self.generator.get_state()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restores :meth:`state_dict`'s values. Other keys are ignored: checkpoints written
+        before this method existed hold every plain attribute of the teacher."""
+        self.thres_skip = float(state["thres_skip"])
+        self.thres_equal = float(state["thres_equal"])
+        self.num_threshold_updates = int(state["num_threshold_updates"])
+        self.generator.set_state(state["generator"])
+
     def _myopic(self, reward: torch.Tensor) -> torch.Tensor:
         if self.gamma == 1.0:
             return reward.sum(-1)
@@ -323,6 +346,13 @@ class ScriptedScalarTeacher:
 
     def __init__(self, *, name: str = "scalar-oracle") -> None:
         self.name = name
+
+    def state_dict(self) -> dict[str, Any]:
+        """``{}``: the scalar oracle keeps no state."""
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Nothing to restore."""
 
     def observe_returns(self, mean_return: float, episode_length: int) -> None:
         """No-op: the scalar oracle has no adaptive threshold.

@@ -289,6 +289,13 @@ class HumanTeacher:
     def observe_returns(self, mean_return: float, episode_length: int) -> None:
         """A person needs no return statistics; ignored (part of the Teacher protocol)."""
 
+    def state_dict(self) -> dict:
+        """``{}``: every answer is in the journal and the store, already on disk."""
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Nothing to restore (see :meth:`state_dict`)."""
+
     def close(self) -> None:
         """Stops the server and frees the renderer (answers are on disk already)."""
         self.server.close()

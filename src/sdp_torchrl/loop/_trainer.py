@@ -183,6 +183,12 @@ class HumanInTheLoopTrainer:
                        if kind == "preference" else ScriptedScalarTeacher())
         if teacher.kind != kind:
             raise ValueError(f"A {teacher.kind} teacher cannot answer {kind} queries.")
+        missing = [m for m in ("state_dict", "load_state_dict")
+                   if not callable(getattr(teacher, m, None))]
+        if missing:
+            raise TypeError(f"{type(teacher).__name__} lacks {missing}, which checkpoints call "
+                            "(the Teacher protocol); return {} from state_dict if it keeps no "
+                            "state between sessions.")
         self.teacher = teacher
         self.reward_loss = self.make_reward_loss()
         self.reward_optim = adam(self.reward_model.parameters(), fb_cfg.reward_lr, (0.9, 0.999))
@@ -545,10 +551,6 @@ class HumanInTheLoopTrainer:
         tmp.mkdir(parents=True)
         self.buffer.dumps(str(tmp / "buffer"))
         dump_pool(self.pool, tmp / "pool")
-        teacher_state = {k: v for k, v in vars(self.teacher).items()
-                         if isinstance(v, (int, float, bool, str))}
-        if isinstance(getattr(self.teacher, "generator", None), torch.Generator):
-            teacher_state["generator"] = self.teacher.generator.get_state()
         save_checkpoint(tmp / "state.pt", {
             "agent": self.agent.state_dict(),
             "reward_model": self.reward_model.state_dict(),
@@ -557,7 +559,7 @@ class HumanInTheLoopTrainer:
             "step": self.step, "sessions": self.sessions,
             "last_feedback_step": self._last_feedback_step, "traj_offset": self._traj_offset,
             "num_prior": self.buffer.num_prior, "labels": self.store.num_labels(),
-            "teacher": teacher_state, "generator": self.generator.get_state(),
+            "teacher": self.teacher.state_dict(), "generator": self.generator.get_state(),
             "bonus": vars(self.bonus.stats), "rng": rng_state(), "last_eval": self.last_eval,
             "timings": self.timings, "extra": self.extra_state(),
             "queries": self.store.num_queries, "first_session_due": self._first_session_due,
@@ -593,11 +595,7 @@ class HumanInTheLoopTrainer:
         self.buffer.loads(str(self.checkpoint_dir / "buffer"))
         self.buffer.num_prior = state["num_prior"]
         load_pool(self.pool, self.checkpoint_dir / "pool")
-        for key, value in state["teacher"].items():
-            if key == "generator":
-                self.teacher.generator.set_state(value)
-            else:
-                setattr(self.teacher, key, value)
+        self.teacher.load_state_dict(state["teacher"])
         self.generator.set_state(state["generator"])
         vars(self.bonus.stats).update(state["bonus"])
         set_rng_state(state["rng"])

@@ -178,6 +178,13 @@ class QValueTeacher:
         """
 
     @torch.no_grad()
+    def state_dict(self) -> dict[str, Any]:
+        """``{}``: Q* is fixed, loaded from its checkpoint when the teacher is built."""
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Nothing to restore (see :meth:`state_dict`)."""
+
     def q_values(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Both critics' Q*(s, a), critics last: ``[*batch, 2]``.
 
