@@ -2,8 +2,12 @@
 
 from sdp_torchrl.loop._config import FeedbackConfig, feedback_preset
 from sdp_torchrl.loop._fairness import FAIRNESS, PHASES, Destination, destination
+from sdp_torchrl.loop._kinds import FEEDBACK_KINDS, FeedbackKind, feedback_kind
 from sdp_torchrl.loop._reward_training import fit_reward_model
 from sdp_torchrl.loop._trainer import HumanInTheLoopTrainer
 
-__all__ = ["FAIRNESS", "PHASES", "Destination", "FeedbackConfig", "HumanInTheLoopTrainer", "destination",
-           "feedback_preset", "fit_reward_model"]
+__all__ = [
+    "FAIRNESS", "FEEDBACK_KINDS", "PHASES", "Destination", "FeedbackConfig", "FeedbackKind",
+    "HumanInTheLoopTrainer", "destination", "feedback_kind", "feedback_preset",
+    "fit_reward_model",
+]

@@ -55,20 +55,15 @@ from sdp_torchrl.envs import make_env
 from sdp_torchrl.feedback import (
     FeedbackStore,
     QueryPool,
-    ScriptedScalarTeacher,
     Teacher,
-    make_teacher,
-    select_preference_queries,
-    select_scalar_queries,
 )
 from sdp_torchrl.feedback._pool import dump_pool, load_pool
 from sdp_torchrl.loop._config import FeedbackConfig
 from sdp_torchrl.loop._fairness import Destination, destination
+from sdp_torchrl.loop._kinds import feedback_kind
 from sdp_torchrl.loop._reward_training import fit_reward_model
 from sdp_torchrl.rewards import (
-    BradleyTerryLoss,
     LearnedReward,
-    RatingMSELoss,
     RewardEnsemble,
     relabel_buffer_,
 )
@@ -177,12 +172,11 @@ class HumanInTheLoopTrainer:
         self.pool = QueryPool(fb_cfg.pool_episodes * self.task.episode_length,
                               segment_length=fb_cfg.segment_length, seed=seed)
         self.store = FeedbackStore(self.run_dir / "feedback")
-        kind = fb_cfg.feedback
+        self.kind = feedback_kind(fb_cfg.feedback)
         if teacher is None:
-            teacher = (make_teacher(fb_cfg.teacher, segment_length=fb_cfg.segment_length, seed=seed)
-                       if kind == "preference" else ScriptedScalarTeacher())
-        if teacher.kind != kind:
-            raise ValueError(f"A {teacher.kind} teacher cannot answer {kind} queries.")
+            teacher = self.kind.default_teacher(fb_cfg.teacher, fb_cfg.segment_length, seed)
+        if teacher.kind != self.kind.name:
+            raise ValueError(f"A {teacher.kind} teacher cannot answer {self.kind.name} queries.")
         missing = [m for m in ("state_dict", "load_state_dict")
                    if not callable(getattr(teacher, m, None))]
         if missing:
@@ -230,9 +224,7 @@ class HumanInTheLoopTrainer:
     def make_reward_loss(self):
         """The reward-model loss: Bradley-Terry for preferences, MSE for ratings, each
         member on its own batches (``member_batches``), as the PEBBLE reference trains."""
-        if self.cfg.feedback == "preference":
-            return BradleyTerryLoss(self.reward_model, member_batches=True)
-        return RatingMSELoss(self.reward_model, member_batches=True)
+        return self.kind.reward_loss(self.reward_model)
 
     # --------------------------------------------------------------- helpers
     @property
@@ -474,17 +466,9 @@ class HumanInTheLoopTrainer:
         returns = self.pool.episode_returns(last=10)
         if returns:
             self.teacher.observe_returns(float(np.mean(returns)), self.task.episode_length)
-        num_candidates = n * cfg.candidate_multiplier
-        if cfg.feedback == "preference":
-            candidates = self.pool.sample_pairs(num_candidates)
-            idx = select_preference_queries(candidates, self.reward_model, n, cfg.sampling,
-                                            generator=self.generator)
-        else:
-            segments = self.pool.sample_segments(num_candidates)
-            candidates = TensorDict({"segment": segments}, batch_size=segments.batch_size[:1])
-            idx = select_scalar_queries(candidates, self.reward_model, n, cfg.sampling,
-                                        generator=self.generator)
-        queries = candidates[idx]
+        queries = self.kind.draw_queries(self.pool, self.reward_model, n,
+                                         candidates=n * cfg.candidate_multiplier,
+                                         sampling=cfg.sampling, generator=self.generator)
         self.sessions += 1
         ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions,
                                      kind=cfg.feedback)
@@ -514,7 +498,7 @@ class HumanInTheLoopTrainer:
         return fit_reward_model(
             self.reward_loss, self.reward_optim, self.store.training_set(cfg.feedback),
             max_epochs=cfg.reward_epochs, batch_size=cfg.reward_batch_size,
-            stop_accuracy=cfg.reward_stop_accuracy if cfg.feedback == "preference" else None,
+            stop_accuracy=self.kind.stop_accuracy(cfg.reward_stop_accuracy),
             generator=self.generator, device=self.device)
 
     @torch.no_grad()
