@@ -31,10 +31,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-
-from sdp_torchrl.analysis import (  # noqa: E402
+from sdp_torchrl.analysis import (
     RunRecord,
     auc,
     ci95,
@@ -44,8 +41,10 @@ from sdp_torchrl.analysis import (  # noqa: E402
     score_at,
     welch_test,
 )
-from sdp_torchrl.recipes import slug  # noqa: E402
-from sdp_torchrl.training import read_metrics  # noqa: E402
+from sdp_torchrl.recipes import slug
+from sdp_torchrl.training import read_metrics
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # The cpu preset's schedule: 50k random steps (the paper's sub-optimal data), then the
 # preset's exploration and 100k learning steps (fb.learning_steps), feedback every 5000.

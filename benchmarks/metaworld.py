@@ -20,25 +20,16 @@ and the AUC with Welch's one-sided test (SDP + PEBBLE > PEBBLE), as
 from __future__ import annotations
 
 import argparse
-import json
-import shlex
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-# This file is named like the metaworld package: keep its folder off the import path so the
-# library's `import metaworld` finds the real one.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
-sys.path.insert(0, str(ROOT / "src"))
+from sdp_torchrl.analysis import results_report
+from sdp_torchrl.recipes import run_recipe_process, slug
 
-import numpy as np  # noqa: E402
-
-from sdp_torchrl.analysis import auc, ci95, ci95_curve, final_score, welch_test  # noqa: E402
-from sdp_torchrl.recipes import slug  # noqa: E402
-from sdp_torchrl.training import read_metrics  # noqa: E402
+# This file shares its name with the metaworld package, and its folder is the first on the
+# import path when it runs: `import metaworld` here would find this file. Nothing here needs
+# the package: every run is a recipe in its own process, started from the repository root.
+ROOT = Path(__file__).resolve().parents[1]
 
 TASKS = ["hammer", "door-unlock", "door-lock", "drawer-open", "window-open"]
 # The paper's final success rates of the two arms (mean, 95% CI), for the report.
@@ -50,159 +41,6 @@ PAPER = {
     "window-open": {"pebble": (34.0, 37.44), "sdp+pebble": (54.0, 26.35)},
 }
 ARMS = {"pebble": False, "sdp+pebble": True}
-
-
-def run_arm(recipe: str, overrides: list[str], run_dir: Path, result: Path) -> dict:
-    """Runs one recipe process unless ``result`` exists; writes and returns its result.
-
-    Args:
-        recipe: the recipe file under ``recipes/``.
-        overrides: Hydra overrides of the run (``run_dir`` and the quiet flags are added).
-        run_dir: the run's folder (the recipe resumes from it).
-        result: the JSON file written when the run finishes.
-
-    Returns:
-        The result: the command, the ``eval/score`` curve, final score, AUC and summary.
-    """
-    if result.exists():
-        return json.loads(result.read_text())
-    command = [sys.executable, str(ROOT / "recipes" / recipe), *overrides, f"run_dir={run_dir}",
-               "threads=1", "progress=false", "wandb.mode=disabled"]
-    log = run_dir.with_suffix(".log")
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with open(log, "w") as out:
-        proc = subprocess.run(command, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
-    if proc.returncode:
-        raise RuntimeError(f"{shlex.join(command)} failed ({proc.returncode}); see {log}")
-    summary_dir = run_dir / "target" if (run_dir / "target").is_dir() else run_dir
-    metrics = read_metrics(summary_dir)
-    # As a reader reruns it from the repository root.
-    rerun = shlex.join(command).replace(sys.executable, "python").replace(f"{ROOT}/", "")
-    summary = json.loads((run_dir / "summary.json").read_text())
-    if "run_dir" in summary:  # this machine's path, as the command names it
-        summary["run_dir"] = summary["run_dir"].replace(f"{ROOT}/", "")
-    out = {"command": rerun, **curves(metrics), "summary": summary}
-    result.parent.mkdir(parents=True, exist_ok=True)
-    result.write_text(json.dumps(out, indent=2))
-    return out
-
-
-def curves(metrics: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict:
-    """A run's evaluation curve, final score and AUC (from ``read_metrics``), and, where the
-    score is a success rate (Meta-World), the true return's too. A DMControl score *is* the
-    return, so it gets no second curve."""
-    steps, scores = metrics["eval/score"]
-    out = {"steps": steps.tolist(), "scores": scores.tolist(),
-           "final_score": final_score(scores), "auc": auc(scores)}
-    if "eval/success_rate" in metrics:
-        returns = metrics["eval/return"][1]
-        out.update(returns=returns.tolist(), final_return=final_score(returns),
-                   auc_return=auc(returns))
-    return out
-
-
-def report(title: str, results: dict[str, list[dict]], path: Path,
-           paper: dict[str, tuple[float, float]] | None = None, metric: str = "score") -> str:
-    """Writes a markdown table of final score and AUC per arm, with Welch's test.
-
-    Args:
-        title: the report's heading.
-        results: arm name -> its runs' results (from :func:`run_arm`).
-        path: the markdown file.
-        paper: arm name -> the paper's (mean, CI) final score, if it gives one.
-        metric: what the score is, for the table header.
-
-    Returns:
-        The markdown text.
-    """
-    lines = [f"# {title}", "", f"| arm | seeds | final {metric} | AUC | paper final |",
-             "|---|---|---|---|---|"]
-    for arm, runs in results.items():
-        ref = paper.get(arm) if paper else None
-        lines.append(f"| {arm} | {len(runs)} | {_mean_ci(runs, 'final_score')} | "
-                     f"{_mean_ci(runs, 'auc')} | {f'{ref[0]} ± {ref[1]}' if ref else '-'} |")
-    lines += ["", *_tests(results, ("final_score", "auc"))]
-    everyone = [r for runs in results.values() for r in runs]
-    if everyone and all("final_return" in r for r in everyone):
-        # Not a paper statistic: at reduced scale success often stays at 0 in both arms,
-        # and the true return still shows which way the arms differ.
-        lines += ["", "Secondary, not in the paper's tables: the true episode return (Meta-World's "
-                  "reward, up to 10 per step).", "", "| arm | seeds | final return | AUC of return |",
-                  "|---|---|---|---|"]
-        lines += [f"| {arm} | {len(runs)} | {_mean_ci(runs, 'final_return')} | "
-                  f"{_mean_ci(runs, 'auc_return')} |" for arm, runs in results.items()]
-        lines += ["", *_tests(results, ("final_return", "auc_return"))]
-    lines += ["", "Commands:", ""]
-    lines += [f"    {r['command']}" for runs in results.values() for r in runs]
-    figure = path.with_suffix(".png")
-    if plot_report(title, results, figure, metric):
-        lines[2:2] = [f"![curves]({figure.name})", ""]
-    text = "\n".join(lines) + "\n"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
-    return text
-
-
-def mean_curve(runs: list[dict], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Steps, mean and 95% half-width (``ci95_curve``) of the runs' ``key`` curve, cut to the
-    shortest run."""
-    length = min(len(r[key]) for r in runs)
-    stacked = np.array([r[key][:length] for r in runs], dtype=float)
-    return np.asarray(runs[0]["steps"][:length]), stacked.mean(0), ci95_curve(stacked)
-
-
-def plot_report(title: str, results: dict[str, list[dict]], path: Path, metric: str) -> bool:
-    """Learning curves with 95% bands per arm: the score, and beside it the true return
-    where the runs have one. Returns False (and writes nothing) when no run has a curve."""
-    curved = {arm: [r for r in runs if "steps" in r] for arm, runs in results.items()}
-    curved = {arm: runs for arm, runs in curved.items() if runs}
-    if not curved:
-        return False
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    panels = [("scores", metric)]
-    if all("returns" in r for runs in curved.values() for r in runs):
-        panels.append(("returns", "true episode return"))
-    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), squeeze=False)
-    for ax, (key, label) in zip(axes[0], panels, strict=True):
-        for arm, runs in curved.items():
-            steps, mean, half = mean_curve(runs, key)
-            ax.plot(steps, mean, label=f"{arm} (n={len(runs)})")
-            ax.fill_between(steps, mean - half, mean + half, alpha=0.2)
-        ax.set_xlabel("env steps")
-        ax.set_ylabel(label)
-        if "%" in label:  # the whole range: a flat 0 reads as "never succeeded"
-            ax.set_ylim(-2, 102)
-        ax.legend()
-    fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
-
-
-def _mean_ci(runs: list[dict], key: str) -> str:
-    values = [r[key] for r in runs]
-    return f"{np.mean(values):.1f} ± {ci95(values):.1f}" if values else "-"
-
-
-def _tests(results: dict[str, list[dict]], keys: tuple[str, ...]) -> list[str]:
-    """Welch's test of every arm against the first (the baseline), one line per key."""
-    arms, lines = list(results), []
-    for arm in arms[1:]:
-        if min(len(results[arm]), len(results[arms[0]])) < 2:
-            lines.append(f"{arm} vs {arms[0]}: too few seeds for a test.")
-            continue
-        for what in keys:
-            treat, base = ([r[what] for r in results[a]] for a in (arm, arms[0]))
-            lines.append(f"Welch p ({arm} > {arms[0]}, {what.replace('_score', '')}): "
-                         f"one-sided {welch_test(treat, base):.3f}, two-sided "
-                         f"{welch_test(treat, base, 'two-sided'):.3f}  ")
-    return lines
 
 
 def main() -> None:
@@ -233,12 +71,13 @@ def main() -> None:
                 result = args.out / schedule / task / f"{arm}_seed{seed}.json"
                 jobs.append((task, arm, overrides, run_dir, result))
     with ThreadPoolExecutor(args.jobs) as pool:
-        done = list(pool.map(lambda j: (j[0], j[1], run_arm("pebble.py", *j[2:])), jobs))
+        done = list(pool.map(lambda j: (j[0], j[1], run_recipe_process(
+            ROOT / "recipes" / "pebble.py", *j[2:], root=ROOT)), jobs))
     for task in args.tasks:
         by_arm = {arm: [r for t, a, r in done if t == task and a == arm] for arm in ARMS}
         title = f"Meta-World {task}, {args.scale} preset" + (
             f", {args.steps:,} env steps (reduced)" if args.steps else "")
-        print(report(title, by_arm, args.out / schedule / f"{task}.md", PAPER.get(task),
+        print(results_report(title, by_arm, args.out / schedule / f"{task}.md", PAPER.get(task),
                      "success rate (%)"))
 
 

@@ -42,11 +42,10 @@ import torch
 import torch.nn.functional as F
 from tensordict import TensorDict
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from sdp_torchrl.data import AgentReplayBuffer, make_agent_buffer
+from sdp_torchrl.rewards import RewardEnsemble, relabel_buffer_
 
-from sdp_torchrl.data import AgentReplayBuffer, make_agent_buffer  # noqa: E402
-from sdp_torchrl.rewards import RewardEnsemble, relabel_buffer_  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 OBS_DIM, ACTION_DIM = 24, 6  # walker
 REFERENCE_BATCH = 200  # rows per model call in the reference code's relabel loop

@@ -19,11 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from sdp_torchrl.recipes import slug
+from sdp_torchrl.training import read_metrics
 
-from sdp_torchrl.recipes import slug  # noqa: E402
-from sdp_torchrl.training import read_metrics  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_dir(out: Path, env_id: str, seed: int) -> Path:

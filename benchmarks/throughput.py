@@ -22,16 +22,15 @@ import time
 from pathlib import Path
 
 import torch
+from torchrl.collectors import Collector
+
+from sdp_torchrl import make_env
+from sdp_torchrl.agents import SACAgent, sac_preset
+from sdp_torchrl.data import make_agent_buffer
+from sdp_torchrl.recipes import compose_config, register_resolvers, run_sac
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the recipe loader shared with the smoke tests
-
-from torchrl.collectors import Collector  # noqa: E402
-
-from recipes.conftest import compose_config, load_recipe  # noqa: E402
-from sdp_torchrl import make_env  # noqa: E402
-from sdp_torchrl.agents import SACAgent, sac_preset  # noqa: E402
-from sdp_torchrl.data import make_agent_buffer  # noqa: E402
+register_resolvers()
 
 
 def bare_loop(env_id: str, steps: int, random_steps: int, seed: int) -> float:
@@ -56,13 +55,12 @@ def bare_loop(env_id: str, steps: int, random_steps: int, seed: int) -> float:
 
 
 def recipe_loop(env_id: str, steps: int, random_steps: int, seed: int) -> float:
-    sac = load_recipe("sac")
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = compose_config("sac", [
+        cfg = compose_config(ROOT / "recipes" / "configs", "sac", [
             f"env_id={env_id}", f"seed={seed}", "scale=cpu", f"total_steps={steps}",
             f"random_steps={random_steps}", f"eval_every={10 * steps}", "eval_episodes=1",
             f"checkpoint_every={10 * steps}", f"run_dir={tmp}", "wandb.mode=disabled"])
-        return sac.run(cfg)["train_env_steps_per_s"]
+        return run_sac(cfg)["train_env_steps_per_s"]
 
 
 def main() -> None:

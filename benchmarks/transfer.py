@@ -21,20 +21,15 @@ results only as a figure, so the reports have no paper column.
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
+from sdp_torchrl.analysis import results_report
+from sdp_torchrl.recipes import run_recipe_process
 
-# benchmarks/metaworld.py shares its runner and report; loaded by path under another name,
-# since `import metaworld` must keep meaning the Meta-World package.
-_spec = importlib.util.spec_from_file_location("benchmark_metaworld", HERE / "metaworld.py")
-_shared = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_shared)
+# Every run is a recipe in its own process, so this one builds no env: nothing here needs
+# the metaworld package, which benchmarks/metaworld.py would shadow.
+ROOT = Path(__file__).resolve().parents[1]
 
 PAIRS = {"walker": "dmc:walker-stand -> dmc:walker-walk",
          "quadruped": "dmc:quadruped-walk -> dmc:quadruped-run",
@@ -64,16 +59,17 @@ def main() -> None:
                 result = args.out / args.scale / pair / f"{arm}_seed{seed}.json"
                 jobs.append((pair, arm, overrides, runs_root / pair / arm / f"seed{seed}", result))
     with ThreadPoolExecutor(args.jobs) as pool:
-        done = list(pool.map(lambda j: (j[0], j[1], _shared.run_arm("transfer.py", *j[2:])), jobs))
+        done = list(pool.map(lambda j: (j[0], j[1], run_recipe_process(
+            ROOT / "recipes" / "transfer.py", *j[2:], root=ROOT)), jobs))
     for pair in args.pairs:
         by_arm = {arm: [r for p, a, r in done if p == pair and a == arm] for arm in ARMS}
         metric = "success rate (%)" if pair == "drawer" else "return"
-        text = _shared.report(f"Transfer {PAIRS[pair]}, {args.scale} preset", by_arm,
+        text = results_report(f"Transfer {PAIRS[pair]}, {args.scale} preset", by_arm,
                               args.out / args.scale / f"{pair}.md", None, metric)
         print(text)
         # The paper's second claim: target-task data and prior-task data do comparably.
         prior, target = by_arm["sdp+pebble"], by_arm["sdp+pebble-target-data"]
-        print(_shared.report(f"Transfer {PAIRS[pair]}, {args.scale} preset: SDP with "
+        print(results_report(f"Transfer {PAIRS[pair]}, {args.scale} preset: SDP with "
                              "target-task data vs prior-task data",
                              {"sdp+pebble": prior, "sdp+pebble-target-data": target},
                              args.out / args.scale / f"{pair}_target_vs_prior.md", None, metric))

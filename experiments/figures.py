@@ -35,19 +35,18 @@ from pathlib import Path
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-
-from sdp_torchrl.agents import sac_preset  # noqa: E402
-from sdp_torchrl.analysis import (  # noqa: E402
+from sdp_torchrl.agents import sac_preset
+from sdp_torchrl.analysis import (
     plot_state_distributions,
     plot_true_reward_distribution,
     plot_weight_histograms,
 )
-from sdp_torchrl.data import PRIOR_KEY  # noqa: E402
-from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset  # noqa: E402
-from sdp_torchrl.recipes import slug  # noqa: E402
-from sdp_torchrl.training import RunLogger  # noqa: E402
+from sdp_torchrl.data import PRIOR_KEY
+from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.recipes import slug
+from sdp_torchrl.training import RunLogger
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _shown(path: str | Path) -> str:

@@ -34,10 +34,7 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-
-from sdp_torchrl.analysis import (  # noqa: E402
+from sdp_torchrl.analysis import (
     breakdown_latex,
     breakdown_markdown,
     compare_study,
@@ -49,6 +46,8 @@ from sdp_torchrl.analysis import (  # noqa: E402
     plot_paired,
     to_latex,
 )
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # sec:human_feedback_experiments: participants per task, for the header's "n of the paper's".
 PAPER_PARTICIPANTS = {"dmc:cartpole-swingup": 12, "dmc:pendulum-swingup": 7}

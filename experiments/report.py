@@ -26,10 +26,7 @@ import re
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-
-from sdp_torchrl.analysis import (  # noqa: E402
+from sdp_torchrl.analysis import (
     arm_bars,
     bar_chart,
     compare,
@@ -38,6 +35,8 @@ from sdp_torchrl.analysis import (  # noqa: E402
     to_latex,
     to_markdown,
 )
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _baseline_variant(variant: str) -> str:

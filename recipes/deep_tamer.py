@@ -18,14 +18,13 @@ method's own options (``sdp_torchrl.methods``).
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import hydra
 from omegaconf import DictConfig
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from pebble import run  # noqa: E402
+from sdp_torchrl.recipes import register_resolvers
+from sdp_torchrl.recipes import run_pebble as run
+
+register_resolvers()
 
 
 @hydra.main(config_path="configs", config_name="deep_tamer", version_base="1.3")

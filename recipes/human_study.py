@@ -14,30 +14,23 @@ run (the recipe skips a finished one). Then the optional survey page is served.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import hydra
-from hydra import compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
 from sdp_torchrl.human import ParticipantForm, StudyPlan
+from sdp_torchrl.recipes import compose_config, register_resolvers, run_pebble
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import pebble  # noqa: E402 (the recipe beside this one)
-
+register_resolvers()
 CONFIGS = Path(__file__).resolve().parent / "configs"
 
 
 def compose_run(overrides: list[str]) -> DictConfig:
     """The pebble recipe's ``human`` config with ``overrides``, inside or outside Hydra."""
-    if GlobalHydra.instance().is_initialized():
-        return compose("human", overrides=overrides)
-    with initialize_config_dir(str(CONFIGS), version_base="1.3"):
-        return compose("human", overrides=overrides)
+    return compose_config(CONFIGS, "human", overrides)
 
 
 def serve_form(study_dir: Path, participant: str, port: int) -> None:
@@ -56,7 +49,7 @@ def serve_form(study_dir: Path, participant: str, port: int) -> None:
 
 
 def run(cfg: DictConfig,
-        run_one: Callable[[DictConfig], dict[str, Any]] = pebble.run) -> StudyPlan:
+        run_one: Callable[[DictConfig], dict[str, Any]] = run_pebble) -> StudyPlan:
     """Runs the participant's two runs in the recorded order; returns the study plan."""
     study_dir = Path(cfg.study_dir)
     plan = StudyPlan.load_or_create(study_dir, cfg.participant, cfg.env_id, seed=cfg.seed,

@@ -12,7 +12,7 @@ Four stages, each skipped when its output exists (re-running the same command re
 1. train a partial SAC policy on the prior task (``recipes/sac.py`` with the paper's step
    count: walker-stand 5 000 steps, ~194 return; quadruped-walk 100 000, ~184; drawer-open
    50 000, ~14% success; each ~15-20% of a fully trained policy);
-2. export its actor as a policy checkpoint (:func:`~sdp_torchrl.data.save_policy`);
+2. export its actor as a policy checkpoint (:func:`~sdp_torchrl.data.export_policy`);
 3. collect ``num_transitions`` transitions of that policy on the prior task;
 4. SDP + PEBBLE (or PEBBLE) on the target task, with those transitions as D_sub in place of
    the random steps (the paper used no random-policy data here).
@@ -31,7 +31,6 @@ steps on the target task as D_sub instead, on the same schedule. That is
 from __future__ import annotations
 
 import errno
-import importlib.util
 import json
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -42,13 +41,12 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from sdp_torchrl import make_env
-from sdp_torchrl.agents import SACAgent, SACConfig, sac_preset
-from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, save_policy
+from sdp_torchrl.agents import sac_preset
+from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, export_policy
 from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
-from sdp_torchrl.recipes import print_config_notes, register_resolvers, set_fields
-from sdp_torchrl.training import RunLogger, load_checkpoint
-from sdp_torchrl.utils import resolve_device, write_text_atomic
+from sdp_torchrl.recipes import print_config_notes, register_resolvers, run_sac, set_fields
+from sdp_torchrl.training import RunFolder, RunLogger
+from sdp_torchrl.utils import resolve_device
 
 try:
     import fcntl
@@ -59,15 +57,9 @@ register_resolvers()
 _CONFIGS = Path(__file__).resolve().parent / "configs"
 
 
-def _sac_recipe():
-    spec = importlib.util.spec_from_file_location("recipe_sac", Path(__file__).with_name("sac.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def train_prior_policy(cfg: DictConfig, pair: DictConfig, run_dir: Path) -> dict[str, Any]:
-    """Stage 1: the partial SAC policy on the prior task (recipes/sac.py skips a finished run)."""
+    """Stage 1: the partial SAC policy on the prior task (``recipes/sac.py``'s run, which
+    skips a finished run)."""
     sac_cfg = OmegaConf.load(_CONFIGS / "sac.yaml")
     del sac_cfg["hydra"]
     sac_cfg.merge_with({
@@ -77,17 +69,7 @@ def train_prior_policy(cfg: DictConfig, pair: DictConfig, run_dir: Path) -> dict
         "eval_episodes": cfg.eval_episodes, "threads": cfg.threads, "device": cfg.device,
         "sac": set_fields(cfg.prior_sac), "run_dir": str(run_dir), "wandb": cfg.wandb,
     })
-    return _sac_recipe().run(sac_cfg)
-
-
-def export_policy(prior_sac: SACConfig, env_id: str, sac_dir: Path, path: Path) -> Path:
-    """Stage 2: the prior SAC run's actor as a checkpoint ``collect_suboptimal`` accepts."""
-    env = make_env(env_id)
-    obs_dim = env.observation_spec["observation"].shape[-1]
-    agent = SACAgent(prior_sac, obs_dim, env.action_spec, reward_key="reward")
-    agent.load_state_dict(load_checkpoint(sac_dir / "checkpoint" / "state.pt")["agent"])
-    env.close()
-    return save_policy(path, agent.actor, env_id, prior_sac, obs_dim=obs_dim)
+    return run_sac(sac_cfg)
 
 
 def _prior_settings(cfg: DictConfig, pair: DictConfig) -> dict[str, Any]:
@@ -147,7 +129,7 @@ def _prior_stages(cfg: DictConfig, pair: DictConfig,
     if not policy_path.exists():
         prior_sac = sac_preset(pair.prior_env_id, "preference", cfg.scale).override(
             **set_fields(cfg.prior_sac))
-        export_policy(prior_sac, pair.prior_env_id, run_dir / "prior_sac", policy_path)
+        export_policy(policy_path, run_dir / "prior_sac", pair.prior_env_id, prior_sac)
     # -- 3. its transitions on the prior task: the target run's D_sub
     data_path = run_dir / "prior_data"
     if data_path.exists():
@@ -165,13 +147,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if cfg.data not in ("prior", "target"):
         raise ValueError(f"data must be 'prior' or 'target', not {cfg.data!r}.")
     pair = cfg.pairs[cfg.pair]
-    run_dir = Path(cfg.run_dir)
+    folder = RunFolder(cfg.run_dir, "transfer")
+    run_dir = folder.path
     prior_dir = Path(cfg.prior_dir) if cfg.prior_dir else run_dir
-    summary_path = run_dir / "summary.json"
-    if summary_path.exists():
-        print(f"Run in {run_dir} already finished; nothing to do.")
-        return json.loads(summary_path.read_text())
-    run_dir.mkdir(parents=True, exist_ok=True)
+    if (summary := folder.finished()) is not None:
+        return summary
 
     # The target run's configs, written first so that the folder is a run folder from its
     # start (readers then take prior_sac/ for a stage of it). D_sub holds num_transitions
@@ -187,7 +167,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     resolved["prior_data"] = None if cfg.data == "target" else {
         "path": str(prior_dir / "prior_data"), "env_id": pair.prior_env_id,
         "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
+    folder.write_config(resolved)
     print_config_notes("transfer", (sac_cfg.note, fb_cfg.note),
                        {**set_fields(cfg.sac), **set_fields(cfg.fb)})
 
@@ -212,7 +192,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
                     "data": cfg.data,
                     "prior_score": None if prior is None else prior["final_score"],
                     "paper_prior_score": pair.paper_prior_score, "run_dir": str(run_dir)})
-    write_text_atomic(summary_path, json.dumps(summary, indent=2))  # marks the run finished
+    folder.finish(summary)  # marks the run finished
     print(f"[transfer] {pair.prior_env_id} -> {pair.target_env_id}: final eval score "
           f"{summary['final_score']:.1f} with {summary['labels']} labels")
     return summary

@@ -9,6 +9,7 @@ import is still a dependency, and the circle this test was written for (``utils`
 from __future__ import annotations
 
 import ast
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -154,3 +155,72 @@ def test_a_package_importing_its_own_init_is_a_module_circle(tmp_path):
     assert find_cycle(import_graph(src, "pkg", by_unit=True)) is None
     assert find_cycle(import_graph(src, "pkg", by_unit=False)) == [
         "pkg.sub", "pkg.sub._a", "pkg.sub._b", "pkg.sub"]
+
+
+# ------------------------------------------------------------------ scripts and the package
+ROOT = SRC.parent
+SCRIPT_FOLDERS = ("recipes", "benchmarks", "experiments", "examples")
+# Edited in parallel under the same issue; it still puts src/ on the import path.
+BEING_EDITED = {"benchmarks/effect_bisection.py"}
+
+
+def path_edits_and_file_loads(path: Path) -> list[str]:
+    """Where a file edits ``sys.path`` or loads a Python file by its path, as
+    ``"<line>: <what>"``."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        text = ast.unparse(node)
+        if isinstance(node, ast.Attribute) and text.startswith("sys.path."):
+            found.append((node.lineno, text))
+        elif isinstance(node, (ast.Assign, ast.AugAssign)) and any(
+                ast.unparse(t).startswith("sys.path") for t in
+                (node.targets if isinstance(node, ast.Assign) else [node.target])):
+            found.append((node.lineno, text))
+        elif isinstance(node, ast.Attribute) and node.attr in (
+                "spec_from_file_location", "run_path", "SourceFileLoader"):
+            found.append((node.lineno, text))
+    return [f"{line}: {text}" for line, text in sorted(found)]
+
+
+def test_no_script_edits_the_import_path_or_loads_another_by_file():
+    # The package is installed: scripts import it, and what one script shares with another
+    # lives in the package. (Tests may load scripts by path.)
+    offenders = {}
+    for folder in (*SCRIPT_FOLDERS, "src"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            where = path_edits_and_file_loads(path)
+            if where and str(path.relative_to(ROOT)) not in BEING_EDITED:
+                offenders[str(path.relative_to(ROOT))] = where
+    assert not offenders
+
+
+def test_the_check_finds_path_edits_and_file_loads(tmp_path):
+    script = tmp_path / "s.py"
+    script.write_text("import sys, importlib.util, runpy\n"
+                      "sys.path.insert(0, 'src')\n"
+                      "sys.path[:] = [p for p in sys.path if p]\n"
+                      "spec = importlib.util.spec_from_file_location('m', 'm.py')\n"
+                      "runpy.run_path('x.py')\n"
+                      "print(sys.argv)\n")
+    assert [w.split(":")[0] for w in path_edits_and_file_loads(script)] == ["2", "3", "4", "5"]
+
+
+def test_no_module_of_the_package_imports_a_script():
+    scripts = {p.stem for folder in SCRIPT_FOLDERS for p in (ROOT / folder).glob("*.py")}
+    for path in sorted((SRC / PACKAGE).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                names = [node.module]
+            else:
+                continue
+            for name in names:
+                top = name.split(".")[0]
+                assert top not in {*SCRIPT_FOLDERS, "tests"}, f"{path} imports {name}"
+                if top in scripts:  # e.g. `import metaworld`: the installed package, not ours
+                    spec = importlib.util.find_spec(top)
+                    origin = Path(spec.origin).parents if spec and spec.origin else []
+                    assert spec is not None and not any(
+                        ROOT / folder in origin for folder in SCRIPT_FOLDERS), \
+                        f"{path} imports the script {name}"

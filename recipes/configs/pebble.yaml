@@ -1,5 +1,5 @@
 # PEBBLE (preferences) or R-PEBBLE (scalar ratings), with or without SDP.
-# Every key is read by recipes/pebble.py; tests/recipes check that.
+# Every key is read by recipes/pebble.py (sdp_torchrl.recipes.run_pebble); tests/recipes check that.
 env_id: dmc:cartpole-swingup
 seed: 0
 # pebble (PEBBLE / R-PEBBLE) | rune | surf | mrn (preferences) | deep_tamer (scalar).

@@ -1,5 +1,5 @@
 # SAC oracle: learns from the environment's TRUE reward (the paper's upper bound).
-# Every key here is read by recipes/sac.py; tests/recipes/test_configs.py checks that.
+# Every key here is read by recipes/sac.py (sdp_torchrl.recipes.run_sac); tests/recipes/test_sac_recipe.py checks that.
 env_id: dmc:cartpole-swingup
 seed: 0
 # paper: the paper's SAC tables exactly (GPU). cpu: scaled down for 2 CPU cores; the

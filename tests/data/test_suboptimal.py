@@ -19,6 +19,7 @@ from sdp_torchrl.data import (
     SuboptimalDataset,
     check_compatible,
     collect_suboptimal,
+    export_policy,
     fake_transitions,
     load_policy,
     pseudo_label,
@@ -305,6 +306,24 @@ def test_checkpoint_policy_source(cartpole_env, tmp_path):
     with pytest.raises(ValueError, match="robot cartpole.*robot pendulum"):
         load_policy(ckpt, pendulum)
     pendulum.close()
+
+
+def test_export_policy_saves_a_sac_runs_actor(cartpole_env, tmp_path):
+    from sdp_torchrl.agents import SACAgent
+    from sdp_torchrl.training import save_checkpoint
+
+    cfg = SACConfig(hidden_sizes=(16, 16))
+    agent = SACAgent(cfg, 5, cartpole_env.action_spec, reward_key="reward")
+    with torch.no_grad():  # weights a fresh actor would not have
+        for p in agent.actor.parameters():
+            p.add_(0.5)
+    save_checkpoint(tmp_path / "sac" / "checkpoint" / "state.pt", {"agent": agent.state_dict()})
+    path = export_policy(tmp_path / "policy.pt", tmp_path / "sac", CARTPOLE, cfg)
+    assert path == tmp_path / "policy.pt"
+    rebuilt = load_policy(path, cartpole_env)
+    for (name, p), q in zip(agent.actor.state_dict().items(), rebuilt.state_dict().values(),
+                            strict=True):
+        assert torch.equal(p, q), name
 
 
 @pytest.mark.parametrize("source, target", [

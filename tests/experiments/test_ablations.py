@@ -3,7 +3,6 @@ high-quality-data option collects its policy's data once, and the figures script
 
 from __future__ import annotations
 
-import functools
 import itertools
 import json
 import sys
@@ -20,10 +19,10 @@ from sdp_torchrl.data import save_policy
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import method_config, method_feedback_config
-from sdp_torchrl.recipes import register_resolvers
+from sdp_torchrl.recipes import make_prior_data, register_resolvers, resolve_pebble_config
 from sdp_torchrl.training import config_key
 
-from ..recipes.conftest import compose_config, load_recipe
+from ..recipes.conftest import compose_config
 
 register_resolvers()
 ROOT = Path(__file__).resolve().parents[2]
@@ -83,14 +82,13 @@ def test_prior_policy_data_is_collected_once_into_the_run_folder(tmp_path):
     sac = SACConfig(hidden_sizes=(8,))
     policy = save_policy(tmp_path / "policy.pt", make_actor(sac, 5, env.action_spec),
                          "dmc:cartpole-swingup", sac)
-    pebble = load_recipe("pebble")
     cfg = compose_config("pebble", [f"prior_policy={policy}", "progress=false"])
-    first = pebble.make_prior_data(cfg, 40, tmp_path / "run")
+    first = make_prior_data(cfg, 40, tmp_path / "run")
     assert len(first) == 40 and first.source.startswith("high-quality")
     assert (tmp_path / "run" / "prior_data").exists()
-    again = pebble.make_prior_data(cfg, 40, tmp_path / "run")
+    again = make_prior_data(cfg, 40, tmp_path / "run")
     assert torch.equal(again.data.get("action"), first.data.get("action"))
-    assert pebble.make_prior_data(compose_config("pebble", []), 40, tmp_path / "x") is None
+    assert make_prior_data(compose_config("pebble", []), 40, tmp_path / "x") is None
 
 
 def test_figures_script_writes_the_three_figures(tmp_path):
@@ -106,18 +104,13 @@ def test_figures_script_writes_the_three_figures(tmp_path):
     assert saved["r_min"] == 0.0 and set(saved["weight_fraction_zero"]) == {"layers.0", "layers.1"}
 
 
-@functools.cache
-def _pebble():
-    return load_recipe("pebble")  # executed once for the 21 keys below, not once per key
-
-
 def _cpu_key(name: str, *overrides: str) -> str:
     """config_key of one cpu-scale cartpole sweep point, as the recipe would store it."""
     cfg = _compose(name, ["scale=cpu", "task=cartpole_scalar", "seed=0", *overrides])
     HydraConfig.instance().set_config(cfg)
     with open_dict(cfg):
         del cfg["hydra"]  # the recipe's cfg has no hydra node
-    *_, resolved = _pebble().resolve(cfg, torch.device("cpu"))
+    *_, resolved = resolve_pebble_config(cfg, torch.device("cpu"))
     assert resolved["reuse"] == "runs/experiments"
     return config_key(OmegaConf.to_yaml(resolved))
 

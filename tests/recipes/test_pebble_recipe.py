@@ -1,3 +1,4 @@
+import inspect
 import json
 import re
 
@@ -5,6 +6,7 @@ import pytest
 import yaml
 
 from sdp_torchrl.feedback import FeedbackStore
+from sdp_torchrl.recipes import run_pebble
 from sdp_torchrl.training import read_metrics
 
 from ..conftest import requires_cuda
@@ -64,7 +66,8 @@ def test_sdp_pseudo_labels_never_reach_the_store_or_the_budget(pebble, tmp_path)
 
 
 def test_every_config_key_is_read_by_the_recipe_or_the_presets():
-    source = (RECIPES / "pebble.py").read_text()
+    # recipes/pebble.py runs sdp_torchrl.recipes.run_pebble: its module reads the keys.
+    source = inspect.getsource(inspect.getmodule(run_pebble))
     config = yaml.safe_load((RECIPES / "configs" / "pebble.yaml").read_text())
     from sdp_torchrl.agents import SACConfig
     from sdp_torchrl.loop import FeedbackConfig

@@ -1,3 +1,4 @@
+import inspect
 import json
 import re
 from pathlib import Path
@@ -5,6 +6,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from sdp_torchrl.recipes import run_sac
 from sdp_torchrl.training import read_metrics
 from sdp_torchrl.utils import resolve_device
 
@@ -73,7 +75,8 @@ def test_refuses_to_overwrite_without_resume(sac, tmp_path):
 
 def test_every_config_key_is_read_by_the_recipe():
     """A key in the YAML that the recipe never reads is a defect (STYLE.md, item 4)."""
-    source = (RECIPES / "sac.py").read_text()
+    # recipes/sac.py runs sdp_torchrl.recipes.run_sac: its module reads the keys.
+    source = inspect.getsource(inspect.getmodule(run_sac))
     config = yaml.safe_load((RECIPES / "configs" / "sac.yaml").read_text())
     for key, value in config.items():
         if key == "hydra":

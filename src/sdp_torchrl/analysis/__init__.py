@@ -7,7 +7,7 @@ charts; the appendix's other figures (state distributions around the agent updat
 true reward of random data, reward-model weights) in ``_figures``; the
 human study's participants (:func:`load_study`), its SDP + PEBBLE vs PEBBLE comparison with
 a paired test, and its demographic breakdowns in ``_human``, ``_human_stats`` and
-``_human_tables``.
+``_human_tables``; a benchmark's per-run result files and their report in ``_results``.
 """
 
 from sdp_torchrl.analysis._figures import (
@@ -36,6 +36,7 @@ from sdp_torchrl.analysis._human_tables import (
     participants_markdown,
 )
 from sdp_torchrl.analysis._plots import arm_bars, bar_chart, plot_curve, plot_curves, plot_paired
+from sdp_torchrl.analysis._results import mean_curve, plot_results, result_curves, results_report
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
     auc,
@@ -83,15 +84,19 @@ __all__ = [
     "load_participant",
     "load_runs",
     "load_study",
+    "mean_curve",
     "paired_test",
     "participants_markdown",
     "plot_curve",
     "plot_curves",
     "plot_paired",
+    "plot_results",
     "plot_state_distributions",
     "plot_true_reward_distribution",
     "plot_weight_histograms",
     "read_run",
+    "result_curves",
+    "results_report",
     "score_at",
     "read_survey",
     "to_latex",

@@ -35,9 +35,9 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
 from tqdm.auto import tqdm
 
-from sdp_torchrl.agents import SACConfig, make_actor
+from sdp_torchrl.agents import SACAgent, SACConfig, make_actor
 from sdp_torchrl.envs import ENV_DEVICE, get_task, make_env
-from sdp_torchrl.training import make_collector
+from sdp_torchrl.training import load_checkpoint, make_collector
 from sdp_torchrl.utils import package_version, resolve_device
 
 __all__ = [
@@ -422,7 +422,7 @@ def save_policy(
         ``path``.
 
     Examples:
-        >>> from sdp_torchrl.agents import SACConfig, make_actor
+        >>> from sdp_torchrl.agents import SACAgent, SACConfig, make_actor
         >>> env = make_env("dmc:cartpole-swingup")
         >>> cfg = SACConfig(hidden_sizes=(32, 32))
         >>> actor = make_actor(cfg, 5, env.action_spec)
@@ -451,6 +451,40 @@ def save_policy(
     torch.save(state, tmp)
     os.replace(tmp, path)
     return path
+
+
+def export_policy(path: str | os.PathLike, sac_run: str | os.PathLike, env_id: str,
+                  sac_cfg: SACConfig) -> Path:
+    """Saves the actor of a ``recipes/sac.py`` run as a policy checkpoint (:func:`save_policy`).
+
+    The actor is rebuilt from ``sac_cfg`` and loaded from the run's last checkpoint
+    (``sac_run/checkpoint/state.pt``): what ``prior_policy=`` and the transfer recipe's
+    prior-task data read.
+
+    Args:
+        path: the policy checkpoint to write.
+        sac_run: the SAC run's folder.
+        env_id: the env the run trained on.
+        sac_cfg: the SAC config the run trained with (its ``config.yaml``'s ``resolved_sac``).
+
+    Returns:
+        ``path``.
+
+    Examples:
+        >>> from sdp_torchrl.training import save_checkpoint
+        >>> env = make_env("dmc:cartpole-swingup")
+        >>> cfg = SACConfig(hidden_sizes=(32, 32))
+        >>> agent = SACAgent(cfg, 5, env.action_spec, reward_key="reward")
+        >>> _ = save_checkpoint("/tmp/sac_run/checkpoint/state.pt", {"agent": agent.state_dict()})
+        >>> export_policy("/tmp/sac_run/policy.pt", "/tmp/sac_run", env.task.env_id, cfg)
+        PosixPath('/tmp/sac_run/policy.pt')
+    """
+    env = make_env(env_id)
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    agent = SACAgent(sac_cfg, obs_dim, env.action_spec, reward_key="reward")
+    agent.load_state_dict(load_checkpoint(Path(sac_run) / "checkpoint" / "state.pt")["agent"])
+    env.close()
+    return save_policy(path, agent.actor, env_id, sac_cfg, obs_dim=obs_dim)
 
 
 def _read_policy(path: Path) -> dict[str, Any]:

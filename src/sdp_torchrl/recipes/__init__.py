@@ -1,17 +1,41 @@
-"""What the Hydra scripts of ``recipes/`` share: the resolvers their YAML uses, the fields a
-config section sets, and the printed preset notes."""
+"""The recipes' runs and what their Hydra configs need.
+
+``recipes/pebble.py`` (and every method recipe built on its config) runs
+:func:`run_pebble`; ``recipes/sac.py`` runs :func:`run_sac`, which the transfer recipe also
+uses for its prior-task policy. The scripts stay thin Hydra entry points, so a recipe is
+reused by importing it from here, never by loading another script. Besides: the resolvers
+the YAML uses, composing a config in-process, the overridden fields of a section, the
+printed preset notes, and one recipe run in its own process (:func:`run_recipe_process`,
+for the benchmarks' grids).
+"""
 
 from sdp_torchrl.recipes._config import (
+    compose_config,
     print_config_notes,
     register_resolvers,
     sdp_name,
     set_fields,
     slug,
 )
+from sdp_torchrl.recipes._pebble import (
+    make_human_teacher,
+    make_prior_data,
+    resolve_pebble_config,
+    run_pebble,
+)
+from sdp_torchrl.recipes._process import run_recipe_process
+from sdp_torchrl.recipes._sac import run_sac
 
 __all__ = [
+    "compose_config",
+    "make_human_teacher",
+    "make_prior_data",
     "print_config_notes",
     "register_resolvers",
+    "resolve_pebble_config",
+    "run_pebble",
+    "run_recipe_process",
+    "run_sac",
     "sdp_name",
     "set_fields",
     "slug",

@@ -1,11 +1,14 @@
-"""What the recipes' Hydra configs need: the YAML's resolvers, the overridden fields of a
-section, and the printed preset notes."""
+"""What the recipes' Hydra configs need: the YAML's resolvers, composing a config in-process,
+the overridden fields of a section, and the printed preset notes."""
 
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import Any
 
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
 
@@ -42,6 +45,32 @@ def register_resolvers() -> None:
         OmegaConf.register_new_resolver("slug", slug)
     if not OmegaConf.has_resolver("sdp_name"):
         OmegaConf.register_new_resolver("sdp_name", sdp_name)
+
+
+def compose_config(config_dir: str | Path, name: str, overrides: list[str]) -> DictConfig:
+    """A recipe's config as its command line would build it: ``name`` from ``config_dir``
+    with the Hydra ``overrides``.
+
+    Inside a running Hydra app (a recipe that runs other recipes, such as
+    ``recipes/human_study.py``) the app's own config folder is searched instead, which must
+    then be ``config_dir``.
+
+    Args:
+        config_dir: the recipes' config folder (``recipes/configs``).
+        name: the config's name (``"pebble"``, ``"human"``, ...).
+        overrides: Hydra overrides, as on the command line.
+
+    Examples:
+        >>> import sdp_torchrl, pathlib
+        >>> configs = pathlib.Path(sdp_torchrl.__file__).parents[2] / "recipes" / "configs"
+        >>> register_resolvers()
+        >>> compose_config(configs, "sac", ["seed=3"]).seed
+        3
+    """
+    if GlobalHydra.instance().is_initialized():
+        return compose(name, overrides=overrides)
+    with initialize_config_dir(str(Path(config_dir).resolve()), version_base="1.3"):
+        return compose(name, overrides=overrides)
 
 
 def set_fields(section: DictConfig) -> dict[str, Any]:

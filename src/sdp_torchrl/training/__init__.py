@@ -1,4 +1,5 @@
-"""Pieces every training recipe shares: logging, evaluation, checkpoints, buffers."""
+"""Pieces every training recipe shares: logging, evaluation, checkpoints, collectors, and the
+run folder (finished runs, ``config.yaml``, reuse, ``summary.json``)."""
 
 from sdp_torchrl.training._checkpoint import (
     load_checkpoint,
@@ -15,9 +16,11 @@ from sdp_torchrl.training._reuse import (
     copy_finished_run,
     find_finished_run,
 )
+from sdp_torchrl.training._run_folder import RunFolder
 
 __all__ = [
     "WANDB_MODES",
+    "RunFolder",
     "RunLogger",
     "code_version",
     "config_key",
