@@ -141,14 +141,10 @@ def draw(args: argparse.Namespace, env_id: str, feedback: str, command: str) -> 
 
     # -- SDP: pre-training, then the agent update phase, with rollouts on either side
     before = rollout_states(trainer, args.rollout_episodes, args.rollout_steps)
-    trainer.cfg = trainer.cfg.override(sdp_agent_update=False)
-    trainer.run_sdp_phases()
+    trainer.pretrain_reward()
     weight_fig = plot_weight_histograms(trainer.reward_model, out / "reward_weights.png",
                                         title=f"{env_id}: reward model after pre-training")
-    # The second call runs only the agent update phase (pre-training is done), which then
-    # writes r_min to the prior rows instead of r̂ ≈ r_min (pre-training's fit, MSE < 1e-3).
-    trainer.cfg = trainer.cfg.override(sdp_agent_update=True, sdp_pretrain=False)
-    trainer.run_sdp_phases()
+    trainer.agent_update()  # relabels the prior rows with the pre-trained r̂ ≈ r_min first
     after = rollout_states(trainer, args.rollout_episodes, args.rollout_steps)
     state_fig = plot_state_distributions(
         before, after, out / "state_distributions.png",

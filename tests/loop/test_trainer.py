@@ -180,3 +180,27 @@ def test_a_teacher_without_state_dict_is_refused_before_training(tmp_path):
     with pytest.raises(TypeError, match=r"lacks \['state_dict', 'load_state_dict'\]"):
         HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
                               total_steps=300, progress=False, teacher=_AnswerOnlyTeacher())
+
+
+def test_collaborators_handed_in_are_the_ones_trained(tmp_path):
+    from sdp_torchrl.data import make_agent_buffer
+    from sdp_torchrl.feedback import FeedbackStore, QueryPool
+    from sdp_torchrl.rewards import RewardEnsemble
+
+    fb = FeedbackConfig(budget=4, random_steps=200, unsup_steps=0, learning_steps=200,
+                        feedback_frequency=100, queries_per_session=2, hidden_sizes=(16,),
+                        num_members=1, reset_updates=1, segment_length=10, pool_episodes=1,
+                        reward_epochs=1)
+    model = RewardEnsemble(3, 1, num_members=2, hidden_sizes=(8,), output_activation="leaky_relu")
+    buffer = make_agent_buffer(400, SAC.batch_size)
+    pool = QueryPool(1000, segment_length=10, seed=0)
+    store = FeedbackStore(tmp_path / "my_store")
+    before = [p.clone() for p in model.parameters()]
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                                    eval_every=10_000, eval_episodes=1, progress=False,
+                                    reward_model=model, buffer=buffer, pool=pool, store=store)
+    trainer.train()
+    assert trainer.reward_model is model and trainer.buffer is buffer
+    assert len(buffer) == 400 and len(pool) == 400 and store.num_labels() == 4
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.parameters(), strict=True))

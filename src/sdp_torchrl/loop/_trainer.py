@@ -49,7 +49,7 @@ from torchrl.envs.utils import RandomPolicy
 from sdp_torchrl.agents import SACAgent, SACConfig
 from sdp_torchrl.agents._sac import adam
 from sdp_torchrl.algos import StateEntropyBonus
-from sdp_torchrl.data import PRIOR_KEY, fake_transitions, make_agent_buffer
+from sdp_torchrl.data import PRIOR_KEY, AgentReplayBuffer, fake_transitions, make_agent_buffer
 from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset, check_compatible
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.feedback import (
@@ -57,7 +57,7 @@ from sdp_torchrl.feedback import (
     QueryPool,
     Teacher,
 )
-from sdp_torchrl.feedback._pool import dump_pool, load_pool
+from sdp_torchrl.loop._checkpoint import read_checkpoint, write_checkpoint
 from sdp_torchrl.loop._config import FeedbackConfig
 from sdp_torchrl.loop._fairness import Destination, destination
 from sdp_torchrl.loop._kinds import feedback_kind
@@ -76,10 +76,8 @@ from sdp_torchrl.sdp import (
 from sdp_torchrl.training import (
     RunLogger,
     evaluate,
-    load_checkpoint,
     make_collector,
     rng_state,
-    save_checkpoint,
     set_rng_state,
 )
 from sdp_torchrl.training._collect import collect_and_update
@@ -115,6 +113,11 @@ class HumanInTheLoopTrainer:
             the collectors run the actor and store their batches
             (:func:`~sdp_torchrl.utils.resolve_device`: ``"auto"``, ``"cpu"``, ``"cuda"``...;
             None: torch's default device, the CPU unless set). The envs, the query pool and the feedback store stay on the CPU.
+        reward_model, agent, buffer, pool, store: collaborators to use instead of the ones
+            built from the configs (None: built, see :meth:`make_agent` for the agent).
+            Each must match the env and the configs: the reward model reads the env's
+            observation and action, the buffer holds ``total_steps`` rows, the pool
+            draws ``fb_cfg.segment_length`` segments.
     """
 
     def __init__(
@@ -134,6 +137,11 @@ class HumanInTheLoopTrainer:
         progress: bool = True,
         prior_data: SuboptimalDataset | None = None,
         device: str | torch.device | None = None,
+        reward_model: RewardEnsemble | None = None,
+        agent: SACAgent | None = None,
+        buffer: AgentReplayBuffer | None = None,
+        pool: QueryPool | None = None,
+        store: FeedbackStore | None = None,
     ) -> None:
         # First: a CUDA device that is not there fails before any env or network is built.
         self.device = resolve_device(device)
@@ -156,22 +164,18 @@ class HumanInTheLoopTrainer:
         obs_dim = self.env.observation_spec["observation"].shape[-1]
         act_dim = self.env.action_spec.shape[-1]
         start_activation = fb_cfg.pretrain_activation if fb_cfg.sdp else fb_cfg.feedback_activation
-        self.reward_model = RewardEnsemble(obs_dim, act_dim, num_members=fb_cfg.num_members,
-                                           hidden_sizes=fb_cfg.hidden_sizes,
-                                           output_activation=start_activation,
-                                           device=self.device)
+        self.reward_model = reward_model if reward_model is not None else RewardEnsemble(
+            obs_dim, act_dim, num_members=fb_cfg.num_members, hidden_sizes=fb_cfg.hidden_sizes,
+            output_activation=start_activation, device=self.device)
         # Every online transition carries r̂(s, a) from the step it was taken.
         self.env.append_transform(LearnedReward(self.reward_model))
-        self.agent = self.make_agent(sac_cfg, obs_dim, self.env.action_spec)
-        # The live buffer's memory-mapped files are scratch: a resumed run reloads the buffer
-        # from its checkpoint, so files left by a crashed process are removed first.
-        shutil.rmtree(self.run_dir / "buffer_storage", ignore_errors=True)
-        self.buffer = make_agent_buffer(self.total_steps, sac_cfg.batch_size,
-                                        scratch_dir=self.run_dir / "buffer_storage",
-                                        device=self.device)
-        self.pool = QueryPool(fb_cfg.pool_episodes * self.task.episode_length,
-                              segment_length=fb_cfg.segment_length, seed=seed)
-        self.store = FeedbackStore(self.run_dir / "feedback")
+        self.agent = agent if agent is not None else self.make_agent(sac_cfg, obs_dim,
+                                                                     self.env.action_spec)
+        self.buffer = buffer if buffer is not None else self._make_buffer()
+        self.pool = pool if pool is not None else QueryPool(
+            fb_cfg.pool_episodes * self.task.episode_length,
+            segment_length=fb_cfg.segment_length, seed=seed)
+        self.store = store if store is not None else FeedbackStore(self.run_dir / "feedback")
         self.kind = feedback_kind(fb_cfg.feedback)
         if teacher is None:
             teacher = self.kind.default_teacher(fb_cfg.teacher, fb_cfg.segment_length, seed)
@@ -196,6 +200,13 @@ class HumanInTheLoopTrainer:
         self.checkpoint_every = checkpoint_every
         self.last_eval: dict[str, float] = {}
         self.timings: dict[str, float] = {}
+
+    def _make_buffer(self) -> AgentReplayBuffer:
+        # The live buffer's memory-mapped files are scratch: a resumed run reloads the buffer
+        # from its checkpoint, so files left by a crashed process are removed first.
+        shutil.rmtree(self.run_dir / "buffer_storage", ignore_errors=True)
+        return make_agent_buffer(self.total_steps, self.sac_cfg.batch_size,
+                                 scratch_dir=self.run_dir / "buffer_storage", device=self.device)
 
     # ----------------------------------------------------------------- seams
     def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> SACAgent:
@@ -529,13 +540,7 @@ class HumanInTheLoopTrainer:
         """Checkpoints everything the feedback phase needs to resume: networks, optimisers,
         the agent buffer, the query pool, counters and RNG states. (The labels themselves
         are already on disk in the feedback store.)"""
-        ckpt = self.checkpoint_dir
-        tmp = self.run_dir / "checkpoint.tmp"
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-        self.buffer.dumps(str(tmp / "buffer"))
-        dump_pool(self.pool, tmp / "pool")
-        save_checkpoint(tmp / "state.pt", {
+        write_checkpoint(self.checkpoint_dir, {
             "agent": self.agent.state_dict(),
             "reward_model": self.reward_model.state_dict(),
             "reward_activation": self.reward_model.output_activation,
@@ -547,14 +552,7 @@ class HumanInTheLoopTrainer:
             "bonus": vars(self.bonus.stats), "rng": rng_state(), "last_eval": self.last_eval,
             "timings": self.timings, "extra": self.extra_state(),
             "queries": self.store.num_queries, "first_session_due": self._first_session_due,
-        })
-        # Swap in the new checkpoint so that a complete one exists at every instant.
-        old = self.run_dir / "checkpoint.old"
-        shutil.rmtree(old, ignore_errors=True)
-        if ckpt.exists():
-            ckpt.rename(old)
-        tmp.rename(ckpt)
-        shutil.rmtree(old, ignore_errors=True)
+        }, self.buffer, self.pool)
         self._last_save_step = self.step
 
     def resume(self) -> bool:
@@ -565,20 +563,15 @@ class HumanInTheLoopTrainer:
         checkpoint written before the first session, queries stored after it are that
         session's: answering them completes it (:meth:`train` then finishes the start).
         """
-        old = self.run_dir / "checkpoint.old"
-        if not (self.checkpoint_dir / "state.pt").exists() and (old / "state.pt").exists():
-            old.rename(self.checkpoint_dir)  # the process died between the two renames
-        if not (self.checkpoint_dir / "state.pt").exists():
+        state = read_checkpoint(self.checkpoint_dir, self.buffer, self.pool)
+        if state is None:
             return False
-        state = load_checkpoint(self.checkpoint_dir / "state.pt")
         self.agent.load_state_dict(state["agent"])
         if self.reward_model.output_activation != state["reward_activation"]:
             self.reward_model.set_output_activation(state["reward_activation"], reason="resume")
         self.reward_model.load_state_dict(state["reward_model"])
         self.reward_optim.load_state_dict(state["reward_optim"])
-        self.buffer.loads(str(self.checkpoint_dir / "buffer"))
         self.buffer.num_prior = state["num_prior"]
-        load_pool(self.pool, self.checkpoint_dir / "pool")
         self.teacher.load_state_dict(state["teacher"])
         self.generator.set_state(state["generator"])
         vars(self.bonus.stats).update(state["bonus"])
