@@ -1,8 +1,9 @@
+import pytest
 import torch
 from tensordict import TensorDict
 
 from sdp_torchrl import make_env
-from sdp_torchrl.agents import SACAgent, SACConfig
+from sdp_torchrl.agents import SACAgent, SACConfig, sac_preset
 
 from ..conftest import requires_cuda
 
@@ -170,3 +171,33 @@ def test_a_cuda_checkpoint_resumes_on_the_cpu_and_back(tmp_path):
     assert back.num_updates == 2
     assert all(v.device.type == "cuda" for v in _all_tensors(back).values())
     back.update(batch)
+
+
+@pytest.mark.parametrize("actor_scale", ["biased_softplus", "bounded_tanh"])
+@pytest.mark.parametrize("critic_loss", ["l2", "smooth_l1"])
+def test_the_plain_tensor_losses_are_sacloss_s_losses_and_gradients(actor_scale, critic_loss):
+    from sdp_torchrl.agents._plain_sac import sac_losses
+
+    env = make_env("dmc:cartpole-swingup", seed=0)
+    cfg = sac_preset("dmc:cartpole-swingup", "preference", "cpu").override(
+        hidden_sizes=(32, 32), actor_scale=actor_scale, critic_loss=critic_loss)
+    agent = SACAgent(cfg, 5, env.action_spec)
+    with torch.no_grad():
+        batch = env.rollout(64, agent.actor, break_when_any_done=False).reshape(-1)
+    batch["next", "reward"] = 3 * torch.randn_like(batch["next", "reward"])
+    batch["next", "terminated"][::7] = True  # some targets without bootstrap
+    torch.manual_seed(1)
+    ref = agent.loss(batch.clone())
+    torch.manual_seed(1)  # the same draws, in the same order (next actions, then actions)
+    new = sac_losses(agent._actor_net, agent.loss.qvalue_network_params,
+                     agent.loss.target_qvalue_network_params, agent.loss.log_alpha, batch,
+                     reward_key="reward", gamma=cfg.gamma, target_entropy=agent.loss.target_entropy,
+                     low=agent._low, high=agent._high, loss_function=critic_loss)
+    params = [*agent.loss.actor_network_params.values(True, True),
+              *agent.loss.qvalue_network_params.values(True, True), agent.loss.log_alpha]
+    for key in ("loss_qvalue", "loss_actor", "loss_alpha", "entropy", "alpha"):
+        torch.testing.assert_close(new[key], ref[key], rtol=1e-5, atol=1e-6)
+    total = lambda out: out["loss_qvalue"] + out["loss_actor"] + out["loss_alpha"]  # noqa: E731
+    for g_new, g_ref in zip(torch.autograd.grad(total(new), params),
+                            torch.autograd.grad(total(ref), params), strict=True):
+        torch.testing.assert_close(g_new, g_ref, rtol=1e-4, atol=1e-6)

@@ -13,6 +13,7 @@ from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhN
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from sdp_torchrl.agents._config import SACConfig
+from sdp_torchrl.agents._plain_sac import sac_losses
 from sdp_torchrl.utils import resolve_device
 
 
@@ -152,6 +153,10 @@ class SACAgent:
         self.critic_optim = adam(self.loss.qvalue_network_params.values(True, True),
                                  cfg.critic_lr, cfg.critic_betas)
         self.alpha_optim = adam([self.loss.log_alpha], cfg.alpha_lr, cfg.alpha_betas)
+        # The hot path (agents/_plain_sac.py) reads the same parameters as the loss module.
+        self._actor_net = self.actor.module[0].module
+        space = action_spec.space
+        self._low, self._high = space.low.to(self.device), space.high.to(self.device)
         self.num_updates = 0
 
     def _autocast(self):
@@ -162,12 +167,17 @@ class SACAgent:
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """One SAC gradient step on ``batch``; returns detached metrics.
 
-        SACLoss detaches what each loss must not move (the actor loss sees frozen critics,
-        the temperature loss a frozen log-prob), so one backward on the sum feeds all three
-        optimisers without cross-talk.
+        The losses are SACLoss's, computed on plain tensors (:func:`sac_losses`, tested
+        against SACLoss). Each loss is detached from what it must not move (the actor loss
+        sees frozen critics, the temperature loss a frozen log-prob), so one backward on the
+        sum feeds all three optimisers without cross-talk.
         """
         with self._autocast():
-            out = self.loss(batch)
+            out = sac_losses(self._actor_net, self.loss.qvalue_network_params,
+                             self.loss.target_qvalue_network_params, self.loss.log_alpha,
+                             batch, reward_key=self.reward_key, gamma=self.cfg.gamma,
+                             target_entropy=self.loss.target_entropy, low=self._low,
+                             high=self._high, loss_function=self.cfg.critic_loss)
         step_actor = self.num_updates % self.cfg.actor_update_freq == 0
         loss = out["loss_qvalue"]
         if step_actor:
@@ -183,7 +193,7 @@ class SACAgent:
         self.num_updates += 1
         if self.num_updates % self.cfg.target_update_freq == 0:
             self.target_updater.step()
-        return out.detach()
+        return TensorDict({k: v.detach() for k, v in out.items()}, [])
 
     def set_reward_key(self, key: str) -> None:
         """Points the critic's target at another reward entry under ``"next"`` (PEBBLE's
