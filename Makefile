@@ -19,7 +19,7 @@ $(VENV)/.installed: pyproject.toml
 # the paper's 48-preference budget (schedule compressed: feedback every 4000 steps).
 demo: setup
 	$(PY) recipes/pebble.py env_id=dmc:cartpole-swingup sdp=true feedback=preference scale=cpu \
-		total_steps=80000 fb.feedback_frequency=4000 eval_every=10000 eval_episodes=5 \
+		total_steps=80000 fb.schedule.feedback_frequency=4000 eval_every=10000 eval_episodes=5 \
 		run_dir=runs/demo/sdp_pebble_cartpole_swingup
 
 test: setup

@@ -62,7 +62,7 @@ _KEPT = ("config.yaml", "metrics.csv", "REUSED_FROM", "summary.json")
 # benchmarks/feedback_efficiency.py's SCHEDULES["short"] (a test keeps them equal). Every
 # arm is still on the swing-up plateau at its end; the grids' rerun at the schedule that
 # learns is still to do.
-SCHEDULE = ["total_steps=80000", "fb.feedback_frequency=4000", "sac.batch_size=128",
+SCHEDULE = ["total_steps=80000", "fb.schedule.feedback_frequency=4000", "sac.batch_size=128",
             "sac.frames_per_batch=1", "sac.target_update_freq=2", "sac.actor_scale=bounded_tanh",
             "eval_every=10000", "eval_episodes=5"]
 SNAPSHOT_EVERY_S = 60

@@ -47,20 +47,21 @@ from sdp_torchrl.training import read_metrics
 ROOT = Path(__file__).resolve().parents[1]
 
 # The cpu preset's schedule: 50k random steps (the paper's sub-optimal data), then the
-# preset's exploration and 100k learning steps (fb.learning_steps), feedback every 5000.
+# preset's exploration and 100k learning steps (fb.schedule.learning_steps), feedback every 5000.
 SCHEDULES = {
     "learning": ["scale=cpu", "eval_every=10000", "eval_episodes=5"],
     # The short schedule of the first tables: 80k steps in all, of which 50k random and
     # 2k exploration, feedback every 4000, the old SAC preset (batch 128, an update after
     # every step, target every 2nd update, tanh-bounded log-std, leaky-ReLU output). Every
     # arm, the SAC oracle included, is still on the swing-up plateau at its end.
-    "short": ["scale=cpu", "total_steps=80000", "fb.feedback_frequency=4000",
+    "short": ["scale=cpu", "total_steps=80000", "fb.schedule.feedback_frequency=4000",
               "sac.batch_size=128", "sac.frames_per_batch=1", "sac.target_update_freq=2",
               "sac.actor_scale=bounded_tanh", "eval_every=10000", "eval_episodes=5"],
 }
 # The old cartpole preference preset, which the short schedule's tables ran: exploration
 # and a leaky-ReLU output after pre-training (the cpu preset now has neither).
-SHORT_CARTPOLE_PREFERENCE = ["fb.unsup_steps=2000", "fb.feedback_activation=leaky_relu"]
+SHORT_CARTPOLE_PREFERENCE = ["fb.schedule.unsup_steps=2000",
+                             "fb.reward_model.feedback_activation=leaky_relu"]
 
 
 def _schedule(args) -> list[str]:
@@ -112,7 +113,7 @@ def _launch(args, results: Path) -> None:
             budget = args.budget * (TAMER_SEGMENT if method == "deep_tamer" else 1)
             cmd = [sys.executable, str(ROOT / "recipes" / "pebble.py"), f"env_id={args.env_id}",
                    f"seed={seed}", f"method={method}", f"feedback={args.feedback}",
-                   f"sdp={str(sdp).lower()}", f"fb.budget={budget}", "threads=1",
+                   f"sdp={str(sdp).lower()}", f"fb.queries.budget={budget}", "threads=1",
                    "progress=false", "wandb.mode=disabled", f"run_dir={run_dir}",
                    *_schedule(args), *args.overrides, *extra]
             pending.append((out, run_dir, cmd))
@@ -131,9 +132,11 @@ def _launch(args, results: Path) -> None:
         steps, scores = read_metrics(run_dir)["eval/score"]
         summary = json.loads((run_dir / "summary.json").read_text())
         fb = yaml.safe_load((run_dir / "config.yaml").read_text())["resolved_feedback"]
+        schedule = fb.get("schedule", fb)  # runs written before FeedbackConfig's groups: flat
         out.write_text(json.dumps({"steps": steps.tolist(), "scores": scores.tolist(),
                                    "final": final_score(scores), "auc": auc(scores),
-                                   "learning_start": fb["random_steps"] + fb["unsup_steps"],
+                                   "learning_start": schedule["random_steps"]
+                                   + schedule["unsup_steps"],
                                    "labels": summary["labels"],
                                    "wall_time_s": summary["wall_time_s"]}, indent=2))
         print(f"done: {out.name} final {final_score(scores):.1f}", flush=True)

@@ -36,9 +36,10 @@ def probe(run_dir: str | Path) -> dict[str, list[float]]:
     """Each probe state's reward under each member of the run's last checkpointed model."""
     run_dir = Path(run_dir)
     fb = yaml.safe_load((run_dir / "config.yaml").read_text())["resolved_feedback"]
+    reward_model = fb.get("reward_model", fb)  # runs written before FeedbackConfig's groups: flat
     state = load_checkpoint(run_dir / "checkpoint" / "state.pt")
-    model = RewardEnsemble(5, 1, num_members=fb["num_members"],
-                           hidden_sizes=tuple(fb["hidden_sizes"]),
+    model = RewardEnsemble(5, 1, num_members=reward_model["num_members"],
+                           hidden_sizes=tuple(reward_model["hidden_sizes"]),
                            output_activation=state["reward_activation"])
     model.load_state_dict(state["reward_model"])
     obs = torch.tensor(list(STATES.values()))

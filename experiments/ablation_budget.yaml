@@ -17,15 +17,15 @@ progress: false
 # Arms this grid shares with another (at the same settings) run once: see recipes/configs/pebble.yaml.
 reuse: runs/experiments
 # The arm name experiments/report.py groups and labels runs by.
-variant_name: budget${fb.budget}
-run_dir: runs/experiments/${hydra:job.config_name}/${scale}/budget${fb.budget}/${method}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
+variant_name: budget${fb.queries.budget}
+run_dir: runs/experiments/${hydra:job.config_name}/${scale}/budget${fb.queries.budget}/${method}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}
 
 hydra:
   launcher:
     n_jobs: ${oc.env:SDP_JOBS,2}
   sweeper:
     params:
-      fb.budget: 60,100,200
+      fb.queries.budget: 60,100,200
       sdp: true,false
       seed: range(5)
   sweep:

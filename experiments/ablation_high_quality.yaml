@@ -5,7 +5,8 @@
 #   python experiments/export_policy.py runs/sac_cheetah runs/sac_cheetah/policy.pt
 #   python recipes/pebble.py --config-dir experiments --config-name ablation_high_quality -m \
 #       high_quality_policy=runs/sac_cheetah/policy.pt
-# fb.random_steps (50000) of its transitions are collected once per run (run_dir/prior_data).
+# fb.schedule.random_steps (50000) of its transitions are collected once per run
+# (run_dir/prior_data).
 #
 # Runs land in runs/experiments/<name>/<scale>/<variant>/...: one folder per variant.
 #
@@ -15,7 +16,7 @@
 #       high_quality_policy=<a trained cartpole-swingup policy>
 # Budget 1000: tab:reward_model_hyperparameters, "Feedback Budgets in Ablations" (Cheetah-run,
 # Walker-walk). Walker-walk's 500k steps hold 25 sessions of 20, so at most 500 labels are
-# asked there; fb.budget=null takes the main tables' presets instead.
+# asked there; fb.queries.budget=null takes the main tables' presets instead.
 defaults:
   - pebble
   - _self_
@@ -31,7 +32,8 @@ reuse: runs/experiments
 # The trained policy checkpoint of the high_quality variant (required for that variant).
 high_quality_policy: ???
 fb:
-  budget: 1000
+  queries:
+    budget: 1000
 # The arm name experiments/report.py groups and labels runs by.
 variant_name: ${hydra:runtime.choices.variant}
 run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${hydra:runtime.choices.variant}/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}

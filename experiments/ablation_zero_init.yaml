@@ -11,7 +11,7 @@
 #   python recipes/pebble.py --config-dir experiments --config-name ablation_zero_init -m scale=cpu task=cartpole_scalar
 # Budget 1000: tab:reward_model_hyperparameters, "Feedback Budgets in Ablations" (Cheetah-run,
 # Walker-walk). Walker-walk's 500k steps hold 25 sessions of 20, so at most 500 labels are
-# asked there; fb.budget=null takes the main tables' presets instead.
+# asked there; fb.queries.budget=null takes the main tables' presets instead.
 defaults:
   - pebble
   - _self_
@@ -25,7 +25,8 @@ progress: false
 # Arms this grid shares with another (at the same settings) run once: see recipes/configs/pebble.yaml.
 reuse: runs/experiments
 fb:
-  budget: 1000
+  queries:
+    budget: 1000
 # The arm name experiments/report.py groups and labels runs by.
 variant_name: ${hydra:runtime.choices.variant}
 run_dir: runs/experiments/${hydra:job.config_name}/${scale}/${hydra:runtime.choices.variant}/${method}/${feedback}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}

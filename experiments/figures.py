@@ -117,14 +117,15 @@ def draw(args: argparse.Namespace, env_id: str, feedback: str, command: str) -> 
     out.mkdir(parents=True, exist_ok=True)
     fb = feedback_preset(env_id, feedback, sdp=True, scale=args.scale)
     fb = fb.override(
-        random_steps=args.random_steps, unsup_steps=args.unsup_steps,
-        agent_update_steps=args.agent_update_steps or fb.agent_update_steps
-        or fb.feedback_frequency, pretrain_max_epochs=args.pretrain_epochs)
+        schedule={"random_steps": args.random_steps, "unsup_steps": args.unsup_steps,
+                  "agent_update_steps": args.agent_update_steps
+                  or fb.schedule.agent_update_steps or fb.schedule.feedback_frequency},
+        sdp={"pretrain_max_epochs": args.pretrain_epochs})
     sac = sac_preset(env_id, feedback, args.scale)
     if args.hidden:
-        fb = fb.override(hidden_sizes=tuple(args.hidden))
+        fb = fb.override(reward_model={"hidden_sizes": tuple(args.hidden)})
         sac = sac.override(hidden_sizes=tuple(args.hidden))
-    total = fb.random_steps + fb.unsup_steps + fb.agent_update_steps
+    total = fb.schedule.random_steps + fb.schedule.unsup_steps + fb.schedule.agent_update_steps
     logger = RunLogger(out / "run", {}, wandb_mode="disabled")
     # The evaluation schedule is pushed past the run: these figures need no curve.
     trainer = HumanInTheLoopTrainer(env_id, sac, fb, out / "run", logger, seed=args.seed,

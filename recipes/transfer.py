@@ -157,19 +157,19 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     # start (readers then take prior_sac/ for a stage of it). D_sub holds num_transitions
     # rows either way (with prior data, the random steps are not taken).
     sac_cfg = sac_preset(pair.target_env_id, "preference", cfg.scale).override(**set_fields(cfg.sac))
-    fb_cfg = feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale,
-                             transfer=True).override(random_steps=cfg.num_transitions,
-                                                     **set_fields(cfg.fb))
+    fb_cfg = feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale, transfer=True)
+    fb_cfg = fb_cfg.override(schedule={"random_steps": cfg.num_transitions})
+    fb_cfg = fb_cfg.override(**set_fields(cfg.fb))
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
-    resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    resolved["resolved_feedback"] = fb_cfg.to_dict()
     resolved["resolved_device"] = str(device)
     resolved["prior_data"] = None if cfg.data == "target" else {
         "path": str(prior_dir / "prior_data"), "env_id": pair.prior_env_id,
         "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}
     folder.write_config(resolved)
     print_config_notes("transfer", (sac_cfg.note, fb_cfg.note),
-                       {**set_fields(cfg.sac), **set_fields(cfg.fb)})
+                       {"sac": set_fields(cfg.sac), "fb": set_fields(cfg.fb)})
 
     # -- 1-3. D_sub: the prior task's partial policy (data=prior), or none (data=target:
     # the target run's own random steps, as many as the prior data would have been)

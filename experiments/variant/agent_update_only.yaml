@@ -3,4 +3,5 @@
 # initialised model, prior rows at r_min, then the agent update phase.
 sdp: true
 fb:
-  sdp_pretrain: false
+  sdp:
+    pretrain: false

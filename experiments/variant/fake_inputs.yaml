@@ -3,4 +3,5 @@
 # data (sec:fake_input_study).
 sdp: true
 fb:
-  suboptimal_source: fake
+  sdp:
+    suboptimal_source: fake

@@ -2,4 +2,5 @@
 # The prior rows stay at r_min in every relabel (sec:effect_relabel_replay_buffer).
 sdp: true
 fb:
-  relabel_prior: false
+  sdp:
+    relabel_prior: false

@@ -3,4 +3,5 @@
 # data enter the query pool, and the first session follows pre-training.
 sdp: true
 fb:
-  sdp_agent_update: false
+  sdp:
+    agent_update: false

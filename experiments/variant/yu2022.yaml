@@ -3,6 +3,7 @@
 # r_min and are never relabelled; no pre-training, no agent update phase; PEBBLE as usual.
 sdp: true
 fb:
-  sdp_pretrain: false
-  sdp_agent_update: false
-  relabel_prior: false
+  sdp:
+    pretrain: false
+    agent_update: false
+    relabel_prior: false

@@ -2,4 +2,5 @@
 # Zero-weight initialisation in place of pre-training (sec:zero_weight_study).
 sdp: true
 fb:
-  pretrain_init: zero
+  sdp:
+    pretrain_init: zero

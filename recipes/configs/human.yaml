@@ -14,5 +14,6 @@ experiment: human
 feedback: preference
 scale: cpu
 fb:
-  teacher: human
+  queries:
+    teacher: human
 run_dir: runs/human/${human.participant}/${slug:${env_id}}/${sdp_name:${sdp}}/seed${seed}

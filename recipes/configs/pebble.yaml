@@ -22,52 +22,62 @@ scale: cpu
 device: auto
 # Which SAC table applies: preference | scalar | human.
 experiment: ${feedback}
-# Env steps of the run; null: random + exploration + fb.learning_steps where the preset
+# Env steps of the run; null: random + exploration + fb.schedule.learning_steps where the preset
 # sets learning steps (cpu scale, DMControl), else the SAC preset's total_steps.
 total_steps: null
 # A policy checkpoint (sdp_torchrl.data.save_policy; experiments/export_policy.py makes one
-# from a recipes/sac.py run) whose fb.random_steps transitions replace the random steps as
+# from a recipes/sac.py run) whose fb.schedule.random_steps transitions replace the random steps as
 # the sub-optimal data, collected once into run_dir/prior_data (the high-quality-data
 # study); null: random steps.
 prior_policy: null
-# Overrides of single FeedbackConfig fields (sdp_torchrl.loop.FeedbackConfig documents
-# each); null keeps the preset's value. E.g. fb.budget=100 fb.sampling=disagreement.
+# Overrides of single FeedbackConfig fields, by group (sdp_torchrl.loop.FeedbackConfig and
+# its group configs document each); null keeps the preset's value. E.g.
+# fb.queries.budget=100 fb.queries.sampling=disagreement fb.schedule.random_steps=5000.
 fb:
-  budget: null
-  # SDP ablations (each needs sdp=true): phase 1 / phase 2 on or off, zero-weight
-  # initialisation instead of pre-training (zero), N(0,1) pre-training inputs (fake), and
-  # false = prior rows kept at r_min in every relabel.
-  sdp_pretrain: null
-  sdp_agent_update: null
-  pretrain_init: null       # pretrain | zero
-  suboptimal_source: null   # random | fake
-  relabel_prior: null
-  feedback_frequency: null
-  queries_per_session: null
-  segment_length: null
-  sampling: null
-  candidate_multiplier: null
-  random_steps: null
-  unsup_steps: null
-  unsup_as_suboptimal: null
-  # env steps after the random steps and the exploration (the learning window); the run
-  # is random + exploration + learning steps long. The cpu preset: 100000 (DMControl).
-  learning_steps: null
-  reward_epochs: null
-  reward_stop_accuracy: null
-  reward_lr: null
-  reward_batch_size: null
-  num_members: null
-  hidden_sizes: null
-  pretrain_activation: null
-  feedback_activation: null
-  pretrain_form: null
-  pretrain_max_epochs: null
-  agent_update_steps: null
-  reset_updates: null
-  pool_episodes: null
-  teacher: null   # a scripted preset (oracle, mistake, ...) or human: a person in a browser
-# The browser page of fb.teacher=human (sdp_torchrl.human.HumanTeacherConfig); unused otherwise.
+  # SDP's phases (sdp_torchrl.loop.SDPConfig; sdp=true turns them on). The ablations need
+  # sdp=true: phase 1 / phase 2 on or off, zero-weight initialisation instead of
+  # pre-training (zero), N(0,1) pre-training inputs (fake), and relabel_prior=false = prior
+  # rows kept at r_min in every relabel.
+  sdp:
+    pretrain: null
+    agent_update: null
+    pretrain_init: null        # pretrain | zero
+    suboptimal_source: null    # random | fake
+    relabel_prior: null
+    unsup_as_suboptimal: null  # the exploration joins the sub-optimal data (SDP runs)
+    pretrain_form: null        # per_transition | segment_sum
+    pretrain_activation: null  # tanh | leaky_relu | sigmoid | identity
+    pretrain_max_epochs: null
+  # The reward model and its training per session (sdp_torchrl.loop.RewardModelConfig).
+  reward_model:
+    num_members: null
+    hidden_sizes: null
+    feedback_activation: null  # tanh | leaky_relu | sigmoid | identity
+    lr: null
+    batch_size: null
+    max_epochs: null
+    stop_accuracy: null
+  # What is asked, how much, and who answers (sdp_torchrl.loop.QueryConfig; the kind is
+  # the feedback key above).
+  queries:
+    budget: null
+    per_session: null
+    sampling: null             # uniform | disagreement | entropy (preferences)
+    candidate_multiplier: null
+    segment_length: null
+    pool_episodes: null
+    teacher: null   # a scripted preset (oracle, mistake, ...) or human: a person in a browser
+  # Env steps of each phase (sdp_torchrl.loop.ScheduleConfig).
+  schedule:
+    random_steps: null
+    unsup_steps: null
+    # env steps after the random steps and the exploration (the learning window); the run
+    # is random + exploration + learning steps long. The cpu preset: 100000 (DMControl).
+    learning_steps: null
+    feedback_frequency: null
+    agent_update_steps: null   # SDP's agent update phase; null: the feedback frequency
+    reset_updates: null
+# The browser page of fb.queries.teacher=human (sdp_torchrl.human.HumanTeacherConfig); unused otherwise.
 human:
   participant: anonymous   # a pseudonym, written into every answer line
   host: 127.0.0.1          # bind address: the page is reachable from this machine only

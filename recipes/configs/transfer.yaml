@@ -54,18 +54,23 @@ sac:
   batch_size: null
   actor_lr: null
   critic_lr: null
-# Overrides of single FeedbackConfig fields of the target run; null keeps the preset's value.
+# Overrides of single FeedbackConfig fields of the target run, by group (e.g.
+# fb.queries.budget=100); null keeps the preset's value. The random steps are num_transitions.
 fb:
-  budget: null
-  feedback_frequency: null
-  queries_per_session: null
-  unsup_steps: null
-  reward_epochs: null
-  hidden_sizes: null
-  num_members: null
-  pretrain_max_epochs: null
-  agent_update_steps: null
-  reset_updates: null
+  sdp:
+    pretrain_max_epochs: null
+  reward_model:
+    num_members: null
+    hidden_sizes: null
+    max_epochs: null
+  queries:
+    budget: null
+    per_session: null
+  schedule:
+    unsup_steps: null
+    feedback_frequency: null
+    agent_update_steps: null
+    reset_updates: null
 eval_every: 10000
 eval_episodes: 10
 # torch threads; null leaves torch's default.

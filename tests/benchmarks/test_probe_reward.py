@@ -13,12 +13,15 @@ from sdp_torchrl.training import save_checkpoint
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_the_probe_gives_each_members_reward_of_each_state(tmp_path):
+@pytest.mark.parametrize("resolved", [
+    {"reward_model": {"num_members": 2, "hidden_sizes": [8]}},
+    {"num_members": 2, "hidden_sizes": [8]},  # a run written before FeedbackConfig's groups
+])
+def test_the_probe_gives_each_members_reward_of_each_state(tmp_path, resolved):
     probe = runpy.run_path(str(ROOT / "benchmarks" / "probe_cartpole_reward.py"), run_name="probe")
     torch.manual_seed(0)
     model = RewardEnsemble(5, 1, num_members=2, hidden_sizes=(8,), output_activation="tanh")
-    (tmp_path / "config.yaml").write_text(yaml.safe_dump(
-        {"resolved_feedback": {"num_members": 2, "hidden_sizes": [8]}}))
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"resolved_feedback": resolved}))
     (tmp_path / "checkpoint").mkdir()
     save_checkpoint(tmp_path / "checkpoint" / "state.pt",
                     {"reward_model": model.state_dict(), "reward_activation": "tanh"})

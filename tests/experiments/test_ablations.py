@@ -19,7 +19,12 @@ from sdp_torchrl.data import save_policy
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import method_config, method_feedback_config
-from sdp_torchrl.recipes import make_prior_data, register_resolvers, resolve_pebble_config
+from sdp_torchrl.recipes import (
+    make_prior_data,
+    register_resolvers,
+    resolve_pebble_config,
+    set_fields,
+)
 from sdp_torchrl.training import config_key
 
 from ..recipes.conftest import compose_config
@@ -53,13 +58,12 @@ def test_every_sweep_point_builds_its_feedback_config_in_its_own_folder(name):
         fb = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale)
         fb = method_feedback_config(cfg.method, fb, method_config(cfg.method, cfg.env_id,
                                                                   cfg.scale, {}))
-        fb = fb.override(**{k: v for k, v in OmegaConf.to_container(cfg.fb).items()
-                            if v is not None})  # raises on a switch combination that is invalid
+        fb = fb.override(**set_fields(cfg.fb))  # raises on a switch combination that is invalid
         variant = cfg.hydra.runtime.choices.get("variant")  # ablation_budget sweeps sdp itself
         if variant is not None:
-            assert fb.sdp == (variant != "baseline")
+            assert fb.sdp.enabled == (variant != "baseline")
             assert (cfg.prior_policy is not None) == (variant == "high_quality")
-            assert fb.budget == 1000
+            assert fb.queries.budget == 1000
         run_dirs.add(str(cfg.run_dir))
     assert len(run_dirs) == len(_points(name)), "two sweep points share a run folder"
 
@@ -122,13 +126,14 @@ def test_the_arms_the_ablation_grids_share_have_one_key():
                 ("ablation_phases", "ablation_zero_init", "ablation_fake_inputs",
                  "ablation_no_relabel", "ablation_yu2022")}
         keys.add(_cpu_key("ablation_high_quality", f"variant={variant}", hq))
-        keys.add(_cpu_key("ablation_data_amount", f"variant={variant}", "fb.random_steps=50000"))
+        keys.add(_cpu_key("ablation_data_amount", f"variant={variant}",
+                          "fb.schedule.random_steps=50000"))
         assert len(keys) == 1, variant
     # ... and every ablation arm differs from them and from each other.
     own = [_cpu_key("ablation_phases", "variant=sdp"), _cpu_key("ablation_phases", "variant=baseline"),
            _cpu_key("ablation_phases", "variant=pretrain_only"),
            _cpu_key("ablation_zero_init", "variant=zero_init"),
            _cpu_key("ablation_high_quality", "variant=high_quality", hq),
-           _cpu_key("ablation_data_amount", "variant=sdp", "fb.random_steps=5000"),
+           _cpu_key("ablation_data_amount", "variant=sdp", "fb.schedule.random_steps=5000"),
            _cpu_key("ablation_phases", "variant=sdp", "seed=1")]
     assert len(set(own)) == len(own)

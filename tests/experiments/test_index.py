@@ -15,6 +15,7 @@ from omegaconf import OmegaConf
 from sdp_torchrl.agents import sac_preset
 from sdp_torchrl.loop import feedback_preset
 from sdp_torchrl.methods import method_config, method_feedback_config
+from sdp_torchrl.recipes import set_fields
 
 from ..loop.test_config import PAPER_DIR
 from .test_ablations import _compose, _points
@@ -98,13 +99,13 @@ def _build(cfg) -> None:
     if recipe == "sac":
         sac_preset(cfg.env_id, cfg.experiment, cfg.scale)
         return
-    fb_over = {k: v for k, v in OmegaConf.to_container(cfg.fb).items() if v is not None}
+    fb_over = set_fields(cfg.fb)
     if recipe == "transfer":
         pair = cfg.pairs[cfg.pair]
         sac_preset(pair.prior_env_id, "preference", cfg.scale)
         sac_preset(pair.target_env_id, "preference", cfg.scale)
-        feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale,
-                        transfer=True).override(random_steps=cfg.num_transitions, **fb_over)
+        feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale, transfer=True).override(
+            schedule={"random_steps": cfg.num_transitions}).override(**fb_over)
         return
     sac_preset(cfg.env_id, cfg.experiment, cfg.scale)
     fb = feedback_preset(cfg.env_id, cfg.feedback, sdp=cfg.sdp, scale=cfg.scale)

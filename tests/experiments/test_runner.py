@@ -62,6 +62,6 @@ def test_every_experiment_config_composes(name):
     HydraConfig.instance().cfg = None
     assert str(cfg.hydra.sweep.dir) == f"runs/experiments/{name}/hydra"
     assert cfg.threads == 1
-    assert set(cfg.hydra.sweeper.params) <= {"method", "sdp", "env_id", "seed", "fb.budget",
-                                             "feedback", "variant", "task", "fb.random_steps",
-                                             "pair"}
+    assert set(cfg.hydra.sweeper.params) <= {
+        "method", "sdp", "env_id", "seed", "fb.queries.budget", "feedback", "variant", "task",
+        "fb.schedule.random_steps", "pair"}

@@ -22,14 +22,15 @@ TINY = HumanTeacherConfig(port=0, clip_size=64, practice_pairs=1, practice_lengt
 
 
 # A run of the pebble recipe's `human` config in seconds: 2 sessions of 1 query, 64 px clips.
-TINY_RUN = ["total_steps=300", "fb.random_steps=100", "fb.unsup_steps=50",
-            "fb.agent_update_steps=50", "fb.feedback_frequency=100", "fb.queries_per_session=1",
-            "fb.budget=2", "fb.segment_length=5", "fb.pool_episodes=1",
-            "fb.pretrain_max_epochs=1", "fb.reward_epochs=2", "fb.hidden_sizes=[16]",
-            "fb.num_members=1", "fb.reset_updates=2", "sac.hidden_sizes=[16,16]",
-            "sac.batch_size=16", "eval_every=300", "eval_episodes=1", "wandb.mode=disabled",
-            "progress=false", "plot=false", "threads=1", "device=cpu", "human.clip_size=64",
-            "human.timeout_s=120"]
+TINY_RUN = ["total_steps=300", "fb.schedule.random_steps=100", "fb.schedule.unsup_steps=50",
+            "fb.schedule.agent_update_steps=50", "fb.schedule.feedback_frequency=100",
+            "fb.queries.per_session=1", "fb.queries.budget=2", "fb.queries.segment_length=5",
+            "fb.queries.pool_episodes=1", "fb.sdp.pretrain_max_epochs=1",
+            "fb.reward_model.max_epochs=2", "fb.reward_model.hidden_sizes=[16]",
+            "fb.reward_model.num_members=1", "fb.schedule.reset_updates=2",
+            "sac.hidden_sizes=[16,16]", "sac.batch_size=16", "eval_every=300", "eval_episodes=1",
+            "wandb.mode=disabled", "progress=false", "plot=false", "threads=1", "device=cpu",
+            "human.clip_size=64", "human.timeout_s=120"]
 
 
 def free_port() -> int:

@@ -311,7 +311,7 @@ def test_a_kill_in_the_first_session_then_a_restart_loses_and_repeats_nothing(br
 
     port = free_port()
     command = [sys.executable, str(ROOT / "recipes" / "pebble.py"), "--config-name", "human",
-               *TINY_RUN, "fb.queries_per_session=2", "fb.budget=4", f"run_dir={tmp_path}",
+               *TINY_RUN, "fb.queries.per_session=2", "fb.queries.budget=4", f"run_dir={tmp_path}",
                f"human.port={port}", "human.token=tok", "human.practice_pairs=0"]
     env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
            "OMP_NUM_THREADS": "1"}

@@ -9,23 +9,31 @@ import pytest
 from sdp_torchrl.agents import SACConfig
 from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.human import HumanTeacher, SessionAborted
-from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
+from sdp_torchrl.loop import (
+    FeedbackConfig,
+    HumanInTheLoopTrainer,
+    QueryConfig,
+    RewardModelConfig,
+    ScheduleConfig,
+    SDPConfig,
+)
 from sdp_torchrl.training import RunLogger
 from tests.human.conftest import ENV_ID, TINY, Participant
 
 SAC = SACConfig(hidden_sizes=(16, 16), batch_size=16)
 # Two sessions of two queries: the first after exploration (and SDP's agent update phase),
 # the second 100 env steps later.
-FB = FeedbackConfig(budget=4, queries_per_session=2, random_steps=100, unsup_steps=50,
-                    agent_update_steps=50, feedback_frequency=100, pretrain_max_epochs=1,
-                    reward_epochs=2, hidden_sizes=(16,), num_members=1, reset_updates=2,
-                    segment_length=5, pool_episodes=1)
+FB = FeedbackConfig(sdp=SDPConfig(pretrain_max_epochs=1),
+                    reward_model=RewardModelConfig(max_epochs=2, hidden_sizes=(16,), num_members=1),
+                    queries=QueryConfig(budget=4, per_session=2, segment_length=5, pool_episodes=1),
+                    schedule=ScheduleConfig(random_steps=100, unsup_steps=50, agent_update_steps=50,
+                                            feedback_frequency=100, reset_updates=2))
 
 
 def trainer(run_dir, sdp: bool) -> tuple[HumanInTheLoopTrainer, HumanTeacher]:
     teacher = HumanTeacher(run_dir / "human", ENV_ID, TINY.override(practice_pairs=0))
     logger = RunLogger(run_dir, {}, wandb_mode="disabled")
-    return HumanInTheLoopTrainer(ENV_ID, SAC, FB.override(sdp=sdp), run_dir, logger,
+    return HumanInTheLoopTrainer(ENV_ID, SAC, FB.override(sdp={"enabled": sdp}), run_dir, logger,
                                  teacher=teacher, total_steps=300, eval_every=10_000,
                                  eval_episodes=1, progress=False), teacher
 

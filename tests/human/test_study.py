@@ -77,7 +77,7 @@ def test_the_runner_runs_both_arms_in_the_recorded_order_under_neutral_names(
     assert [c.sdp for c in seen] == [ARMS[arm] for arm in arm_order(participant)]
     assert [c.human.practice_pairs for c in seen] == [2, 0]  # practice before run A only
     for c in seen:
-        assert c.fb.teacher == "human" and c.method == "pebble"
+        assert c.fb.queries.teacher == "human" and c.method == "pebble"
         assert c.human.participant == participant and c.human.port == 0
         # Nothing the participant sees (folders, the page's state) names the method.
         assert not {"sdp", "pebble", "base"} & set(Path(c.run_dir).parts[-2:])

@@ -7,7 +7,14 @@ import torch
 
 from sdp_torchrl.agents import SACConfig
 from sdp_torchrl.data import PRIOR_KEY, fake_transitions
-from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
+from sdp_torchrl.loop import (
+    FeedbackConfig,
+    HumanInTheLoopTrainer,
+    QueryConfig,
+    RewardModelConfig,
+    ScheduleConfig,
+    SDPConfig,
+)
 from sdp_torchrl.loop import _trainer as trainer_module
 from sdp_torchrl.training import RunLogger
 
@@ -17,10 +24,13 @@ LEARNED = ("next", "learned_reward")
 
 
 def _trainer(tmp_path, **switches) -> HumanInTheLoopTrainer:
-    fb = FeedbackConfig(sdp=True, budget=4, queries_per_session=4, random_steps=RANDOM,
-                        unsup_steps=0, agent_update_steps=UPDATE, segment_length=20,
-                        pretrain_max_epochs=2, reward_epochs=3, reset_updates=2,
-                        hidden_sizes=(16,), num_members=1, **switches)
+    """An SDP trainer; ``switches`` are SDPConfig fields."""
+    fb = FeedbackConfig(
+        sdp=SDPConfig(enabled=True, pretrain_max_epochs=2, **switches),
+        reward_model=RewardModelConfig(max_epochs=3, hidden_sizes=(16,), num_members=1),
+        queries=QueryConfig(budget=4, per_session=4, segment_length=20),
+        schedule=ScheduleConfig(random_steps=RANDOM, unsup_steps=0, agent_update_steps=UPDATE,
+                                reset_updates=2))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     return HumanInTheLoopTrainer("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
                                  total_steps=2_000, eval_every=100_000, progress=False)
@@ -40,26 +50,28 @@ def no_pretraining(monkeypatch):
 
 
 @pytest.mark.parametrize("changes, match", [
-    ({"sdp": False, "sdp_pretrain": False}, "act only with sdp=true"),
-    ({"sdp": False, "relabel_prior": False}, "act only with sdp=true"),
-    ({"sdp": True, "sdp_pretrain": False, "pretrain_init": "zero"}, "need sdp_pretrain=true"),
-    ({"sdp": True, "sdp_pretrain": False, "suboptimal_source": "fake"}, "need sdp_pretrain"),
-    ({"sdp": True, "pretrain_init": "zero", "suboptimal_source": "fake"}, "reads no data"),
-    ({"sdp": True, "sdp_pretrain": False, "sdp_agent_update": False}, "use sdp=false"),
-    ({"sdp": True, "pretrain_init": "ones"}, "'pretrain' or 'zero'"),
-    ({"sdp": True, "suboptimal_source": "expert"}, "'random' or 'fake'"),
+    ({"enabled": False, "pretrain": False}, r"\['sdp.pretrain'\].*act only with sdp.enabled=true"),
+    ({"enabled": False, "relabel_prior": False}, "act only with sdp.enabled=true"),
+    ({"enabled": True, "pretrain": False, "pretrain_init": "zero"}, "need sdp.pretrain=true"),
+    ({"enabled": True, "pretrain": False, "suboptimal_source": "fake"}, "need sdp.pretrain"),
+    ({"enabled": True, "pretrain_init": "zero", "suboptimal_source": "fake"}, "reads no data"),
+    ({"enabled": True, "pretrain": False, "agent_update": False}, "use sdp.enabled=false"),
+    ({"enabled": True, "pretrain_init": "ones"},
+     r"sdp.pretrain_init must be one of \['pretrain', 'zero'\], not 'ones'"),
+    ({"enabled": True, "suboptimal_source": "expert"},
+     r"sdp.suboptimal_source must be one of \['random', 'fake'\], not 'expert'"),
 ])
 def test_combinations_that_make_no_sense_are_rejected(changes, match):
     with pytest.raises(ValueError, match=match):
-        FeedbackConfig().override(**changes)
+        FeedbackConfig().override(sdp=changes)
 
 
 def test_the_defaults_are_the_full_sdp_and_the_yu2022_combination_is_valid():
-    cfg = FeedbackConfig(sdp=True)
-    assert (cfg.sdp_pretrain, cfg.sdp_agent_update, cfg.pretrain_init, cfg.suboptimal_source,
-            cfg.relabel_prior) == (True, True, "pretrain", "random", True)
-    FeedbackConfig(sdp=True, sdp_pretrain=False, sdp_agent_update=False, relabel_prior=False)
-    FeedbackConfig(sdp=False)  # the baseline keeps every default
+    sdp = SDPConfig(enabled=True)
+    assert (sdp.pretrain, sdp.agent_update, sdp.pretrain_init, sdp.suboptimal_source,
+            sdp.relabel_prior) == (True, True, "pretrain", "random", True)
+    SDPConfig(enabled=True, pretrain=False, agent_update=False, relabel_prior=False)
+    SDPConfig(enabled=False)  # the baseline keeps every default
 
 
 def _sdp_phases(trainer) -> dict:
@@ -123,7 +135,7 @@ def test_fake_source_pretrains_on_normal_inputs_and_keeps_the_true_data(tmp_path
 
 def test_fake_segment_sum_pretraining_runs(tmp_path):
     trainer = _trainer(tmp_path, suboptimal_source="fake", pretrain_form="segment_sum",
-                       sdp_agent_update=False)
+                       agent_update=False)
     trainer.collect_random()
     assert _sdp_phases(trainer)["reward_model/pretrain_epochs"] >= 1
 
@@ -151,7 +163,7 @@ def _predict(trainer, rows) -> torch.Tensor:
 
 
 def test_pretrain_only_skips_the_agent_update_and_puts_the_data_in_the_pool(tmp_path):
-    trainer = _trainer(tmp_path, sdp_agent_update=False)
+    trainer = _trainer(tmp_path, agent_update=False)
     _before_feedback(trainer)
     # No agent-update steps; the first session asked about the random data themselves.
     assert trainer.step == RANDOM and len(trainer.buffer) == RANDOM
@@ -161,14 +173,14 @@ def test_pretrain_only_skips_the_agent_update_and_puts_the_data_in_the_pool(tmp_
 
 
 def test_pretrain_only_runs_pretraining(tmp_path):
-    trainer = _trainer(tmp_path, sdp_agent_update=False)
+    trainer = _trainer(tmp_path, agent_update=False)
     trainer.collect_random()
     assert "reward_model/pretrain_epochs" in _sdp_phases(trainer)
 
 
 def test_agent_update_only_keeps_the_random_model_and_prior_rows_at_r_min(tmp_path,
                                                                         no_pretraining):
-    trainer = _trainer(tmp_path, sdp_pretrain=False)
+    trainer = _trainer(tmp_path, pretrain=False)
     trainer.collect_random()
     initial = [p.clone() for p in trainer.reward_model.parameters()]
     _sdp_phases(trainer)
@@ -181,7 +193,7 @@ def test_agent_update_only_keeps_the_random_model_and_prior_rows_at_r_min(tmp_pa
 
 
 def test_yu2022_is_pebble_with_frozen_r_min_prior_data(tmp_path, no_pretraining):
-    trainer = _trainer(tmp_path, sdp_pretrain=False, sdp_agent_update=False,
+    trainer = _trainer(tmp_path, pretrain=False, agent_update=False,
                        relabel_prior=False)
     _before_feedback(trainer)
     stored, prior = _rows(trainer)

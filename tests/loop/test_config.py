@@ -13,7 +13,14 @@ from pathlib import Path
 import pytest
 
 from sdp_torchrl.envs import get_task
-from sdp_torchrl.loop import feedback_preset
+from sdp_torchrl.loop import (
+    FeedbackConfig,
+    QueryConfig,
+    RewardModelConfig,
+    ScheduleConfig,
+    SDPConfig,
+    feedback_preset,
+)
 
 TABLES = Path(__file__).with_name("paper_tables.tex")
 # Where the full source lives on the project's machines; only the fixture check reads it.
@@ -127,43 +134,46 @@ def _paper_budget(name: str) -> int:
 def test_metaworld_paper_presets_match_the_tables(name, sdp):
     env_id = f"metaworld:{name}"
     cfg = feedback_preset(env_id, sdp=sdp)
-    assert cfg.scale == "paper" and cfg.sdp == sdp and cfg.feedback == "preference"
-    assert cfg.budget == _paper_budget(name)
+    assert cfg.scale == "paper" and cfg.sdp.enabled == sdp and cfg.queries.kind == "preference"
+    assert cfg.queries.budget == _paper_budget(name)
     frequency = _lookup("Frequency of Feedback", env_id)
     if frequency is None:
         assert "frequency" in cfg.note and "chosen" in cfg.note
     else:
-        assert cfg.feedback_frequency == int(frequency)
-    assert cfg.queries_per_session == int(_lookup("Feedback Queries per Session", env_id))
-    assert _lookup("Sampling Scheme", env_id) == f"{cfg.sampling.capitalize()} Sampling"
-    assert cfg.reward_epochs == int(_lookup("Training Epochs", env_id))
-    assert str(cfg.unsup_as_suboptimal) == _lookup(
+        assert cfg.schedule.feedback_frequency == int(frequency)
+    assert cfg.queries.per_session == int(_lookup("Feedback Queries per Session", env_id))
+    assert _lookup("Sampling Scheme", env_id) == f"{cfg.queries.sampling.capitalize()} Sampling"
+    assert cfg.reward_model.max_epochs == int(_lookup("Training Epochs", env_id))
+    assert str(cfg.sdp.unsup_as_suboptimal) == _lookup(
         "Consider Unsupervised Explorations as Sub-optimal", env_id).capitalize()
     # The paper kept segment sizes equal across DMControl and Meta-World.
-    assert cfg.segment_length == int(_lookup("Segment Size", env_id))
-    assert cfg.random_steps == int(_lookup("Random Steps (i.e., Sub-optimal Data Transitions)", env_id))
-    assert cfg.unsup_steps == int(_lookup("Unsupervised Exploration Steps", env_id))
+    assert cfg.queries.segment_length == int(_lookup("Segment Size", env_id))
+    assert cfg.schedule.random_steps == int(
+        _lookup("Random Steps (i.e., Sub-optimal Data Transitions)", env_id))
+    assert cfg.schedule.unsup_steps == int(_lookup("Unsupervised Exploration Steps", env_id))
     row = "For Human-in-the-Loop Algorithm: Last Layer Neural Network Activation"
     activation = (_lookup(row, env_id, prefix="SDP -- ") if sdp else
                   _hyperparameters()[row][0][0])
-    assert cfg.feedback_activation == activation.lower().replace(" ", "_")
+    assert cfg.reward_model.feedback_activation == activation.lower().replace(" ", "_")
     pretrain = _lookup("For Reward Model Pre-training Phase in SDP: Last Layer Neural Network "
                        "Activation", env_id)
-    assert cfg.pretrain_activation == pretrain.lower()
+    assert cfg.sdp.pretrain_activation == pretrain.lower()
 
 
 @pytest.mark.parametrize("name", DMC)
 def test_dmc_paper_presets_match_the_tables(name):
     env_id = f"dmc:{name}"
     cfg = feedback_preset(env_id, sdp=True)
-    assert cfg.budget == _budgets("tab:preference_learning_dmcontrol_final_performance")[name]
-    assert cfg.feedback_frequency == int(_lookup("Frequency of Feedback", env_id))
-    assert cfg.queries_per_session == int(_lookup("Feedback Queries per Session", env_id))
-    assert _lookup("Sampling Scheme", env_id) == f"{cfg.sampling.capitalize()} Sampling"
-    assert str(cfg.unsup_as_suboptimal) == _lookup(
+    assert cfg.queries.budget == _budgets(
+        "tab:preference_learning_dmcontrol_final_performance")[name]
+    assert cfg.schedule.feedback_frequency == int(_lookup("Frequency of Feedback", env_id))
+    assert cfg.queries.per_session == int(_lookup("Feedback Queries per Session", env_id))
+    assert _lookup("Sampling Scheme", env_id) == f"{cfg.queries.sampling.capitalize()} Sampling"
+    assert str(cfg.sdp.unsup_as_suboptimal) == _lookup(
         "Consider Unsupervised Explorations as Sub-optimal", env_id).capitalize()
     row = "For Human-in-the-Loop Algorithm: Last Layer Neural Network Activation"
-    assert cfg.feedback_activation == _lookup(row, env_id, prefix="SDP -- ").lower().replace(" ", "_")
+    assert cfg.reward_model.feedback_activation == _lookup(
+        row, env_id, prefix="SDP -- ").lower().replace(" ", "_")
 
 
 @pytest.mark.parametrize("name", METAWORLD)
@@ -171,24 +181,28 @@ def test_metaworld_cpu_presets_compress_only_the_schedule(name):
     paper = feedback_preset(f"metaworld:{name}", sdp=True)
     cpu = feedback_preset(f"metaworld:{name}", sdp=True, scale="cpu")
     assert cpu.scale == "cpu" and "cpu scale" in cpu.note
-    assert cpu.feedback_frequency == paper.feedback_frequency // 5
-    assert cpu.unsup_steps == 2_000
-    kept = ("budget", "queries_per_session", "sampling", "reward_epochs", "segment_length",
-            "random_steps", "feedback_activation", "unsup_as_suboptimal", "hidden_sizes")
-    assert {k: getattr(cpu, k) for k in kept} == {k: getattr(paper, k) for k in kept}
+    assert cpu.schedule.feedback_frequency == paper.schedule.feedback_frequency // 5
+    assert cpu.schedule.unsup_steps == 2_000
+    # Only the schedule's frequency and exploration change; every other group is kept.
+    assert (cpu.sdp, cpu.reward_model, cpu.queries) == (paper.sdp, paper.reward_model,
+                                                        paper.queries)
+    assert cpu.schedule.random_steps == paper.schedule.random_steps
     # The budget is (nearly) spent within the cpu SAC preset's 200k steps.
-    first = cpu.random_steps + cpu.unsup_steps + cpu.feedback_frequency
-    sessions = 1 + (200_000 - first) // cpu.feedback_frequency
-    assert sessions * cpu.queries_per_session >= 0.95 * cpu.budget
+    schedule = cpu.schedule
+    first = schedule.random_steps + schedule.unsup_steps + schedule.feedback_frequency
+    sessions = 1 + (200_000 - first) // schedule.feedback_frequency
+    assert sessions * cpu.queries.per_session >= 0.95 * cpu.queries.budget
 
 
 def test_transfer_targets_have_chosen_budgets():
     run = feedback_preset("dmc:quadruped-run", sdp=True, transfer=True)
-    assert run.budget == 500 and "chosen" in run.note and run.sampling == "uniform"
+    assert run.queries.budget == 500 and "chosen" in run.note
+    assert run.queries.sampling == "uniform"
     walk = feedback_preset("dmc:walker-walk", sdp=True, transfer=True)
-    assert walk.budget == 100 and "chosen" in walk.note and walk.feedback_activation == "tanh"
+    assert walk.queries.budget == 100 and "chosen" in walk.note
+    assert walk.reward_model.feedback_activation == "tanh"
     door = feedback_preset("metaworld:door-open", sdp=True, transfer=True)
-    assert door.budget == 2_000 and "transfer" in door.note
+    assert door.queries.budget == 2_000 and "transfer" in door.note
     with pytest.raises(ValueError, match="no preference row"):
         feedback_preset("dmc:quadruped-run")
     with pytest.raises(ValueError, match="transfer target"):
@@ -200,3 +214,81 @@ def test_metaworld_has_no_scalar_or_human_preset():
         feedback_preset("metaworld:hammer", "scalar")
     with pytest.raises(ValueError, match="DMControl only"):
         feedback_preset("metaworld:hammer", human=True)
+
+
+# ------------------------------------------------------------------ the grouped structure
+def _literal_fields():
+    """(group class, field, allowed values) of every Literal-typed field."""
+    from dataclasses import fields
+    from typing import Literal, get_args, get_origin, get_type_hints
+
+    for cls in (SDPConfig, RewardModelConfig, QueryConfig, ScheduleConfig, FeedbackConfig):
+        hints = get_type_hints(cls)
+        for f in fields(cls):
+            if get_origin(hints[f.name]) is Literal:
+                yield cls, f.name, get_args(hints[f.name])
+
+
+@pytest.mark.parametrize("cls, name, allowed", list(_literal_fields()),
+                         ids=lambda x: x if isinstance(x, str) else None)
+def test_a_bad_choice_is_refused_naming_the_field_the_value_and_the_choices(cls, name, allowed):
+    prefix = f"{cls.group}." if cls.group else ""
+    with pytest.raises(ValueError) as err:
+        cls(**{name: "bogus"})
+    assert str(err.value) == f"{prefix}{name} must be one of {list(allowed)}, not 'bogus'."
+    for value in allowed:  # every allowed value is accepted (with what it needs)
+        needs = {"enabled": True} if cls is SDPConfig and value in ("zero", "fake") else {}
+        cls(**{name: value, **needs})
+
+
+def test_the_choices_are_the_ones_the_library_accepts():
+    from typing import get_args
+
+    from sdp_torchrl.feedback import TEACHER_PRESETS
+    from sdp_torchrl.loop import _config
+    from sdp_torchrl.rewards._model import _OUTPUT_RANGES
+    from sdp_torchrl.sdp import PretrainForm
+
+    assert set(get_args(_config.TeacherPreset)) == set(TEACHER_PRESETS) | {"human"}
+    assert set(get_args(_config.OutputActivation)) == set(_OUTPUT_RANGES)
+    assert get_args(_config.PretrainForm) == get_args(PretrainForm)
+    # queries.kind, sampling and teacher; sdp's init, source, form and activation; the
+    # feedback activation; the scale.
+    assert sum(1 for _ in _literal_fields()) == 9
+
+
+def test_scalar_queries_refuse_entropy_sampling():
+    with pytest.raises(ValueError, match="'entropy' needs preference pairs"):
+        QueryConfig(kind="scalar", sampling="entropy")
+    QueryConfig(kind="scalar", sampling="disagreement")
+
+
+def test_override_merges_into_a_group_and_keeps_the_rest():
+    base = feedback_preset("dmc:walker-walk", sdp=True, scale="cpu")
+    cfg = base.override(schedule={"random_steps": 5}, queries={"budget": 7, "sampling": "entropy"})
+    assert (cfg.schedule.random_steps, cfg.queries.budget, cfg.queries.sampling) == (5, 7, "entropy")
+    assert cfg.schedule.unsup_steps == base.schedule.unsup_steps
+    assert (cfg.sdp, cfg.reward_model, cfg.note) == (base.sdp, base.reward_model, base.note)
+    assert base.schedule.random_steps == 50_000  # frozen: the original is unchanged
+    # A whole group replaces the group; lists (from YAML) become tuples.
+    assert cfg.override(schedule=ScheduleConfig()).schedule == ScheduleConfig()
+    assert cfg.override(reward_model={"hidden_sizes": [8, 8]}).reward_model.hidden_sizes == (8, 8)
+    # What a run's config.yaml stores rebuilds the same config.
+    assert FeedbackConfig().override(**cfg.to_dict()) == cfg
+
+
+def test_override_says_where_a_field_lives():
+    with pytest.raises(ValueError, match=r"budget -> queries=\{'budget': \.\.\.\}"):
+        FeedbackConfig().override(budget=10)
+    with pytest.raises(ValueError, match=r"Unknown schedule config field\(s\) \['budget'\]"):
+        FeedbackConfig().override(schedule={"budget": 10})
+    with pytest.raises(TypeError, match=r"FeedbackConfig.sdp must be a SDPConfig.*override\(sdp="):
+        FeedbackConfig().override(sdp=True)
+
+
+def test_every_field_has_a_doc_line():
+    from dataclasses import fields
+
+    for cls in (SDPConfig, RewardModelConfig, QueryConfig, ScheduleConfig, FeedbackConfig):
+        for f in fields(cls):
+            assert f"        {f.name}: " in cls.__doc__, f"{cls.__name__}.{f.name} is undocumented"

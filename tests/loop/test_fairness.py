@@ -13,6 +13,10 @@ from sdp_torchrl.loop import (
     Destination,
     FeedbackConfig,
     HumanInTheLoopTrainer,
+    QueryConfig,
+    RewardModelConfig,
+    ScheduleConfig,
+    SDPConfig,
     destination,
 )
 from sdp_torchrl.training import RunLogger
@@ -45,22 +49,24 @@ def test_sdp_keeps_its_random_steps_from_the_teacher_and_the_baseline_does_not()
 
 def _phases(cfg: FeedbackConfig) -> list[tuple[str, int]]:
     phases = [("random", RANDOM), ("exploration", EXPLORATION)]
-    if cfg.sdp and cfg.sdp_agent_update:
+    if cfg.sdp.enabled and cfg.sdp.agent_update:
         return [*phases, ("agent_update", AGENT_UPDATE), ("feedback", LEARNING - AGENT_UPDATE)]
     return [*phases, ("feedback", LEARNING)]
 
 
 @pytest.mark.parametrize("arm", [
-    {"sdp": True}, {"sdp": False}, {"sdp": True, "sdp_agent_update": False},
-    {"sdp": True, "unsup_as_suboptimal": False}], ids=["sdp", "baseline", "sdp-no-agent-update",
-                                                       "sdp-exploration-online"])
+    {"enabled": True}, {"enabled": False}, {"enabled": True, "agent_update": False},
+    {"enabled": True, "unsup_as_suboptimal": False}],
+    ids=["sdp", "baseline", "sdp-no-agent-update", "sdp-exploration-online"])
 def test_each_phases_transitions_land_where_the_table_says(arm, tmp_path):
     sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=100)
-    fb = FeedbackConfig(budget=4, random_steps=RANDOM, unsup_steps=EXPLORATION,
-                        learning_steps=LEARNING, feedback_frequency=AGENT_UPDATE,
-                        queries_per_session=2, pretrain_max_epochs=1, reward_epochs=1,
-                        hidden_sizes=(16,), num_members=1, reset_updates=2,
-                        segment_length=10, pool_episodes=1, **arm)
+    fb = FeedbackConfig(
+        sdp=SDPConfig(pretrain_max_epochs=1, **arm),
+        reward_model=RewardModelConfig(max_epochs=1, hidden_sizes=(16,), num_members=1),
+        queries=QueryConfig(budget=4, per_session=2, segment_length=10, pool_episodes=1),
+        schedule=ScheduleConfig(random_steps=RANDOM, unsup_steps=EXPLORATION,
+                                learning_steps=LEARNING, feedback_frequency=AGENT_UPDATE,
+                                reset_updates=2))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
                                     eval_every=10_000, eval_episodes=1, progress=False)
@@ -72,8 +78,8 @@ def test_each_phases_transitions_land_where_the_table_says(arm, tmp_path):
     for phase, n in _phases(fb):
         part = rows[start:start + n]
         start += n
-        want = destination(phase, sdp=fb.sdp, agent_update_phase=fb.sdp_agent_update,
-                           exploration_as_suboptimal=fb.unsup_as_suboptimal)
+        want = destination(phase, sdp=fb.sdp.enabled, agent_update_phase=fb.sdp.agent_update,
+                           exploration_as_suboptimal=fb.sdp.unsup_as_suboptimal)
         prior = part.get(PRIOR_KEY).reshape(-1)
         assert bool(prior.all()) == want.prior and bool(prior.any()) == want.prior, phase
         ids = set(part.get(TRAJ_KEY).tolist())

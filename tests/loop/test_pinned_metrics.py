@@ -28,11 +28,12 @@ FIXTURES = Path(__file__).resolve().parent / "fixtures"
 # 2 000 random steps, 250 of exploration, SDP's 250 agent-update steps, then a feedback
 # session every 250 steps; one evaluation episode at the end. Few SAC updates (about 1 000
 # a run, the bulk of the time) keep the two runs within about half a minute.
-COMMON = ["env_id=dmc:cartpole-swingup", "seed=0", "threads=1", "device=cpu",
-          "total_steps=3000", "fb.random_steps=2000", "fb.unsup_steps=250",
-          "fb.agent_update_steps=250", "fb.feedback_frequency=250", "fb.queries_per_session=4",
-          "fb.budget=12", "fb.pretrain_max_epochs=2", "fb.reward_epochs=3",
-          "fb.hidden_sizes=[16,16]", "fb.num_members=2", "fb.reset_updates=5",
+COMMON = ["env_id=dmc:cartpole-swingup", "seed=0", "threads=1", "device=cpu", "total_steps=3000",
+          "fb.schedule.random_steps=2000", "fb.schedule.unsup_steps=250",
+          "fb.schedule.agent_update_steps=250", "fb.schedule.feedback_frequency=250",
+          "fb.queries.per_session=4", "fb.queries.budget=12", "fb.sdp.pretrain_max_epochs=2",
+          "fb.reward_model.max_epochs=3", "fb.reward_model.hidden_sizes=[16,16]",
+          "fb.reward_model.num_members=2", "fb.schedule.reset_updates=5",
           "sac.hidden_sizes=[16,16]", "sac.batch_size=16", "sac.frames_per_batch=250",
           "eval_every=3000", "eval_episodes=1", "wandb.mode=disabled", "progress=false",
           "plot=false"]

@@ -13,38 +13,48 @@ from tensordict import TensorDict
 from sdp_torchrl.agents import SACConfig, sac_preset
 from sdp_torchrl.agents._sac import make_actor
 from sdp_torchrl.envs import make_env
-from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.loop import (
+    FeedbackConfig,
+    HumanInTheLoopTrainer,
+    QueryConfig,
+    RewardModelConfig,
+    ScheduleConfig,
+    SDPConfig,
+    feedback_preset,
+)
 from sdp_torchrl.training import RunLogger
 
 
 def test_run_length_is_random_plus_exploration_plus_learning():
-    fb = FeedbackConfig(random_steps=5_000, unsup_steps=2_000, learning_steps=30_000)
+    fb = FeedbackConfig(schedule=ScheduleConfig(random_steps=5_000, unsup_steps=2_000,
+                                                learning_steps=30_000))
     assert fb.run_length(default=999) == 37_000
     # A different data amount leaves the learning window as it is.
-    assert fb.override(random_steps=15_000).run_length(default=999) == 47_000
+    assert fb.override(schedule={"random_steps": 15_000}).run_length(default=999) == 47_000
     assert FeedbackConfig().run_length(default=999) == 999  # None: the SAC preset's length
 
 
 def test_nonpositive_learning_steps_are_refused():
     with pytest.raises(ValueError, match="learning_steps must be a positive"):
-        FeedbackConfig(learning_steps=0)
+        FeedbackConfig(schedule=ScheduleConfig(learning_steps=0))
 
 
 def test_the_cpu_cartpole_preset_learns_for_100k_steps_with_five_percent_sessions():
     for sdp in (True, False):
         fb = feedback_preset("dmc:cartpole-swingup", "preference", sdp=sdp, scale="cpu")
-        assert fb.learning_steps == 100_000
-        assert fb.feedback_frequency == 5_000  # 5% of the learning window
-        assert fb.unsup_steps == 0 and fb.feedback_activation == "tanh"
+        assert fb.schedule.learning_steps == 100_000
+        assert fb.schedule.feedback_frequency == 5_000  # 5% of the learning window
+        assert fb.schedule.unsup_steps == 0 and fb.reward_model.feedback_activation == "tanh"
         assert fb.run_length(default=0) == 150_000
         # The budget is spent in the first 40% of the window.
-        sessions = math.ceil(fb.budget / fb.queries_per_session)
-        assert sessions * fb.feedback_frequency <= 0.4 * fb.learning_steps
+        sessions = math.ceil(fb.queries.budget / fb.queries.per_session)
+        assert sessions * fb.schedule.feedback_frequency <= 0.4 * fb.schedule.learning_steps
         assert "tanh" in fb.note and "exploration" in fb.note
     # The paper preset keeps the paper's values.
     paper = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)
-    assert paper.learning_steps is None and paper.feedback_activation == "leaky_relu"
-    assert paper.unsup_steps == 9_000
+    assert paper.schedule.learning_steps is None
+    assert paper.reward_model.feedback_activation == "leaky_relu"
+    assert paper.schedule.unsup_steps == 9_000
 
 
 def test_the_cpu_sac_preset_collects_in_blocks_and_the_paper_preset_per_step():
@@ -91,10 +101,13 @@ class _CountingTrainer(HumanInTheLoopTrainer):
 
 def test_policy_phases_collect_in_blocks_and_sessions_stay_on_schedule(tmp_path):
     sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=100)
-    fb = FeedbackConfig(sdp=True, budget=4, random_steps=200, unsup_steps=0,
-                        learning_steps=600, feedback_frequency=200, queries_per_session=2,
-                        pretrain_max_epochs=1, reward_epochs=2, hidden_sizes=(16,),
-                        num_members=1, reset_updates=2, segment_length=10, pool_episodes=1)
+    fb = FeedbackConfig(sdp=SDPConfig(enabled=True, pretrain_max_epochs=1),
+                        reward_model=RewardModelConfig(max_epochs=2, hidden_sizes=(16,),
+                                                       num_members=1),
+                        queries=QueryConfig(budget=4, per_session=2, segment_length=10,
+                                            pool_episodes=1),
+                        schedule=ScheduleConfig(random_steps=200, unsup_steps=0, learning_steps=600,
+                                                feedback_frequency=200, reset_updates=2))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = _CountingTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
                                eval_every=10_000, eval_episodes=1, progress=False)
@@ -104,7 +117,7 @@ def test_policy_phases_collect_in_blocks_and_sessions_stay_on_schedule(tmp_path)
     # Agent update phase (200) and feedback phase (400), in blocks of 100 env steps.
     assert trainer.batches == [100] * 6
     # One update per env step of the learning window, plus the reset updates.
-    assert trainer.agent.num_updates == 600 + fb.reset_updates
+    assert trainer.agent.num_updates == 600 + fb.schedule.reset_updates
     sessions = [int(s) for s, k, _ in (line.split(",")[:3] for line in
                 (tmp_path / "metrics.csv").read_text().splitlines()[1:])
                 if k == "feedback/sessions"]
@@ -113,8 +126,10 @@ def test_policy_phases_collect_in_blocks_and_sessions_stay_on_schedule(tmp_path)
 
 def test_a_block_longer_than_the_feedback_frequency_is_cut_to_it(tmp_path):
     sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=1000)
-    fb = FeedbackConfig(budget=4, random_steps=100, unsup_steps=0, learning_steps=300,
-                        feedback_frequency=150, hidden_sizes=(16,), num_members=1)
+    fb = FeedbackConfig(reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
+                        queries=QueryConfig(budget=4),
+                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=300,
+                                                feedback_frequency=150))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
                                     progress=False)
@@ -129,17 +144,19 @@ def test_scalar_cartpole_keeps_an_unbounded_output_and_deep_tamer_too():
     from sdp_torchrl.methods import method_config, method_feedback_config
 
     scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
-    assert scalar.feedback_activation == "leaky_relu" and scalar.unsup_steps == 2_000
-    assert scalar.learning_steps == 100_000
+    assert scalar.reward_model.feedback_activation == "leaky_relu"
+    assert scalar.schedule.unsup_steps == 2_000 and scalar.schedule.learning_steps == 100_000
     tamer = method_feedback_config("deep_tamer", scalar,
                                    method_config("deep_tamer", "dmc:cartpole-swingup", "cpu", {}))
-    assert tamer.feedback_activation == "leaky_relu"
+    assert tamer.reward_model.feedback_activation == "leaky_relu"
 
 
 def test_a_block_cut_far_below_the_preset_warns(tmp_path):
     sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=1000)
-    fb = FeedbackConfig(budget=4, random_steps=100, unsup_steps=0, learning_steps=300,
-                        feedback_frequency=4096, hidden_sizes=(16,), num_members=1)
+    fb = FeedbackConfig(reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
+                        queries=QueryConfig(budget=4),
+                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=300,
+                                                feedback_frequency=4096))
     trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path,
                                     RunLogger(tmp_path, {}, wandb_mode="disabled"), progress=False)
     with pytest.warns(UserWarning, match="cut the 1000-step collection block to 8"):

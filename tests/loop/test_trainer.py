@@ -9,7 +9,14 @@ import torch
 from sdp_torchrl.agents import SACConfig
 from sdp_torchrl.data import PRIOR_KEY, DatasetMismatchError, collect_suboptimal
 from sdp_torchrl.data._suboptimal import TRAJ_KEY
-from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
+from sdp_torchrl.loop import (
+    FeedbackConfig,
+    HumanInTheLoopTrainer,
+    QueryConfig,
+    RewardModelConfig,
+    ScheduleConfig,
+    SDPConfig,
+)
 from sdp_torchrl.training import RunLogger
 from sdp_torchrl.utils import resolve_device
 
@@ -19,8 +26,10 @@ SAC = SACConfig(hidden_sizes=(16, 16), batch_size=16)
 
 
 def _trainer(tmp_path, env_id, prior_data, sdp=True):
-    fb = FeedbackConfig(sdp=sdp, budget=4, random_steps=500, unsup_steps=0,
-                        hidden_sizes=(16,), num_members=1)
+    fb = FeedbackConfig(sdp=SDPConfig(enabled=sdp),
+                        reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
+                        queries=QueryConfig(budget=4),
+                        schedule=ScheduleConfig(random_steps=500, unsup_steps=0))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     return HumanInTheLoopTrainer(env_id, SAC, fb, tmp_path, logger, total_steps=1_000,
                                  eval_every=10_000, progress=False, prior_data=prior_data)
@@ -46,7 +55,7 @@ def test_prior_data_replaces_the_random_steps(tmp_path, stand_data, sdp):
     # Their true reward is walker-stand's: a scripted teacher must never see them.
     assert len(trainer.pool) == 0
     # Online batches still fit the same storage afterwards, with fresh trajectory ids.
-    trainer.cfg = trainer.cfg.override(unsup_steps=50)
+    trainer.cfg = trainer.cfg.override(schedule={"unsup_steps": 50})
     trainer.explore_unsupervised()
     online = trainer.buffer.storage._storage[300:350]
     assert len(trainer.buffer) == 350
@@ -58,8 +67,8 @@ def test_prior_data_replaces_the_random_steps(tmp_path, stand_data, sdp):
 def test_sdp_pretrains_on_the_prior_data(tmp_path, stand_data):
     trainer = _trainer(tmp_path, "dmc:walker-walk", stand_data)
     trainer.collect_random()
-    trainer.cfg = trainer.cfg.override(pretrain_max_epochs=1, agent_update_steps=20,
-                                       reset_updates=1)
+    trainer.cfg = trainer.cfg.override(sdp={"pretrain_max_epochs": 1},
+                                       schedule={"agent_update_steps": 20, "reset_updates": 1})
     trainer.pretrain_reward()
     trainer.agent_update()
     assert trainer.step == 320
@@ -95,13 +104,15 @@ def _off_device(trainer, device) -> dict[str, str]:
 def _tiny(tmp_path, device, method="pebble", total_steps=300):
     from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config
 
-    fb = FeedbackConfig(sdp=True, budget=4, random_steps=100, unsup_steps=50,
-                        agent_update_steps=50, feedback_frequency=50, queries_per_session=2,
-                        pretrain_max_epochs=1, reward_epochs=2, hidden_sizes=(16,),
-                        num_members=2, reset_updates=2, segment_length=10, pool_episodes=1)
+    fb = FeedbackConfig(
+        sdp=SDPConfig(enabled=True, pretrain_max_epochs=1),
+        reward_model=RewardModelConfig(max_epochs=2, hidden_sizes=(16,), num_members=2),
+        queries=QueryConfig(budget=4, per_session=2, segment_length=10, pool_episodes=1),
+        schedule=ScheduleConfig(random_steps=100, unsup_steps=50, agent_update_steps=50,
+                                feedback_frequency=50, reset_updates=2))
     extra = {"mrn": {"meta_steps": 50}, "surf": {"crop_min": 8, "crop_max": 10}}.get(method, {})
     method_cfg = method_config(method, "dmc:pendulum-swingup", "cpu", extra)
-    fb = method_feedback_config(method, fb, method_cfg).override(segment_length=10)
+    fb = method_feedback_config(method, fb, method_cfg).override(queries={"segment_length": 10})
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     return make_trainer(method, "dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
                         method_cfg=method_cfg, total_steps=total_steps, eval_every=10_000,
@@ -174,8 +185,9 @@ class _AnswerOnlyTeacher:
 
 
 def test_a_teacher_without_state_dict_is_refused_before_training(tmp_path):
-    fb = FeedbackConfig(budget=4, random_steps=100, unsup_steps=0, hidden_sizes=(16,),
-                        num_members=1)
+    fb = FeedbackConfig(reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
+                        queries=QueryConfig(budget=4),
+                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     with pytest.raises(TypeError, match=r"lacks \['state_dict', 'load_state_dict'\]"):
         HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
@@ -187,10 +199,12 @@ def test_collaborators_handed_in_are_the_ones_trained(tmp_path):
     from sdp_torchrl.feedback import FeedbackStore, QueryPool
     from sdp_torchrl.rewards import RewardEnsemble
 
-    fb = FeedbackConfig(budget=4, random_steps=200, unsup_steps=0, learning_steps=200,
-                        feedback_frequency=100, queries_per_session=2, hidden_sizes=(16,),
-                        num_members=1, reset_updates=1, segment_length=10, pool_episodes=1,
-                        reward_epochs=1)
+    fb = FeedbackConfig(reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1,
+                                                       max_epochs=1),
+                        queries=QueryConfig(budget=4, per_session=2, segment_length=10,
+                                            pool_episodes=1),
+                        schedule=ScheduleConfig(random_steps=200, unsup_steps=0, learning_steps=200,
+                                                feedback_frequency=100, reset_updates=1))
     model = RewardEnsemble(3, 1, num_members=2, hidden_sizes=(8,), output_activation="leaky_relu")
     buffer = make_agent_buffer(400, SAC.batch_size)
     pool = QueryPool(1000, segment_length=10, seed=0)

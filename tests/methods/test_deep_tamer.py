@@ -10,7 +10,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from sdp_torchrl import make_env
 from sdp_torchrl.agents import SACAgent, sac_preset
 from sdp_torchrl.feedback import FeedbackStore, Teacher
-from sdp_torchrl.loop import FeedbackConfig
+from sdp_torchrl.loop import FeedbackConfig, QueryConfig, RewardModelConfig, ScheduleConfig
 from sdp_torchrl.methods._deep_tamer import (
     DeepTAMERConfig,
     DeepTAMERTrainer,
@@ -99,11 +99,13 @@ def test_missing_or_foreign_checkpoint_fails_clearly(oracle_dir, tmp_path):
 
 
 def test_feedback_schedule_is_per_pair_with_segment_size_times_the_budget():
-    fb = FeedbackConfig(feedback="scalar", budget=60, queries_per_session=20, segment_length=50,
-                        unsup_steps=9000)
+    fb = FeedbackConfig(queries=QueryConfig(kind="scalar", budget=60, per_session=20,
+                                            segment_length=50),
+                        schedule=ScheduleConfig(unsup_steps=9000))
     out = deep_tamer_feedback(fb, segment_size=50)
-    assert (out.segment_length, out.budget, out.queries_per_session, out.unsup_steps) == (1, 3000, 1000, 0)
-    assert out.feedback == "scalar" and out.reward_lr == fb.reward_lr
+    assert (out.queries.segment_length, out.queries.budget, out.queries.per_session,
+            out.schedule.unsup_steps) == (1, 3000, 1000, 0)
+    assert out.queries.kind == "scalar" and out.reward_model == fb.reward_model
 
 
 def _linear_reward(slope: float) -> RewardEnsemble:
@@ -160,9 +162,11 @@ def test_greedy_agent_state_round_trip_and_reward_key():
         agent.update(TensorDict(observation=torch.randn(4, 3), batch_size=[4]))
 
 
-TINY_FB = FeedbackConfig(feedback="scalar", budget=40, queries_per_session=8, segment_length=1,
-                         feedback_frequency=200, random_steps=600, unsup_steps=0,
-                         reward_epochs=3, hidden_sizes=(16, 16), reset_updates=5, pool_episodes=2)
+TINY_FB = FeedbackConfig(reward_model=RewardModelConfig(max_epochs=3, hidden_sizes=(16, 16)),
+                         queries=QueryConfig(kind="scalar", budget=40, per_session=8,
+                                             segment_length=1, pool_episodes=2),
+                         schedule=ScheduleConfig(feedback_frequency=200, random_steps=600,
+                                                 unsup_steps=0, reset_updates=5))
 
 
 def _trainer(tmp_path, fb=TINY_FB, **kwargs):
@@ -191,7 +195,7 @@ def test_trainer_refuses_without_a_teacher_or_with_exploration(oracle_dir, tmp_p
     with pytest.raises(FileNotFoundError, match="recipes/sac.py"):
         _trainer(tmp_path / "b", method_cfg=DeepTAMERConfig(teacher_checkpoint=str(tmp_path)))
     with pytest.raises(ValueError, match="unsup_steps=0"):
-        _trainer(tmp_path / "c", fb=TINY_FB.override(unsup_steps=100),
+        _trainer(tmp_path / "c", fb=TINY_FB.override(schedule={"unsup_steps": 100}),
                  teacher=QValueTeacher(load_sac_agent(oracle_dir)))
 
 

@@ -202,8 +202,10 @@ def test_smoke_run_does_meta_updates_and_relabels(tmp_path):
     sac_cfg = sac_preset(ENV_ID, "preference", "cpu").override(hidden_sizes=(16, 16),
                                                                batch_size=16)
     fb_cfg = feedback_preset(ENV_ID, "preference", scale="cpu").override(
-        random_steps=600, unsup_steps=200, feedback_frequency=200, queries_per_session=4,
-        budget=10, reward_epochs=3, hidden_sizes=(16, 16), reset_updates=5)
+        reward_model={"max_epochs": 3, "hidden_sizes": (16, 16)},
+        queries={"per_session": 4, "budget": 10},
+        schedule={"random_steps": 600, "unsup_steps": 200, "feedback_frequency": 200,
+                  "reset_updates": 5})
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = MRNTrainer(ENV_ID, sac_cfg, fb_cfg, tmp_path, logger, total_steps=1600,
                          eval_every=800, eval_episodes=1, progress=False,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from sdp_torchrl.loop import FeedbackConfig, feedback_preset
+from sdp_torchrl.loop import FeedbackConfig, QueryConfig, feedback_preset
 from sdp_torchrl.methods import (
     METHODS,
     get_method,
@@ -27,7 +27,8 @@ def test_unknown_method_and_wrong_feedback_are_clear_errors():
     with pytest.raises(ValueError, match="feedback=preference"):
         get_method("rune", "scalar")
     with pytest.raises(ValueError, match="feedback=scalar"):
-        method_feedback_config("deep_tamer", FeedbackConfig(feedback="preference"))
+        method_feedback_config("deep_tamer",
+                               FeedbackConfig(queries=QueryConfig(kind="preference")))
 
 
 def test_pebble_has_no_options():
@@ -49,7 +50,7 @@ def test_pebble_schedule_is_unchanged():
 
 def test_surf_stores_60_step_segments_and_trains_200_epochs():
     fb = method_feedback_config("surf", feedback_preset("dmc:walker-walk", "preference"))
-    assert (fb.segment_length, fb.reward_epochs) == (60, 200)
+    assert (fb.queries.segment_length, fb.reward_model.max_epochs) == (60, 200)
 
 
 @pytest.mark.parametrize("env_id, meta_steps", [
@@ -62,7 +63,7 @@ def test_mrn_meta_steps_follow_the_table(env_id, meta_steps):
 def test_deep_tamer_feedback_is_per_state_action():
     fb = feedback_preset("dmc:cartpole-swingup", "scalar", scale="cpu")
     tamer = method_feedback_config("deep_tamer", fb)
-    assert tamer.segment_length == 1 and tamer.unsup_steps == 0
-    assert tamer.budget == 50 * fb.budget
+    assert tamer.queries.segment_length == 1 and tamer.schedule.unsup_steps == 0
+    assert tamer.queries.budget == 50 * fb.queries.budget
     cfg = method_config("deep_tamer", "dmc:cartpole-swingup", "cpu", {"segment_size": 10})
-    assert method_feedback_config("deep_tamer", fb, cfg).budget == 10 * fb.budget
+    assert method_feedback_config("deep_tamer", fb, cfg).queries.budget == 10 * fb.queries.budget

@@ -214,9 +214,10 @@ def test_gradients_reach_only_the_reward_model():
 def configs(segment_length: int = 60):
     sac = sac_preset(ENV, "preference", "cpu").override(hidden_sizes=(16, 16), batch_size=16)
     fb = feedback_preset(ENV, "preference", scale="cpu").override(
-        segment_length=segment_length, random_steps=600, unsup_steps=200,
-        feedback_frequency=200, queries_per_session=4, budget=10, reward_epochs=3,
-        hidden_sizes=(16, 16), reset_updates=5)
+        reward_model={"max_epochs": 3, "hidden_sizes": (16, 16)},
+        queries={"segment_length": segment_length, "per_session": 4, "budget": 10},
+        schedule={"random_steps": 600, "unsup_steps": 200, "feedback_frequency": 200,
+                  "reset_updates": 5})
     return sac, fb
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+from dataclasses import fields, is_dataclass
 from pathlib import Path
 
 import pytest
@@ -26,3 +27,15 @@ def compose_config(config_name: str, overrides: list[str]):
 @pytest.fixture
 def recipe_loader():
     return load_recipe, compose_config
+
+
+def assert_fields_of(config, section: dict, path: str) -> None:
+    """Every key of a YAML ``section`` names a field of the dataclass ``config``; nested
+    sections (the ``fb`` groups) are checked against the group's own fields."""
+    known = {f.name for f in fields(config)}
+    assert set(section) <= known, f"{path} has keys no config field reads: {set(section) - known}"
+    for key, value in section.items():
+        if isinstance(value, dict):
+            group = getattr(config, key)
+            assert is_dataclass(group), f"{path}.{key} is a mapping but no config group"
+            assert_fields_of(group, value, f"{path}.{key}")

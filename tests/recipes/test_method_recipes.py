@@ -31,17 +31,17 @@ def oracle_dir(tmp_path_factory):
 @pytest.mark.parametrize("sdp", [True, False], ids=["sdp", "base"])
 def test_deep_tamer_recipe_smoke(oracle_dir, sdp, tmp_path):
     # Deep TAMER has no state-entropy exploration: TINY's unsup_steps would be refused.
-    tiny = [o for o in TINY if not o.startswith("fb.unsup_steps")]
+    tiny = [o for o in TINY if not o.startswith("fb.schedule.unsup_steps")]
     cfg = compose_config("deep_tamer", [
-        *tiny, f"sdp={str(sdp).lower()}", "fb.budget=40", "fb.queries_per_session=8",
+        *tiny, f"sdp={str(sdp).lower()}", "fb.queries.budget=40", "fb.queries.per_session=8",
         f"method_args.teacher_checkpoint={oracle_dir}", f"run_dir={tmp_path}"])
     assert (cfg.feedback, cfg.method) == ("scalar", "deep_tamer")
     summary = load_recipe("deep_tamer").run(cfg)
     assert summary["steps"] == 1600 and summary["labels"] == 40
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
     # Per state-action feedback: segments of one step, no state-entropy exploration.
-    assert saved["resolved_feedback"]["segment_length"] == 1
-    assert saved["resolved_feedback"]["unsup_steps"] == 0
+    assert saved["resolved_feedback"]["queries"]["segment_length"] == 1
+    assert saved["resolved_feedback"]["schedule"]["unsup_steps"] == 0
 
 
 @pytest.mark.parametrize("sdp", [True, False], ids=["sdp", "base"])
@@ -81,9 +81,9 @@ def test_deep_tamer_across_cpu_and_cuda(tmp_path, device):
         "sac.batch_size=16", "total_steps=100", "random_steps=50", "eval_every=100",
         "eval_episodes=1", "checkpoint_every=100", "log_every=100", "wandb.mode=disabled",
         f"device={oracle_device}", f"run_dir={oracle}"]))
-    tiny = [o for o in TINY if not o.startswith("fb.unsup_steps")]
+    tiny = [o for o in TINY if not o.startswith("fb.schedule.unsup_steps")]
     cfg = compose_config("deep_tamer", [
-        *tiny, "sdp=false", "fb.budget=40", "fb.queries_per_session=8", f"device={device}",
+        *tiny, "sdp=false", "fb.queries.budget=40", "fb.queries.per_session=8", f"device={device}",
         f"method_args.teacher_checkpoint={oracle}", f"run_dir={tmp_path / 'run'}"])
     summary = load_recipe("deep_tamer").run(cfg)
     assert summary["steps"] == 1600 and summary["labels"] == 40

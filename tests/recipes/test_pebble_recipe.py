@@ -10,14 +10,14 @@ from sdp_torchrl.recipes import run_pebble
 from sdp_torchrl.training import read_metrics
 
 from ..conftest import requires_cuda
-from .conftest import RECIPES, compose_config, load_recipe
+from .conftest import RECIPES, assert_fields_of, compose_config, load_recipe
 
-TINY = ["total_steps=1600", "fb.random_steps=600", "fb.unsup_steps=200",
-        "fb.agent_update_steps=200", "fb.feedback_frequency=200", "fb.queries_per_session=4",
-        "fb.budget=10", "fb.pretrain_max_epochs=2", "fb.reward_epochs=3",
-        "fb.hidden_sizes=[16,16]", "fb.reset_updates=5", "sac.hidden_sizes=[16,16]",
-        "sac.batch_size=16", "eval_every=800", "eval_episodes=1", "wandb.mode=disabled",
-        "progress=false", "plot=false"]
+TINY = ["total_steps=1600", "fb.schedule.random_steps=600", "fb.schedule.unsup_steps=200",
+        "fb.schedule.agent_update_steps=200", "fb.schedule.feedback_frequency=200",
+        "fb.queries.per_session=4", "fb.queries.budget=10", "fb.sdp.pretrain_max_epochs=2",
+        "fb.reward_model.max_epochs=3", "fb.reward_model.hidden_sizes=[16,16]",
+        "fb.schedule.reset_updates=5", "sac.hidden_sizes=[16,16]", "sac.batch_size=16",
+        "eval_every=800", "eval_episodes=1", "wandb.mode=disabled", "progress=false", "plot=false"]
 
 
 @pytest.fixture(scope="module")
@@ -27,8 +27,9 @@ def pebble():
 
 @pytest.mark.parametrize("variant", [
     ["sdp=true", "feedback=preference"],
-    ["sdp=false", "feedback=preference", "fb.sampling=disagreement"],
-    ["sdp=true", "feedback=scalar", "fb.pretrain_form=segment_sum", "fb.segment_length=20"],
+    ["sdp=false", "feedback=preference", "fb.queries.sampling=disagreement"],
+    ["sdp=true", "feedback=scalar", "fb.sdp.pretrain_form=segment_sum",
+     "fb.queries.segment_length=20"],
     ["sdp=false", "feedback=scalar"],
 ])
 def test_smoke_run_of_every_variant(pebble, tmp_path, variant, capsys):
@@ -48,14 +49,15 @@ def test_smoke_run_of_every_variant(pebble, tmp_path, variant, capsys):
     assert list(steps) == [800, 1600]
     assert "reward_model/true_corr" in metrics
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
-    assert saved["resolved_feedback"]["sdp"] == ("sdp=true" in variant)
+    assert saved["resolved_feedback"]["sdp"]["enabled"] == ("sdp=true" in variant)
     assert json.loads((tmp_path / "summary.json").read_text())["labels"] == 10
     # A finished run is skipped.
     assert pebble.run(cfg)["steps"] == 1600
 
 
 def test_sdp_pseudo_labels_never_reach_the_store_or_the_budget(pebble, tmp_path):
-    cfg = compose_config("pebble", [*TINY, "sdp=true", "fb.budget=4", f"run_dir={tmp_path}"])
+    cfg = compose_config("pebble", [*TINY, "sdp=true", "fb.queries.budget=4",
+                                    f"run_dir={tmp_path}"])
     pebble.run(cfg)
     store = FeedbackStore(tmp_path / "feedback")
     # 600 + 200 pseudo-labelled transitions went into pre-training; only teacher labels here.
@@ -75,9 +77,12 @@ def test_every_config_key_is_read_by_the_recipe_or_the_presets():
     for key, value in config.items():
         if key == "hydra":
             continue
-        if key in ("fb", "sac"):
-            known = (FeedbackConfig if key == "fb" else SACConfig).__dataclass_fields__
-            assert set(value) <= set(known), f"{key} has keys no config field reads"
+        if key == "fb":
+            assert_fields_of(FeedbackConfig(), value, "fb")
+            assert re.search(rf"cfg\.{key}\b", source)
+        elif key == "sac":
+            assert set(value) <= set(SACConfig.__dataclass_fields__), (
+                f"{key} has keys no config field reads")
             assert re.search(rf"cfg\.{key}\b", source)
         elif isinstance(value, dict):
             for sub in value:

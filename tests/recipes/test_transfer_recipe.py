@@ -10,15 +10,17 @@ from sdp_torchrl.envs import make_env
 from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.training import read_metrics
 
-from .conftest import RECIPES, compose_config, load_recipe
+from .conftest import RECIPES, assert_fields_of, compose_config, load_recipe
 
 TINY = ["pair=walker", "pairs.walker.prior_steps=300", "pairs.walker.prior_random_steps=100",
-        "num_transitions=300", "total_steps=900", "fb.budget=4", "fb.feedback_frequency=200",
-        "fb.queries_per_session=2", "fb.unsup_steps=100", "fb.reward_epochs=2",
-        "fb.hidden_sizes=[16,16]", "fb.pretrain_max_epochs=2", "fb.agent_update_steps=100",
-        "fb.reset_updates=2", "sac.hidden_sizes=[16,16]", "sac.batch_size=16",
-        "prior_sac.hidden_sizes=[16,16]", "prior_sac.batch_size=16", "eval_every=900",
-        "eval_episodes=1", "wandb.mode=disabled", "progress=false"]
+        "num_transitions=300", "total_steps=900", "fb.queries.budget=4",
+        "fb.schedule.feedback_frequency=200", "fb.queries.per_session=2",
+        "fb.schedule.unsup_steps=100", "fb.reward_model.max_epochs=2",
+        "fb.reward_model.hidden_sizes=[16,16]", "fb.sdp.pretrain_max_epochs=2",
+        "fb.schedule.agent_update_steps=100", "fb.schedule.reset_updates=2",
+        "sac.hidden_sizes=[16,16]", "sac.batch_size=16", "prior_sac.hidden_sizes=[16,16]",
+        "prior_sac.batch_size=16", "eval_every=900", "eval_episodes=1", "wandb.mode=disabled",
+        "progress=false"]
 
 
 def test_smoke_run_trains_the_prior_policy_collects_and_transfers(tmp_path):
@@ -36,7 +38,7 @@ def test_smoke_run_trains_the_prior_policy_collects_and_transfers(tmp_path):
     assert len(data) == 300 and data.env_id == "dmc:walker-stand"
     assert data.metadata["policy_checkpoint"] == str(tmp_path / "prior_policy.pt")
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
-    assert saved["resolved_feedback"]["sdp"] is True
+    assert saved["resolved_feedback"]["sdp"]["enabled"] is True
     assert "chosen" in saved["resolved_feedback"]["note"]
     assert FeedbackStore(tmp_path / "target" / "feedback").num_labels() == 4
     # A finished run is skipped; a run whose target stage is missing reuses stages 1-3.
@@ -61,7 +63,7 @@ def test_smoke_run_of_the_meta_world_pair_reports_success_rates(tmp_path):
     assert summary["target_env_id"] == "metaworld:door-open"
     assert summary["steps"] == 600 and summary["labels"] == 4
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())["resolved_feedback"]
-    assert saved["sampling"] == "disagreement" and "chosen" in saved["note"]
+    assert saved["queries"]["sampling"] == "disagreement" and "chosen" in saved["note"]
     # The score of both stages is Meta-World's success rate in %, not the return.
     for run in (tmp_path / "prior_sac", tmp_path / "target"):
         metrics = read_metrics(run)
@@ -99,7 +101,8 @@ def test_target_data_arm_skips_the_prior_stages_and_takes_random_steps(tmp_path)
         assert not (tmp_path / stage).exists()
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
     # D_sub is num_transitions random steps on the target task.
-    assert saved["prior_data"] is None and saved["resolved_feedback"]["random_steps"] == 200
+    assert saved["prior_data"] is None
+    assert saved["resolved_feedback"]["schedule"]["random_steps"] == 200
     with pytest.raises(ValueError, match="data must be"):
         transfer.run(compose_config("transfer", [*TINY, "data=other", f"run_dir={tmp_path}/x"]))
 
@@ -113,9 +116,12 @@ def test_every_config_key_is_read_by_the_recipe():
     for key, value in config.items():
         if key == "hydra":
             continue
-        if key in ("fb", "sac", "prior_sac"):
-            known = (FeedbackConfig if key == "fb" else SACConfig).__dataclass_fields__
-            assert set(value) <= set(known), f"{key} has keys no config field reads"
+        if key == "fb":
+            assert_fields_of(FeedbackConfig(), value, "fb")
+            assert re.search(rf"cfg\.{key}\b", source)
+        elif key in ("sac", "prior_sac"):
+            assert set(value) <= set(SACConfig.__dataclass_fields__), (
+                f"{key} has keys no config field reads")
             assert re.search(rf"cfg\.{key}\b", source)
         elif key == "pairs":
             assert re.search(r"cfg\.pairs\b", source)

@@ -16,8 +16,9 @@ BASE = {
     "sdp": True, "scale": "cpu", "threads": 1, "total_steps": None,
     "run_dir": "runs/a", "variant_name": "sdp", "progress": False, "plot": True,
     "wandb": {"mode": "offline", "project": "p"}, "reuse": "runs", "device": "auto",
-    "fb": {"budget": None}, "sac": {"batch_size": None}, "method_args": {},
-    "resolved_feedback": {"budget": 1000, "sdp": True, "pretrain_init": "pretrain",
+    "fb": {"queries": {"budget": None}}, "sac": {"batch_size": None}, "method_args": {},
+    "resolved_feedback": {"queries": {"budget": 1000},
+                          "sdp": {"enabled": True, "pretrain_init": "pretrain"},
                           "note": "cpu scale: ..."},
     "resolved_sac": {"hidden_sizes": [256, 256], "batch_size": 128, "note": "cpu"},
     "resolved_device": "cpu", "code_version": "0123abcd",
@@ -39,7 +40,7 @@ def _key(**changes) -> str:
     {"run_dir": "runs/elsewhere"}, {"variant_name": "sdp_data50000"}, {"progress": True},
     {"plot": False}, {"wandb__mode": "disabled"}, {"reuse": None}, {"device": "cpu"},
     # The raw override of a value the preset already had: resolved_feedback is the same.
-    {"fb__budget": 1000}, {"resolved_feedback__note": "another wording"},
+    {"fb__queries__budget": 1000}, {"resolved_feedback__note": "another wording"},
     {"high_quality_policy": "/policy.pt"},
 ])
 def test_the_key_ignores_what_does_not_change_the_run(change):
@@ -48,7 +49,8 @@ def test_the_key_ignores_what_does_not_change_the_run(change):
 
 @pytest.mark.parametrize("change", [
     {"seed": 1}, {"sdp": False}, {"threads": 2}, {"total_steps": 80000},
-    {"resolved_feedback__budget": 200}, {"resolved_feedback__pretrain_init": "zero"},
+    {"resolved_feedback__queries__budget": 200},
+    {"resolved_feedback__sdp__pretrain_init": "zero"},
     {"resolved_sac__hidden_sizes": [256, 256, 256]}, {"resolved_device": "cuda:0"},
     {"prior_policy": "/policy.pt"}, {"code_version": "0123abcd+dirty"},
 ])

@@ -1,6 +1,13 @@
 """The shared human-in-the-loop loop that every recipe calls."""
 
-from sdp_torchrl.loop._config import FeedbackConfig, feedback_preset
+from sdp_torchrl.loop._config import (
+    FeedbackConfig,
+    QueryConfig,
+    RewardModelConfig,
+    ScheduleConfig,
+    SDPConfig,
+    feedback_preset,
+)
 from sdp_torchrl.loop._fairness import FAIRNESS, PHASES, Destination, destination
 from sdp_torchrl.loop._kinds import FEEDBACK_KINDS, FeedbackKind, feedback_kind
 from sdp_torchrl.loop._reward_training import fit_reward_model
@@ -8,6 +15,6 @@ from sdp_torchrl.loop._trainer import HumanInTheLoopTrainer
 
 __all__ = [
     "FAIRNESS", "FEEDBACK_KINDS", "PHASES", "Destination", "FeedbackConfig", "FeedbackKind",
-    "HumanInTheLoopTrainer", "destination", "feedback_kind", "feedback_preset",
-    "fit_reward_model",
+    "HumanInTheLoopTrainer", "QueryConfig", "RewardModelConfig", "SDPConfig", "ScheduleConfig",
+    "destination", "feedback_kind", "feedback_preset", "fit_reward_model",
 ]

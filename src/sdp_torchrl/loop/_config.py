@@ -1,144 +1,242 @@
-"""Typed configuration of a human-in-the-loop run, with the paper's presets."""
+"""Typed configuration of a human-in-the-loop run, with the paper's presets.
+
+:class:`FeedbackConfig` groups the reward-model side of a run by meaning: SDP's phases
+(:class:`SDPConfig`), the reward model (:class:`RewardModelConfig`), the queries and their
+teacher (:class:`QueryConfig`) and the env-step schedule (:class:`ScheduleConfig`). Every
+group is a frozen dataclass; string choices are ``Literal`` types, checked when a config is
+built. ``override`` changes fields group by group, ``cfg.override(schedule={"random_steps":
+5})``, the shape of the recipes' Hydra overrides (``fb.schedule.random_steps=5``).
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Literal
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, ClassVar, Literal, get_args, get_origin, get_type_hints
 
 from sdp_torchrl.envs import get_task
 from sdp_torchrl.utils import override_fields
 
 Feedback = Literal["preference", "scalar"]
+Scale = Literal["paper", "cpu"]
+PretrainInit = Literal["pretrain", "zero"]
+SuboptimalSource = Literal["random", "fake"]
+PretrainForm = Literal["per_transition", "segment_sum"]
+#: The reward model's output activations (``RewardEnsemble``'s).
+OutputActivation = Literal["tanh", "leaky_relu", "sigmoid", "identity"]
+Sampling = Literal["uniform", "disagreement", "entropy"]
+#: B-Pref's scripted teachers (``sdp_torchrl.feedback.TEACHER_PRESETS``), or a person in a
+#: browser (the recipes' ``human``).
+TeacherPreset = Literal["oracle", "mistake", "noisy", "skip", "myopic", "equal", "human"]
+
+
+def _check_choices(config: Any) -> None:
+    """Raises a ValueError for a ``Literal``-typed field of ``config`` holding another value,
+    naming the field (as ``<group>.<field>``), the value and the allowed ones."""
+    hints = get_type_hints(type(config))
+    for f in fields(config):
+        hint = hints[f.name]
+        if get_origin(hint) is not Literal:
+            continue
+        allowed = get_args(hint)
+        value = getattr(config, f.name)
+        if value not in allowed:
+            name = f"{config.group}.{f.name}" if config.group else f.name
+            raise ValueError(f"{name} must be one of {list(allowed)}, not {value!r}.")
 
 
 @dataclass(frozen=True)
-class FeedbackConfig:
-    """Everything the reward-model side of a run needs (``tab:reward_model_hyperparameters``).
+class SDPConfig:
+    """SDP's two phases before the first feedback session, and their ablations.
+
+    Every switch but ``enabled`` and ``unsup_as_suboptimal`` ablates a part of SDP
+    (``fig:sensitivity_ablation_plots``, ``sec:sdp_component_studies``) and needs
+    ``enabled``; a baseline has no prior data to ablate.
 
     Attributes:
-        feedback: ``"preference"`` (PEBBLE family, Bradley-Terry) or ``"scalar"``
-            (R-PEBBLE, MSE on ratings).
-        sdp: run SDP's two phases before the first feedback session.
-        sdp_pretrain: SDP phase 1, reward pre-training (False: the "agent update only"
-            ablation of ``fig:sensitivity_ablation_plots``; the model keeps its random
-            initialisation and the prior rows keep their ``r_min`` pseudo-label until the
-            first feedback session relabels them).
-        sdp_agent_update: SDP phase 2, the agent update phase (False: the "pre-training
-            only" ablation). Without it nothing would fill the query pool before the first
+        enabled: run SDP's two phases before the first feedback session (False: the
+            baseline method alone).
+        pretrain: phase 1, reward pre-training (False: the "agent update only" ablation;
+            the model keeps its random initialisation and the prior rows keep their
+            ``r_min`` pseudo-label until the first feedback session relabels them).
+        agent_update: phase 2, the agent update phase (False: the "pre-training only"
+            ablation). Without it nothing would fill the query pool before the first
             session, so the sub-optimal data enter the pool as in the baselines, and the
             first session is followed by PEBBLE's critic reset.
-        pretrain_init: how phase 1 initialises the reward model: ``"pretrain"`` (regression
-            on the pseudo-labelled data) or ``"zero"`` (every weight and bias set to 0 in
-            its place, ``sec:zero_weight_study``; outputs are then 0 = ``r_min``).
+        pretrain_init: how phase 1 initialises the reward model: ``"pretrain"``
+            (regression on the pseudo-labelled data) or ``"zero"`` (every weight and bias
+            set to 0 in its place, ``sec:zero_weight_study``; outputs are then 0 =
+            ``r_min``).
         suboptimal_source: the inputs of phase 1: ``"random"`` (the sub-optimal
             transitions) or ``"fake"`` (as many N(0, 1) observations and actions,
             ``sec:fake_input_study``). The agent buffer always gets the true sub-optimal
             transitions: the paper kept the agent update phase as is.
         relabel_prior: relabel the prior rows of the agent buffer with each new reward
-            model (False: they stay at ``r_min`` in every relabel, the no-relabel ablation of
-            ``sec:effect_relabel_replay_buffer``). With both SDP phases off this is the
-            Yu et al. (2022) baseline of ``sec:sdp_component_studies``: the prior data sit in
-            the agent buffer at ``r_min``, then PEBBLE runs unchanged.
+            model (False: they stay at ``r_min`` in every relabel, the no-relabel ablation
+            of ``sec:effect_relabel_replay_buffer``). With both phases off this is the
+            Yu et al. (2022) baseline of ``sec:sdp_component_studies``: the prior data sit
+            in the agent buffer at ``r_min``, then PEBBLE runs unchanged.
+        unsup_as_suboptimal: in SDP runs, the exploration transitions
+            (``schedule.unsup_steps``) join the sub-optimal data and stay out of the query
+            pool; baselines ignore it.
+        pretrain_form: ``"per_transition"`` or ``"segment_sum"`` (see PretrainMSELoss;
+            segments of ``queries.segment_length`` steps).
+        pretrain_activation: the reward model's output activation in phase 1 (tanh).
+        pretrain_max_epochs: upper bound of phase 1's epochs.
+    """
+
+    group: ClassVar[str] = "sdp"
+
+    enabled: bool = False
+    pretrain: bool = True
+    agent_update: bool = True
+    pretrain_init: PretrainInit = "pretrain"
+    suboptimal_source: SuboptimalSource = "random"
+    relabel_prior: bool = True
+    unsup_as_suboptimal: bool = True
+    pretrain_form: PretrainForm = "per_transition"
+    pretrain_activation: OutputActivation = "tanh"
+    pretrain_max_epochs: int = 50
+
+    def __post_init__(self) -> None:
+        _check_choices(self)
+        ablated = [f"sdp.{name}" for name, full in (
+            ("pretrain", self.pretrain), ("agent_update", self.agent_update),
+            ("pretrain_init", self.pretrain_init == "pretrain"),
+            ("suboptimal_source", self.suboptimal_source == "random"),
+            ("relabel_prior", self.relabel_prior)) if not full]
+        if ablated and not self.enabled:
+            raise ValueError(f"{ablated} ablate SDP's phases and act only with sdp.enabled="
+                             "true (the recipes' sdp=true); a baseline has no prior data to "
+                             "ablate.")
+        if not self.pretrain and (self.pretrain_init != "pretrain"
+                                  or self.suboptimal_source != "random"):
+            raise ValueError("sdp.pretrain_init and sdp.suboptimal_source change the "
+                             "pre-training phase; they need sdp.pretrain=true.")
+        if self.pretrain_init == "zero" and self.suboptimal_source != "random":
+            raise ValueError("sdp.pretrain_init='zero' reads no data, so sdp.suboptimal_source="
+                             f"{self.suboptimal_source!r} would change nothing.")
+        if self.enabled and not self.pretrain and not self.agent_update and self.relabel_prior:
+            raise ValueError("Neither SDP phase with the prior data relabelled is the baseline: "
+                             "use sdp.enabled=false (sdp=false); with sdp.relabel_prior=false "
+                             "it is the Yu et al. (2022) baseline.")
+
+    def override(self, **changes: Any) -> SDPConfig:
+        """A copy with some fields changed; unknown names raise a clear error."""
+        return override_fields(self, "SDP config", changes)
+
+
+@dataclass(frozen=True)
+class RewardModelConfig:
+    """The reward model and how each feedback session trains it
+    (``tab:reward_model_hyperparameters``).
+
+    Attributes:
+        num_members: ensemble size (PEBBLE: 3).
+        hidden_sizes: hidden layers of each member (4x128).
+        feedback_activation: the output activation in the feedback phase (and from the
+            start in a baseline; SDP's phase 1 uses ``sdp.pretrain_activation``).
+        lr: Adam learning rate.
+        batch_size: labelled queries per step (per member: each member draws its own
+            batch).
+        max_epochs: maximum passes over the labels per session.
+        stop_accuracy: stop a session's training early above this accuracy (BPref: 0.97;
+            preferences only, a rating loss has no accuracy).
+    """
+
+    group: ClassVar[str] = "reward_model"
+
+    num_members: int = 3
+    hidden_sizes: tuple[int, ...] = (128, 128, 128, 128)
+    feedback_activation: OutputActivation = "leaky_relu"
+    lr: float = 3e-4
+    batch_size: int = 128
+    max_epochs: int = 50
+    stop_accuracy: float = 0.97
+
+    def __post_init__(self) -> None:
+        _check_choices(self)
+
+    def override(self, **changes: Any) -> RewardModelConfig:
+        """A copy with some fields changed; unknown names raise a clear error."""
+        return override_fields(self, "reward model config", changes)
+
+
+@dataclass(frozen=True)
+class QueryConfig:
+    """What the teacher is asked, how much, and who answers.
+
+    Attributes:
+        kind: ``"preference"`` (PEBBLE family, Bradley-Terry on segment pairs) or
+            ``"scalar"`` (R-PEBBLE, MSE on ratings of single segments).
         budget: total labels (skipped queries do not count).
-        feedback_frequency: env steps between feedback sessions.
-        queries_per_session: labels asked for per session.
-        segment_length: steps per segment (the paper: 50).
-        sampling: ``"uniform"``, ``"disagreement"`` or ``"entropy"``.
+        per_session: labels asked for per session.
+        sampling: ``"uniform"``, ``"disagreement"`` or ``"entropy"`` (preferences only:
+            a single segment has no preference entropy).
         candidate_multiplier: candidates drawn per query for the selector (BPref: 10).
+        segment_length: steps per segment (the paper: 50).
+        pool_episodes: episodes kept in the query pool (PEBBLE: 100).
+        teacher: the scripted teacher preset (``oracle``, ``mistake``, ``noisy``,
+            ``skip``, ``myopic``, ``equal``; preferences) or ``human`` (the recipes open
+            a browser page); ignored when a teacher object is given.
+    """
+
+    group: ClassVar[str] = "queries"
+
+    kind: Feedback = "preference"
+    budget: int = 100
+    per_session: int = 20
+    sampling: Sampling = "uniform"
+    candidate_multiplier: int = 10
+    segment_length: int = 50
+    pool_episodes: int = 100
+    teacher: TeacherPreset = "oracle"
+
+    def __post_init__(self) -> None:
+        _check_choices(self)
+        if self.kind == "scalar" and self.sampling == "entropy":
+            raise ValueError("queries.sampling='entropy' needs preference pairs; scalar "
+                             "queries take 'uniform' or 'disagreement'.")
+
+    def override(self, **changes: Any) -> QueryConfig:
+        """A copy with some fields changed; unknown names raise a clear error."""
+        return override_fields(self, "query config", changes)
+
+
+@dataclass(frozen=True)
+class ScheduleConfig:
+    """How many env steps each phase of the run takes (the trainer's module docstring
+    lists the phases).
+
+    Attributes:
         random_steps: uniform random actions at the start: SDP's sub-optimal data, and
             every baseline's seed steps (the paper's fairness rule).
         unsup_steps: PEBBLE's unsupervised state-entropy exploration steps.
-        unsup_as_suboptimal: in SDP runs, the exploration transitions join the
-            sub-optimal data (and stay out of the query pool).
         learning_steps: env steps after the random steps and the exploration phase (SDP's
             agent update phase and the feedback phase, or the baseline's feedback phase);
             the run is then ``random_steps + unsup_steps + learning_steps`` long, so a
             change of the data amount or of the exploration length leaves the learning
             window as it is. None: the run length is the SAC preset's ``total_steps``.
-        reward_epochs: maximum passes over the labels per session.
-        reward_stop_accuracy: stop training early above this accuracy (BPref: 0.97).
-        reward_lr: Adam learning rate of the reward model.
-        reward_batch_size: labelled queries per reward-model step (per ensemble member:
-            each member draws its own batch).
-        num_members: ensemble size (PEBBLE: 3).
-        hidden_sizes: reward-model hidden layers (4x128).
-        pretrain_activation: output activation in SDP pre-training (tanh).
-        feedback_activation: output activation in the feedback phase.
-        pretrain_form: ``"per_transition"`` or ``"segment_sum"`` (see PretrainMSELoss).
-        pretrain_max_epochs: upper bound of SDP pre-training epochs.
+        feedback_frequency: env steps between feedback sessions.
         agent_update_steps: length of SDP's agent update phase; None: the feedback
             frequency (the paper's choice).
-        reset_updates: gradient steps after the critic reset.
-        pool_episodes: episodes kept in the query pool (PEBBLE: 100).
-        teacher: the scripted teacher preset (``oracle``, ``mistake``, ``noisy``, ``skip``,
-            ``myopic``, ``equal``); ignored when a teacher object is given.
-        scale: ``"paper"`` or ``"cpu"``.
-        note: what is chosen rather than taken from the paper, and how a cpu preset is
-            scaled down.
+        reset_updates: gradient steps after PEBBLE's critic reset.
     """
 
-    feedback: Feedback = "preference"
-    sdp: bool = False
-    sdp_pretrain: bool = True
-    sdp_agent_update: bool = True
-    pretrain_init: str = "pretrain"
-    suboptimal_source: str = "random"
-    relabel_prior: bool = True
-    budget: int = 100
-    feedback_frequency: int = 20_000
-    queries_per_session: int = 20
-    segment_length: int = 50
-    sampling: str = "uniform"
-    candidate_multiplier: int = 10
+    group: ClassVar[str] = "schedule"
+
     random_steps: int = 50_000
     unsup_steps: int = 9_000
-    unsup_as_suboptimal: bool = True
     learning_steps: int | None = None
-    reward_epochs: int = 50
-    reward_stop_accuracy: float = 0.97
-    reward_lr: float = 3e-4
-    reward_batch_size: int = 128
-    num_members: int = 3
-    hidden_sizes: tuple[int, ...] = (128, 128, 128, 128)
-    pretrain_activation: str = "tanh"
-    feedback_activation: str = "leaky_relu"
-    pretrain_form: str = "per_transition"
-    pretrain_max_epochs: int = 50
+    feedback_frequency: int = 20_000
     agent_update_steps: int | None = None
     reset_updates: int = 100
-    pool_episodes: int = 100
-    teacher: str = "oracle"
-    scale: str = "paper"
-    note: str = ""
 
     def __post_init__(self) -> None:
         if self.learning_steps is not None and int(self.learning_steps) <= 0:
-            raise ValueError(f"learning_steps must be a positive number of env steps (or None "
-                             f"for the SAC preset's run length), not {self.learning_steps!r}.")
-        if self.pretrain_init not in ("pretrain", "zero"):
-            raise ValueError(f"pretrain_init must be 'pretrain' or 'zero', not {self.pretrain_init!r}.")
-        if self.suboptimal_source not in ("random", "fake"):
-            raise ValueError(f"suboptimal_source must be 'random' or 'fake', not "
-                             f"{self.suboptimal_source!r}.")
-        ablated = [name for name, full in (
-            ("sdp_pretrain", self.sdp_pretrain), ("sdp_agent_update", self.sdp_agent_update),
-            ("pretrain_init", self.pretrain_init == "pretrain"),
-            ("suboptimal_source", self.suboptimal_source == "random"),
-            ("relabel_prior", self.relabel_prior)) if not full]
-        if ablated and not self.sdp:
-            raise ValueError(f"{ablated} ablate SDP's phases and act only with sdp=true; a "
-                             "baseline (sdp=false) has no prior data to ablate.")
-        if not self.sdp_pretrain and (self.pretrain_init != "pretrain"
-                                      or self.suboptimal_source != "random"):
-            raise ValueError("pretrain_init and suboptimal_source change the pre-training "
-                             "phase; they need sdp_pretrain=true.")
-        if self.pretrain_init == "zero" and self.suboptimal_source != "random":
-            raise ValueError("pretrain_init='zero' reads no data, so suboptimal_source="
-                             f"{self.suboptimal_source!r} would change nothing.")
-        if self.sdp and not self.sdp_pretrain and not self.sdp_agent_update and self.relabel_prior:
-            raise ValueError("Neither SDP phase with the prior data relabelled is the baseline: "
-                             "use sdp=false; with relabel_prior=false it is the Yu et al. "
-                             "(2022) baseline.")
+            raise ValueError(f"schedule.learning_steps must be a positive number of env steps "
+                             f"(or None for the SAC preset's run length), not "
+                             f"{self.learning_steps!r}.")
 
     def run_length(self, default: int) -> int:
         """Env steps of the whole run: random + exploration + ``learning_steps``, or
@@ -147,9 +245,91 @@ class FeedbackConfig:
             return int(default)
         return int(self.random_steps) + int(self.unsup_steps) + int(self.learning_steps)
 
-    def override(self, **changes: Any) -> FeedbackConfig:
+    def override(self, **changes: Any) -> ScheduleConfig:
         """A copy with some fields changed; unknown names raise a clear error."""
-        return override_fields(self, "feedback config", changes)
+        return override_fields(self, "schedule config", changes)
+
+
+_GROUPS: dict[str, type] = {"sdp": SDPConfig, "reward_model": RewardModelConfig,
+                            "queries": QueryConfig, "schedule": ScheduleConfig}
+
+
+@dataclass(frozen=True)
+class FeedbackConfig:
+    """Everything the reward-model side of a run needs, in four groups
+    (``tab:reward_model_hyperparameters``).
+
+    Attributes:
+        sdp: SDP's phases and their ablations (:class:`SDPConfig`).
+        reward_model: the reward model and its training (:class:`RewardModelConfig`).
+        queries: what is asked, how much, and the teacher (:class:`QueryConfig`).
+        schedule: env steps of each phase (:class:`ScheduleConfig`).
+        scale: ``"paper"`` or ``"cpu"``.
+        note: what is chosen rather than taken from the paper, and how a cpu preset is
+            scaled down.
+
+    Examples:
+        >>> cfg = FeedbackConfig(sdp=SDPConfig(enabled=True))
+        >>> cfg = cfg.override(schedule={"random_steps": 5_000}, queries={"budget": 48})
+        >>> cfg.schedule.random_steps, cfg.queries.budget, cfg.sdp.enabled
+        (5000, 48, True)
+    """
+
+    group: ClassVar[str] = ""  # its fields' names stand alone in messages
+
+    sdp: SDPConfig = field(default_factory=SDPConfig)
+    reward_model: RewardModelConfig = field(default_factory=RewardModelConfig)
+    queries: QueryConfig = field(default_factory=QueryConfig)
+    schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
+    scale: Scale = "paper"
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        for name, cls in _GROUPS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise TypeError(f"FeedbackConfig.{name} must be a {cls.__name__}, not "
+                                f"{getattr(self, name)!r}; change single fields with "
+                                f"override({name}={{...}}).")
+        _check_choices(self)
+
+    def run_length(self, default: int) -> int:
+        """Env steps of the whole run (:meth:`ScheduleConfig.run_length`)."""
+        return self.schedule.run_length(default)
+
+    def override(self, **changes: Any) -> FeedbackConfig:
+        """A copy with some fields changed, group by group.
+
+        A group takes a mapping of its own fields (merged into the group: the others keep
+        their values) or a whole group config; ``scale`` and ``note`` take values. This is
+        the shape of the recipes' nested ``fb`` section, so
+        ``cfg.override(**set_fields(hydra_cfg.fb))`` applies ``fb.schedule.random_steps=5``.
+
+        Args:
+            **changes: ``sdp``, ``reward_model``, ``queries``, ``schedule`` (mappings or
+                group configs), ``scale``, ``note``.
+
+        Raises:
+            ValueError: for an unknown name (naming the group of a field given at the top
+                level, e.g. ``budget`` -> ``queries``) or an unknown field of a group.
+
+        Examples:
+            >>> FeedbackConfig().override(schedule={"random_steps": 5}).schedule.random_steps
+            5
+        """
+        misplaced = {k: g for k in changes for g, cls in _GROUPS.items()
+                     if k not in _GROUPS and k in {f.name for f in fields(cls)}}
+        if misplaced:
+            hint = ", ".join(f"{k} -> {g}={{{k!r}: ...}}" for k, g in misplaced.items())
+            raise ValueError(f"{sorted(misplaced)} are fields of a group; pass them in it: "
+                             f"{hint}.")
+        resolved = {k: getattr(self, k).override(**v) if k in _GROUPS and isinstance(v, Mapping)
+                    else v for k, v in changes.items()}
+        return override_fields(self, "feedback config", resolved)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as nested plain values (what a run's ``config.yaml`` stores as
+        ``resolved_feedback``)."""
+        return asdict(self)
 
 
 # tab:preference_learning_dmcontrol_final_performance (budgets) and
@@ -205,7 +385,7 @@ def feedback_preset(
     feedback: Feedback = "preference",
     *,
     sdp: bool = False,
-    scale: str = "paper",
+    scale: Scale = "paper",
     human: bool = False,
     transfer: bool = False,
 ) -> FeedbackConfig:
@@ -229,9 +409,9 @@ def feedback_preset(
             chosen (the note says so); quadruped-run has a preset only with this flag.
 
     Examples:
-        >>> feedback_preset("dmc:cartpole-swingup").budget
+        >>> feedback_preset("dmc:cartpole-swingup").queries.budget
         48
-        >>> feedback_preset("metaworld:hammer", sdp=True).feedback_activation
+        >>> feedback_preset("metaworld:hammer", sdp=True).reward_model.feedback_activation
         'tanh'
     """
     task = get_task(env_id)
@@ -267,15 +447,18 @@ def feedback_preset(
         unsup_sub = True
         notes.append(f"budget {budget} is chosen (the paper gives no scalar budgets)")
     activation = "tanh" if sdp and name in _SDP_TANH_FEEDBACK and not human else "leaky_relu"
-    cfg = FeedbackConfig(feedback=feedback, sdp=sdp, budget=budget,
-                         queries_per_session=per_session, unsup_as_suboptimal=unsup_sub,
-                         feedback_activation=activation, note="; ".join(notes))
+    cfg = FeedbackConfig(
+        sdp=SDPConfig(enabled=sdp, unsup_as_suboptimal=unsup_sub),
+        reward_model=RewardModelConfig(feedback_activation=activation),
+        queries=QueryConfig(kind=feedback, budget=budget, per_session=per_session),
+        note="; ".join(notes))
     if scale == "paper":
         return cfg
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
-    changes: dict[str, Any] = {"feedback_frequency": 5_000, "unsup_steps": 2_000,
-                               "learning_steps": _CPU_LEARNING_STEPS, "scale": "cpu"}
+    schedule: dict[str, Any] = {"feedback_frequency": 5_000, "unsup_steps": 2_000,
+                                "learning_steps": _CPU_LEARNING_STEPS}
+    reward_model: dict[str, Any] = {}
     text = ("cpu scale: 100k learning steps after the 50000 random steps (the sub-optimal "
             "data, as the paper) and the exploration (paper: 1M or 500k steps in all); "
             "feedback every 5000 env steps, 5% of the learning window (paper 20000 of "
@@ -285,18 +468,20 @@ def feedback_preset(
         # results/effect_bisection.md: the loop that showed SDP's effect on cartpole at this
         # scale used a tanh output in every phase and no exploration phase. Preferences
         # only: scalar ratings (Deep TAMER's Q* ratings reach ~100) need an unbounded output.
-        changes.update(unsup_steps=0, feedback_activation="tanh")
+        schedule.update(unsup_steps=0)
+        reward_model.update(feedback_activation="tanh")
         text += ("; cartpole: tanh reward output in every phase and both arms (paper: leaky "
                  "ReLU after pre-training) and no unsupervised exploration (paper 9000 steps), "
                  "as the loop that showed SDP's effect at this scale "
                  "(results/effect_bisection.md); the 48 labels are spent by 30k of the 100k "
                  "learning steps")
     notes.append(text)
-    return cfg.override(note="; ".join(notes), **changes)
+    return cfg.override(schedule=schedule, reward_model=reward_model, scale="cpu",
+                        note="; ".join(notes))
 
 
 def _metaworld_preset(
-    env_id: str, feedback: Feedback, *, sdp: bool, scale: str, human: bool, transfer: bool
+    env_id: str, feedback: Feedback, *, sdp: bool, scale: Scale, human: bool, transfer: bool
 ) -> FeedbackConfig:
     """The Meta-World half of :func:`feedback_preset` (same arguments)."""
     name = get_task(env_id).short_name
@@ -315,11 +500,14 @@ def _metaworld_preset(
         notes.append("door-open's budget 2000 is the paper's ablation budget; its use in the "
                      "transfer experiment is chosen (sec:Transfer_exp gives none)")
     cfg = FeedbackConfig(
-        feedback="preference", sdp=sdp, budget=row.budget,
-        feedback_frequency=row.feedback_frequency, queries_per_session=row.queries_per_session,
-        segment_length=50, sampling="disagreement", unsup_as_suboptimal=True,
-        reward_epochs=row.reward_epochs,
-        feedback_activation="tanh" if sdp and name in _SDP_TANH_FEEDBACK else "leaky_relu",
+        sdp=SDPConfig(enabled=sdp, unsup_as_suboptimal=True),
+        reward_model=RewardModelConfig(
+            max_epochs=row.reward_epochs,
+            feedback_activation="tanh" if sdp and name in _SDP_TANH_FEEDBACK else "leaky_relu"),
+        queries=QueryConfig(kind="preference", budget=row.budget,
+                            per_session=row.queries_per_session, segment_length=50,
+                            sampling="disagreement"),
+        schedule=ScheduleConfig(feedback_frequency=row.feedback_frequency),
         note="; ".join(notes))
     if scale == "paper":
         return cfg
@@ -331,5 +519,5 @@ def _metaworld_preset(
         "the paper's budget is (nearly) spent within the cpu SAC preset's 200k steps; 2000 "
         "unsupervised exploration steps (paper 9000); budget, queries per session, epochs, "
         "sampling, reward model and the 50000 random steps as the paper")
-    return cfg.override(feedback_frequency=frequency, unsup_steps=2_000, scale="cpu",
-                        note="; ".join(notes))
+    return cfg.override(schedule={"feedback_frequency": frequency, "unsup_steps": 2_000},
+                        scale="cpu", note="; ".join(notes))

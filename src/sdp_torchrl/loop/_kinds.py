@@ -25,7 +25,7 @@ class FeedbackKind:
     are drawn, and whether reward training may stop early on accuracy.
 
     Attributes:
-        name: ``"preference"`` or ``"scalar"`` (``FeedbackConfig.feedback``).
+        name: ``"preference"`` or ``"scalar"`` (``QueryConfig.kind``).
     """
 
     name: str

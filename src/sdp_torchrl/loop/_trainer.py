@@ -3,18 +3,18 @@
 Phase order (every env step of every phase counts on the training-step axis, for every
 method, so curves line up):
 
-1. ``random_steps`` uniform random actions. In SDP runs they *are* the sub-optimal data
-   (pseudo-labelled ``r_min``); baselines get the same transitions as seed steps, in the
-   agent buffer and in the query pool (the paper's fairness rule).
-2. ``unsup_steps`` of PEBBLE's state-entropy exploration (SAC on a k-NN intrinsic reward).
-   In SDP runs with ``unsup_as_suboptimal`` they join the sub-optimal data and stay out of
-   the query pool.
+1. ``schedule.random_steps`` uniform random actions. In SDP runs they *are* the sub-optimal
+   data (pseudo-labelled ``r_min``); baselines get the same transitions as seed steps, in
+   the agent buffer and in the query pool (the paper's fairness rule).
+2. ``schedule.unsup_steps`` of PEBBLE's state-entropy exploration (SAC on a k-NN intrinsic
+   reward). In SDP runs with ``sdp.unsup_as_suboptimal`` they join the sub-optimal data and
+   stay out of the query pool.
 3. SDP only: reward pre-training on the sub-optimal data, then the agent update phase
-   (``agent_update_steps``, default the feedback frequency) whose transitions enter the
-   query pool. The ablation switches of :class:`FeedbackConfig` (``sdp_pretrain``,
-   ``sdp_agent_update``, ``pretrain_init``, ``suboptimal_source``, ``relabel_prior``)
-   act here and in every relabel.
-4. Feedback sessions every ``feedback_frequency`` steps until the budget is spent: select
+   (``schedule.agent_update_steps``, default the feedback frequency) whose transitions
+   enter the query pool. The ablation switches of :class:`~sdp_torchrl.loop.SDPConfig`
+   (``pretrain``, ``agent_update``, ``pretrain_init``, ``suboptimal_source``,
+   ``relabel_prior``) act here and in every relabel.
+4. Feedback sessions every ``schedule.feedback_frequency`` steps until the budget is spent: select
    queries, ask the teacher, persist, train the reward model, relabel the whole buffer.
    Baselines have their first session right after exploration, then PEBBLE's critic reset
    and reset updates; SDP's agent update phase already reset the critic.
@@ -90,14 +90,14 @@ class HumanInTheLoopTrainer:
     Args:
         env_id: the task.
         sac_cfg: SAC hyperparameters (its ``total_steps`` is the run length unless
-            ``total_steps`` or ``fb_cfg.learning_steps`` is given; its ``frames_per_batch``
+            ``total_steps`` or ``fb_cfg.schedule.learning_steps`` is given; its ``frames_per_batch``
             is the collection block of every phase that runs the policy).
         fb_cfg: the reward-model schedule.
         run_dir: where metrics, the feedback store and checkpoints go.
         logger: the run's logger.
         seed: seeds envs, networks and the teacher.
         teacher: a teacher object (e.g. a human teacher); by default the scripted preset
-            ``fb_cfg.teacher`` (preference) or the scalar oracle.
+            ``fb_cfg.queries.teacher`` (preference) or the scalar oracle.
         total_steps: env steps of the run; None: ``fb_cfg.run_length`` (random +
             exploration + ``learning_steps``, or the SAC preset's ``total_steps``).
         eval_every: env steps between evaluations (paper: 10 000).
@@ -117,7 +117,7 @@ class HumanInTheLoopTrainer:
             built from the configs (None: built, see :meth:`make_agent` for the agent).
             Each must match the env and the configs: the reward model reads the env's
             observation and action, the buffer holds ``total_steps`` rows, the pool
-            draws ``fb_cfg.segment_length`` segments.
+            draws ``fb_cfg.queries.segment_length`` segments.
     """
 
     def __init__(
@@ -163,9 +163,11 @@ class HumanInTheLoopTrainer:
         self.prior_data = prior_data
         obs_dim = self.env.observation_spec["observation"].shape[-1]
         act_dim = self.env.action_spec.shape[-1]
-        start_activation = fb_cfg.pretrain_activation if fb_cfg.sdp else fb_cfg.feedback_activation
+        rm = fb_cfg.reward_model
+        start_activation = (fb_cfg.sdp.pretrain_activation if fb_cfg.sdp.enabled
+                            else rm.feedback_activation)
         self.reward_model = reward_model if reward_model is not None else RewardEnsemble(
-            obs_dim, act_dim, num_members=fb_cfg.num_members, hidden_sizes=fb_cfg.hidden_sizes,
+            obs_dim, act_dim, num_members=rm.num_members, hidden_sizes=rm.hidden_sizes,
             output_activation=start_activation, device=self.device)
         # Every online transition carries r̂(s, a) from the step it was taken.
         self.env.append_transform(LearnedReward(self.reward_model))
@@ -173,12 +175,13 @@ class HumanInTheLoopTrainer:
                                                                      self.env.action_spec)
         self.buffer = buffer if buffer is not None else self._make_buffer()
         self.pool = pool if pool is not None else QueryPool(
-            fb_cfg.pool_episodes * self.task.episode_length,
-            segment_length=fb_cfg.segment_length, seed=seed)
+            fb_cfg.queries.pool_episodes * self.task.episode_length,
+            segment_length=fb_cfg.queries.segment_length, seed=seed)
         self.store = store if store is not None else FeedbackStore(self.run_dir / "feedback")
-        self.kind = feedback_kind(fb_cfg.feedback)
+        self.kind = feedback_kind(fb_cfg.queries.kind)
         if teacher is None:
-            teacher = self.kind.default_teacher(fb_cfg.teacher, fb_cfg.segment_length, seed)
+            teacher = self.kind.default_teacher(fb_cfg.queries.teacher,
+                                                fb_cfg.queries.segment_length, seed)
         if teacher.kind != self.kind.name:
             raise ValueError(f"A {teacher.kind} teacher cannot answer {self.kind.name} queries.")
         missing = [m for m in ("state_dict", "load_state_dict")
@@ -189,7 +192,7 @@ class HumanInTheLoopTrainer:
                             "state between sessions.")
         self.teacher = teacher
         self.reward_loss = self.make_reward_loss()
-        self.reward_optim = adam(self.reward_model.parameters(), fb_cfg.reward_lr, (0.9, 0.999))
+        self.reward_optim = adam(self.reward_model.parameters(), rm.lr, (0.9, 0.999))
         self.bonus = StateEntropyBonus()
         self.generator = torch.Generator().manual_seed(seed)
         self.step = 0
@@ -291,26 +294,28 @@ class HumanInTheLoopTrainer:
         ``frames_per_batch``, cut so that it divides the phase's steps and the feedback
         frequency (a session is due at a batch boundary, so it is never late)."""
         wanted = self.sac_cfg.frames_per_batch
-        block = math.gcd(math.gcd(steps, wanted), self.cfg.feedback_frequency)
+        block = math.gcd(math.gcd(steps, wanted), self.cfg.schedule.feedback_frequency)
         if block < wanted and block < 100:
             # Same updates per env step, but collected nearly step by step: slower, and
             # not the block schedule the preset names.
-            warnings.warn(f"{steps} env steps with feedback every {self.cfg.feedback_frequency} "
+            warnings.warn(f"{steps} env steps with feedback every "
+                          f"{self.cfg.schedule.feedback_frequency} "
                           f"cut the {wanted}-step collection block to {block}; use step counts "
                           f"that are multiples of {wanted} to keep it.", stacklevel=2)
         return block
 
     def _destination(self, phase: str) -> Destination:
         """Where ``phase``'s transitions go in this run (the fairness table)."""
-        return destination(phase, sdp=self.cfg.sdp, agent_update_phase=self.cfg.sdp_agent_update,
-                           exploration_as_suboptimal=self.cfg.unsup_as_suboptimal)
+        sdp = self.cfg.sdp
+        return destination(phase, sdp=sdp.enabled, agent_update_phase=sdp.agent_update,
+                           exploration_as_suboptimal=sdp.unsup_as_suboptimal)
 
     def _relabel(self) -> None:
         """Relabels the agent buffer with the current reward model; with
-        ``relabel_prior=False`` the prior rows are written ``r_min`` instead (the
+        ``sdp.relabel_prior=False`` the prior rows are written ``r_min`` instead (the
         no-relabel ablation and the Yu et al. (2022) baseline)."""
-        relabel_buffer_(self.buffer, self.reward_model, freeze_prior=not self.cfg.relabel_prior,
-                        prior_value=self.r_min)
+        relabel_buffer_(self.buffer, self.reward_model,
+                        freeze_prior=not self.cfg.sdp.relabel_prior, prior_value=self.r_min)
 
     def _store(self, batch: TensorDictBase, phase: str) -> None:
         """Stores a phase's batch where the fairness table sends it."""
@@ -363,7 +368,7 @@ class HumanInTheLoopTrainer:
             self._store(self._unique_traj_ids(batch), "prior_data")
             self.step += batch.numel()
         else:
-            steps = min(self.cfg.random_steps, self.total_steps)
+            steps = min(self.cfg.schedule.random_steps, self.total_steps)
             collector = self._collector(RandomPolicy(self.env.action_spec), steps, random=True)
             # SDP: D_sub; the baseline: the same transitions as seed steps (FAIRNESS).
             collect_and_update(collector, store=lambda batch: self._store(batch, "random"),
@@ -381,7 +386,7 @@ class HumanInTheLoopTrainer:
 
     def explore_unsupervised(self) -> None:
         """Phase 2: PEBBLE's state-entropy exploration."""
-        steps = min(self.cfg.unsup_steps, self.total_steps - self.step)
+        steps = min(self.cfg.schedule.unsup_steps, self.total_steps - self.step)
         if steps <= 0:
             return
         start = time.time()
@@ -410,11 +415,11 @@ class HumanInTheLoopTrainer:
 
     def pretraining_inputs(self) -> TensorDictBase:
         """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
-        ``suboptimal_source="fake"`` as many N(0, 1) observations and actions
+        ``sdp.suboptimal_source="fake"`` as many N(0, 1) observations and actions
         (``sec:fake_input_study``; the paper drew 50 000, its number of random steps)."""
         stored = self.buffer.rows()
         prior = stored.get(PRIOR_KEY).reshape(-1)
-        if self.cfg.suboptimal_source == "random":
+        if self.cfg.sdp.suboptimal_source == "random":
             return stored[prior].select("observation", "action", TRAJ_KEY)
         n = int(prior.sum())
         fake = fake_transitions(self.env, n, seed=self.seed).data
@@ -426,38 +431,40 @@ class HumanInTheLoopTrainer:
     def pretrain_reward(self) -> dict[str, Any]:
         """SDP phase 1: r̂ regressed on ``r_min`` over the sub-optimal data (or zero-init,
         the ablation), then the feedback phase's output activation."""
-        cfg = self.cfg
+        sdp = self.cfg.sdp
         metrics: dict[str, Any] = {}
-        if cfg.sdp_pretrain and cfg.pretrain_init == "zero":
+        if sdp.pretrain and sdp.pretrain_init == "zero":
             if self.r_min != 0.0:
                 raise ValueError(f"A zero-weight model outputs 0, not this task's r_min "
-                                 f"{self.r_min}; pretrain_init='zero' needs r_min = 0.")
+                                 f"{self.r_min}; sdp.pretrain_init='zero' needs r_min = 0.")
             self.reward_model.zero_init_()
             metrics["reward_model/pretrain_zero_init"] = 1.0
-        elif cfg.sdp_pretrain:
+        elif sdp.pretrain:
             metrics.update(pretrain_reward_model(
-                self.reward_model, self.pretraining_inputs(), self.r_min, form=cfg.pretrain_form,
-                activation=cfg.pretrain_activation, max_epochs=cfg.pretrain_max_epochs,
-                segment_length=cfg.segment_length, seed=self.seed, progress=self.progress))
-        start_feedback_phase(self.reward_model, cfg.feedback_activation)
+                self.reward_model, self.pretraining_inputs(), self.r_min, form=sdp.pretrain_form,
+                activation=sdp.pretrain_activation, max_epochs=sdp.pretrain_max_epochs,
+                segment_length=self.cfg.queries.segment_length, seed=self.seed,
+                progress=self.progress))
+        start_feedback_phase(self.reward_model, self.cfg.reward_model.feedback_activation)
         if metrics:
             self.logger.log(metrics, self.step)
         return metrics
 
     def agent_update(self) -> dict[str, Any]:
         """SDP phase 2: the agent learns on the prefilled buffer, relabelled by the
-        pre-trained r̂, for ``agent_update_steps`` (default: one feedback period)."""
-        cfg = self.cfg
-        if not cfg.sdp_agent_update:
+        pre-trained r̂, for ``schedule.agent_update_steps`` (default: one feedback period)."""
+        sdp, schedule = self.cfg.sdp, self.cfg.schedule
+        if not sdp.agent_update:
             return {}
-        steps = min(cfg.agent_update_steps or cfg.feedback_frequency, self.total_steps - self.step)
+        steps = min(schedule.agent_update_steps or schedule.feedback_frequency,
+                    self.total_steps - self.step)
         # Without pre-training the model has learned nothing about the prior rows: they
         # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
         metrics = agent_update_phase(
             self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
             store=lambda batch: self._store(batch, "agent_update"), reset_critic=True,
-            reset_updates=cfg.reset_updates,
-            freeze_prior=not (cfg.relabel_prior and cfg.sdp_pretrain),
+            reset_updates=schedule.reset_updates,
+            freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
             prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
             frames_per_batch=self._block(steps),
             on_batch=self._on_env_batch, update_fn=self.agent_step)
@@ -467,9 +474,9 @@ class HumanInTheLoopTrainer:
 
     def feedback_session(self) -> dict[str, float]:
         """Phase 4, one session: select, ask, persist, train, relabel."""
-        cfg = self.cfg
-        remaining = cfg.budget - self.store.num_labels()
-        n = min(cfg.queries_per_session, remaining)
+        queries_cfg = self.cfg.queries
+        remaining = queries_cfg.budget - self.store.num_labels()
+        n = min(queries_cfg.per_session, remaining)
         if n <= 0:
             self._last_feedback_step = self.step  # budget spent: check again a period later
             return {}
@@ -478,11 +485,11 @@ class HumanInTheLoopTrainer:
         if returns:
             self.teacher.observe_returns(float(np.mean(returns)), self.task.episode_length)
         queries = self.kind.draw_queries(self.pool, self.reward_model, n,
-                                         candidates=n * cfg.candidate_multiplier,
-                                         sampling=cfg.sampling, generator=self.generator)
+                                         candidates=n * queries_cfg.candidate_multiplier,
+                                         sampling=queries_cfg.sampling, generator=self.generator)
         self.sessions += 1
         ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions,
-                                     kind=cfg.feedback)
+                                     kind=self.kind.name)
         asked = time.time()
         # The ids let a human teacher journal each answer under its store id (crash-safe).
         answers = self.teacher.answer(
@@ -504,12 +511,12 @@ class HumanInTheLoopTrainer:
         return metrics
 
     def fit_reward(self) -> dict[str, float]:
-        """Fits the reward model on every stored label (the schedule of ``cfg``)."""
-        cfg = self.cfg
+        """Fits the reward model on every stored label (``cfg.reward_model``'s schedule)."""
+        rm = self.cfg.reward_model
         return fit_reward_model(
-            self.reward_loss, self.reward_optim, self.store.training_set(cfg.feedback),
-            max_epochs=cfg.reward_epochs, batch_size=cfg.reward_batch_size,
-            stop_accuracy=self.kind.stop_accuracy(cfg.reward_stop_accuracy),
+            self.reward_loss, self.reward_optim, self.store.training_set(self.kind.name),
+            max_epochs=rm.max_epochs, batch_size=rm.batch_size,
+            stop_accuracy=self.kind.stop_accuracy(rm.stop_accuracy),
             generator=self.generator, device=self.device)
 
     @torch.no_grad()
@@ -582,9 +589,9 @@ class HumanInTheLoopTrainer:
         self.last_eval, self.timings = state["last_eval"], state["timings"]
         self.load_extra_state(state.get("extra", {}))
         self._first_session_due = state.get("first_session_due", False)
-        pending = self.store.pending(self.cfg.feedback)
+        pending = self.store.pending(self.kind.name)
         if pending:
-            queries = self.store.pending_queries(self.cfg.feedback)
+            queries = self.store.pending_queries(self.kind.name)
             asked = time.time()
             answers = self.teacher.answer(queries)
             self.store.record_batch(queries.get("query_id").tolist(), answers,
@@ -621,7 +628,7 @@ class HumanInTheLoopTrainer:
             self._refuse_orphan_feedback()
             self.collect_random()  # the sub-optimal data (SDP), the seed steps (baseline)
             self.explore_unsupervised()  # PEBBLE's state-entropy exploration
-            if self.cfg.sdp:
+            if self.cfg.sdp.enabled:
                 self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
                 self.agent_update()  # SDP phase 2: the agent learns on them
             self.first_feedback_session()
@@ -654,12 +661,12 @@ class HumanInTheLoopTrainer:
         PEBBLE's critic reset."""
         if not asked:
             self.feedback_session()
-        if not (self.cfg.sdp and self.cfg.sdp_agent_update):
+        if not (self.cfg.sdp.enabled and self.cfg.sdp.agent_update):
             # PEBBLE: first session at the end of exploration (or of SDP's pre-training, when
             # its agent update phase is ablated), then critic reset. (SDP's agent update
             # phase reset the critic already.)
             self.agent.reset_critic()
-            for _ in range(self.cfg.reset_updates):
+            for _ in range(self.cfg.schedule.reset_updates):
                 self.agent_step(self.buffer.sample())
         self._first_session_due = False
 
@@ -672,7 +679,7 @@ class HumanInTheLoopTrainer:
 
             def after_batch(batch):
                 self._on_env_batch(batch)
-                if self.step - self._last_feedback_step >= self.cfg.feedback_frequency:
+                if self.step - self._last_feedback_step >= self.cfg.schedule.feedback_frequency:
                     if self.feedback_session():
                         self.save()
                 if self.step - self._last_save_step >= self.checkpoint_every:

@@ -243,28 +243,32 @@ def deep_tamer_feedback(fb_cfg: FeedbackConfig, segment_size: int = 50) -> Feedb
     TAMER has no unsupervised exploration (that is PEBBLE's component; the paper gives
     every baseline the sub-optimal data, i.e. the random steps, not PEBBLE's exploration),
     and the greedy actor cannot follow a state-only intrinsic reward anyway, so
-    ``unsup_steps = 0``.
+    ``schedule.unsup_steps = 0``.
 
     Args:
         fb_cfg: the scalar schedule of the other baselines.
         segment_size: the segment length those baselines rate (the paper: 50).
 
     Returns:
-        ``fb_cfg`` with ``feedback="scalar"``, ``segment_length=1``, ``budget`` and
-        ``queries_per_session`` times ``segment_size``, and ``unsup_steps=0``.
+        ``fb_cfg`` with ``queries.kind="scalar"``, ``queries.segment_length=1``,
+        ``queries.budget`` and ``queries.per_session`` times ``segment_size``, and
+        ``schedule.unsup_steps=0``.
 
     Examples:
         >>> from sdp_torchrl.loop import feedback_preset
         >>> fb = deep_tamer_feedback(feedback_preset("dmc:walker-walk", "scalar"))
-        >>> fb.segment_length, fb.budget, fb.queries_per_session, fb.unsup_steps
-        (1, 5000, 1000, 0)
+        >>> fb.queries.segment_length, fb.queries.budget, fb.queries.per_session
+        (1, 5000, 1000)
+        >>> fb.schedule.unsup_steps
+        0
     """
     if segment_size < 1:
         raise ValueError(f"segment_size must be >= 1, got {segment_size}.")
-    return fb_cfg.override(feedback="scalar", segment_length=1,
-                           budget=fb_cfg.budget * segment_size,
-                           queries_per_session=fb_cfg.queries_per_session * segment_size,
-                           unsup_steps=0)
+    queries = fb_cfg.queries
+    return fb_cfg.override(
+        queries={"kind": "scalar", "segment_length": 1, "budget": queries.budget * segment_size,
+                 "per_session": queries.per_session * segment_size},
+        schedule={"unsup_steps": 0})
 
 
 # --------------------------------------------------------------------- greedy actor
@@ -356,7 +360,7 @@ class GreedyRewardAgent:
             raise ValueError(
                 f"GreedyRewardAgent maximises the learned reward model, not {self.reward_key!r}: "
                 "with no critic it can only follow a reward that is a differentiable function "
-                "of the action. Run Deep TAMER with fb.unsup_steps=0.")
+                "of the action. Run Deep TAMER with fb.schedule.unsup_steps=0.")
         obs = batch.get("observation")
         td = TensorDict(observation=obs, batch_size=obs.shape[:-1])
         dist = self.actor.get_dist(td)
@@ -483,12 +487,13 @@ class DeepTAMERTrainer(HumanInTheLoopTrainer):
 
     def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> GreedyRewardAgent:
         """The greedy actor on ``self.reward_model`` (no critic)."""
-        if self.cfg.feedback != "scalar":
-            raise ValueError(f"Deep TAMER takes scalar feedback, not {self.cfg.feedback!r}.")
-        if self.cfg.unsup_steps > 0:
+        if self.cfg.queries.kind != "scalar":
+            raise ValueError(f"Deep TAMER takes scalar feedback, not {self.cfg.queries.kind!r}.")
+        if self.cfg.schedule.unsup_steps > 0:
             raise ValueError(
-                f"Deep TAMER has no unsupervised exploration (got unsup_steps="
-                f"{self.cfg.unsup_steps}): its greedy actor cannot follow the state-entropy "
-                "reward. Set fb.unsup_steps=0 (deep_tamer_feedback does).")
+                f"Deep TAMER has no unsupervised exploration (got schedule.unsup_steps="
+                f"{self.cfg.schedule.unsup_steps}): its greedy actor cannot follow the "
+                "state-entropy reward. Set fb.schedule.unsup_steps=0 (deep_tamer_feedback "
+                "does).")
         return GreedyRewardAgent(sac_cfg, obs_dim, action_spec, self.reward_model,
                                  device=self.device)

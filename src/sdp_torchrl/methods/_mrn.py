@@ -47,7 +47,7 @@ class MRNConfig:
             ``"mean"`` (default: both critics' gradients reach φ) or ``"min"`` (the
             pessimistic value SAC's target uses).
         outer_batch_size: labelled pairs per meta update; None means the reward model's
-            batch (``FeedbackConfig.reward_batch_size``), all pairs when fewer are stored.
+            batch (``RewardModelConfig.batch_size``), all pairs when fewer are stored.
     """
 
     meta_steps: int = DEFAULT_META_STEPS
@@ -318,8 +318,9 @@ class MRNTrainer(HumanInTheLoopTrainer):
         self.method_cfg = method_cfg or MRNConfig()
         self.meta_updates = 0
         super().__init__(*args, **kwargs)
-        if self.cfg.feedback != "preference":
-            raise ValueError(f"MRN learns from preferences, not {self.cfg.feedback!r} feedback.")
+        if self.cfg.queries.kind != "preference":
+            raise ValueError(f"MRN learns from preferences, not {self.cfg.queries.kind!r} "
+                             "feedback.")
 
     def after_env_steps(self, batch: TensorDictBase) -> None:
         every = self.method_cfg.meta_steps
@@ -334,7 +335,7 @@ class MRNTrainer(HumanInTheLoopTrainer):
             return {}
         start = time.time()
         cfg = self.method_cfg
-        size = min(len(pairs), cfg.outer_batch_size or self.cfg.reward_batch_size)
+        size = min(len(pairs), cfg.outer_batch_size or self.cfg.reward_model.batch_size)
         # The store keeps labels on the CPU; the critics and r̂ run on the trainer's device.
         pairs = pairs[torch.randperm(len(pairs), generator=self.generator)[:size]].to(self.device)
         inner_lr = self.sac_cfg.critic_lr if cfg.inner_lr is None else cfg.inner_lr

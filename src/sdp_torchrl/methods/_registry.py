@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from sdp_torchrl.envs import get_task
@@ -24,7 +24,8 @@ class MethodSpec:
         preset: ``"module:function"`` ``(env_id, scale) -> config``; None: the config's
             defaults.
         fb_changes: FeedbackConfig fields the method sets,
-            ``(fb_cfg, method_cfg) -> changes``.
+            ``(fb_cfg, method_cfg) -> changes`` in :meth:`FeedbackConfig.override`'s form
+            (``{"queries": {"segment_length": 60}}``).
     """
 
     name: str
@@ -40,14 +41,15 @@ class MethodSpec:
 def _surf_changes(fb: FeedbackConfig, method_cfg: Any) -> dict[str, Any]:
     # tab:baseline_hyperparameters: segments stored at 60 steps, then cropped to [45, 55];
     # tab:reward_model_hyperparameters: 200 reward-model epochs in SURF runs.
-    return {"segment_length": 60, "reward_epochs": 200}
+    return {"queries": {"segment_length": 60}, "reward_model": {"max_epochs": 200}}
 
 
 def _tamer_changes(fb: FeedbackConfig, method_cfg: Any) -> dict[str, Any]:
     from sdp_torchrl.methods._deep_tamer import deep_tamer_feedback
     changed = deep_tamer_feedback(fb, segment_size=method_cfg.segment_size)
-    return {k: getattr(changed, k) for k in FeedbackConfig.__dataclass_fields__
-            if getattr(changed, k) != getattr(fb, k)}
+    # The groups it changed, whole (override takes a group config in place of a mapping).
+    return {f.name: getattr(changed, f.name) for f in fields(FeedbackConfig)
+            if getattr(changed, f.name) != getattr(fb, f.name)}
 
 
 _M = "sdp_torchrl.methods."
@@ -102,7 +104,7 @@ def method_feedback_config(name: str, fb_cfg: FeedbackConfig,
         fb_cfg: the task's feedback preset.
         method_cfg: the method's config (:func:`method_config`); None: its defaults.
     """
-    spec = get_method(name, fb_cfg.feedback)
+    spec = get_method(name, fb_cfg.queries.kind)
     if method_cfg is None and spec.config is not None:
         method_cfg = _load(spec.config)()
     changes = spec.fb_changes(fb_cfg, method_cfg)

@@ -31,7 +31,7 @@ class SURFConfig:
 
     The paper's table names the confidence threshold λ; here it is ``confidence`` (τ in
     the SURF paper). Segments are collected at length 60 (the trainer's
-    ``FeedbackConfig.segment_length``, set by the run's preset) and cropped to
+    ``QueryConfig.segment_length``, set by the run's preset) and cropped to
     ``[crop_min, crop_max]`` steps.
 
     Attributes:
@@ -315,10 +315,10 @@ class SURFTrainer(HumanInTheLoopTrainer):
         super().__init__(*args, **kwargs)
 
     def make_reward_loss(self) -> SURFLoss:
-        if self.cfg.feedback != "preference":
+        if self.cfg.queries.kind != "preference":
             raise ValueError("SURF learns from preferences; got feedback="
-                             f"{self.cfg.feedback!r}.")
-        check_segment_length(self.cfg.segment_length, self.method_cfg)
+                             f"{self.cfg.queries.kind!r}.")
+        check_segment_length(self.cfg.queries.segment_length, self.method_cfg)
         # Its own generator: the base trainer's is created after this call, and a separate
         # stream keeps the query shuffling identical to PEBBLE's for the same seed.
         generator = torch.Generator().manual_seed(self.seed + 1)

@@ -74,20 +74,44 @@ def compose_config(config_dir: str | Path, name: str, overrides: list[str]) -> D
 
 
 def set_fields(section: DictConfig) -> dict[str, Any]:
-    """The fields a recipe's config section sets: its entries that are not ``None``.
+    """The fields a recipe's config section sets: its entries that are not ``None``, at
+    every depth.
 
     The ``sac``, ``fb`` and ``prior_sac`` sections list every preset field a user may
-    override as ``null``, so only the set ones replace a preset's value; ``method_args``
-    starts empty and takes ``+key=value``.
+    override as ``null``, so only the set ones replace a preset's value; ``fb`` is nested
+    by group (``fb.schedule.random_steps``), and a group that sets nothing is left out;
+    ``method_args`` starts empty and takes ``+key=value``.
 
     Args:
         section: the config section.
 
     Examples:
-        >>> set_fields(OmegaConf.create({"budget": 100, "sampling": None}))
-        {'budget': 100}
+        >>> set_fields(OmegaConf.create({"queries": {"budget": 100, "sampling": None},
+        ...                              "schedule": {"random_steps": None}}))
+        {'queries': {'budget': 100}}
     """
-    return {k: v for k, v in OmegaConf.to_container(section).items() if v is not None}
+    return _set_entries(OmegaConf.to_container(section))
+
+
+def _set_entries(mapping: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict) and value:
+            value = _set_entries(value) or None  # a group with nothing set: left out
+        if value is not None:
+            out[key] = value
+    return out
+
+
+def _dotted(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"queries": {"budget": 10}, "sac": {}}`` as ``{"queries.budget": 10}``."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(_dotted(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, Any]) -> None:
@@ -97,16 +121,18 @@ def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, A
     Args:
         tag: the recipe's name, printed as ``[tag]``.
         notes: the presets' notes; empty ones are skipped.
-        overridden: the command line's overrides of the presets' fields.
+        overridden: the command line's overrides of the presets' fields, by section
+            (printed with dotted names, as on the command line).
 
     Examples:
-        >>> print_config_notes("pebble", ("cpu scale", ""), {"budget": 10})
+        >>> print_config_notes("pebble", ("cpu scale", ""),
+        ...                    {"sac": {}, "fb": {"queries": {"budget": 10}}})
         [pebble] cpu scale
-        [pebble] overridden on the command line: budget=10
+        [pebble] overridden on the command line: fb.queries.budget=10
     """
     for note in notes:
         if note:
             print(f"[{tag}] {note}")
-    if overridden:
+    if changed := _dotted(overridden):
         print(f"[{tag}] overridden on the command line: "
-              + ", ".join(f"{k}={v}" for k, v in overridden.items()))
+              + ", ".join(f"{k}={v}" for k, v in changed.items()))

@@ -26,7 +26,8 @@ from sdp_torchrl.utils import resolve_device
 
 
 def make_human_teacher(cfg: DictConfig, run_dir: Path) -> HumanTeacher:
-    """A person labels in a browser (``fb.teacher=human``); the page opens before training.
+    """A person labels in a browser (``fb.queries.teacher=human``); the page opens before
+    training.
 
     Args:
         cfg: the run's config; its ``human`` section configures the page.
@@ -83,7 +84,7 @@ def resolve_pebble_config(
     fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**set_fields(cfg.fb))
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
-    resolved["resolved_feedback"] = {k: getattr(fb_cfg, k) for k in fb_cfg.__dataclass_fields__}
+    resolved["resolved_feedback"] = fb_cfg.to_dict()
     resolved["resolved_device"] = str(device)
     resolved["code_version"] = code_version()  # a finished run is reused only by the same code
     if method_cfg is not None:
@@ -116,13 +117,13 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
     if (summary := folder.reuse(cfg.reuse, config_text, plot=plot)) is not None:
         return summary
     print_config_notes("pebble", (sac_cfg.note, fb_cfg.note),
-                       {**set_fields(cfg.sac), **set_fields(cfg.fb)})
+                       {"sac": set_fields(cfg.sac), "fb": set_fields(cfg.fb)})
     print(f"[pebble] training on {device}")
     run_dir = folder.path
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
-    teacher = make_human_teacher(cfg, run_dir) if fb_cfg.teacher == "human" else None
+    teacher = make_human_teacher(cfg, run_dir) if fb_cfg.queries.teacher == "human" else None
     try:
-        prior_data = make_prior_data(cfg, fb_cfg.random_steps, run_dir)
+        prior_data = make_prior_data(cfg, fb_cfg.schedule.random_steps, run_dir)
         trainer = make_trainer(
             cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
             teacher=teacher, seed=cfg.seed, total_steps=cfg.total_steps,
