@@ -34,31 +34,30 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from sdp_torchrl.analysis import ci95, final_score, learning_auc
+from sdp_torchrl.training import read_metrics
 
-from sdp_torchrl.analysis import ci95, final_score, learning_auc  # noqa: E402
-from sdp_torchrl.training import read_metrics  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 PLATEAU = 300.0  # the swing-up plateau ends near 200; balancing scores 500-850
 BASE = ["env_id=dmc:cartpole-swingup", "method=pebble", "feedback=preference", "sdp=true",
-        "fb.budget=48", "scale=cpu", "eval_every=10000", "eval_episodes=5", "threads=1",
+        "fb.queries.budget=48", "scale=cpu", "eval_every=10000", "eval_episodes=5", "threads=1",
         "progress=false", "wandb.mode=disabled"]
 # One difference of the old cpu preset each (before commit 941eb08).
 STEPS: dict[str, list[str]] = {
     "full": [],
-    "leaky_output": ["fb.feedback_activation=leaky_relu"],
+    "leaky_output": ["fb.reward_model.feedback_activation=leaky_relu"],
     "batch_128": ["sac.batch_size=128"],
     "per_step": ["sac.frames_per_batch=1"],
     "target_every_2": ["sac.target_update_freq=2"],
     "bounded_tanh_std": ["sac.actor_scale=bounded_tanh"],
-    "exploration_2000": ["fb.unsup_steps=2000"],
+    "exploration_2000": ["fb.schedule.unsup_steps=2000"],
     # Not a setting of the old preset: a difference the table of results/effect_bisection.md
     # missed. TorchRL's SACLoss defaults to a Huber TD loss; the paper's (and ours) is MSE.
     "smooth_l1_critic": ["sac.critic_loss=smooth_l1"],
-    "old_preset": ["fb.feedback_activation=leaky_relu", "sac.batch_size=128",
+    "old_preset": ["fb.reward_model.feedback_activation=leaky_relu", "sac.batch_size=128",
                    "sac.frames_per_batch=1", "sac.target_update_freq=2",
-                   "sac.actor_scale=bounded_tanh", "fb.unsup_steps=2000"],
+                   "sac.actor_scale=bounded_tanh", "fb.schedule.unsup_steps=2000"],
 }
 
 
@@ -80,7 +79,8 @@ def commands(steps: list[str], seeds: list[int], runs: Path, results: Path):
 def _finish(result: Path, run_dir: Path) -> None:
     steps, scores = read_metrics(run_dir)["eval/score"]
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
-    start = config["resolved_feedback"]["random_steps"] + config["resolved_feedback"]["unsup_steps"]
+    schedule = config["resolved_feedback"]["schedule"]
+    start = schedule["random_steps"] + schedule["unsup_steps"]
     # On the 10k grid only: a run whose length is no multiple of it adds a last evaluation.
     on_grid = [(t, s) for t, s in zip(steps.tolist(), scores.tolist(), strict=True)
                if t % 10_000 == 0]

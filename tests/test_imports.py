@@ -160,8 +160,7 @@ def test_a_package_importing_its_own_init_is_a_module_circle(tmp_path):
 # ------------------------------------------------------------------ scripts and the package
 ROOT = SRC.parent
 SCRIPT_FOLDERS = ("recipes", "benchmarks", "experiments", "examples")
-# Edited in parallel under the same issue; it still puts src/ on the import path.
-BEING_EDITED = {"benchmarks/effect_bisection.py"}
+BEING_EDITED: set[str] = set()  # scripts exempted while edited elsewhere (none now)
 
 
 def path_edits_and_file_loads(path: Path) -> list[str]:

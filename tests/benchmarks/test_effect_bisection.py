@@ -27,9 +27,13 @@ def test_each_step_puts_back_one_old_setting_and_old_preset_puts_back_all(bisect
     # the config's override, but only at run time).
     from sdp_torchrl.agents import SACConfig
     from sdp_torchrl.loop import FeedbackConfig
+    fb = FeedbackConfig()
     for override in [o[0] for o in singles]:
-        group, field = override.split("=")[0].split(".")
-        assert field in (SACConfig if group == "sac" else FeedbackConfig).__dataclass_fields__
+        group, *path = override.split("=")[0].split(".")
+        if group == "sac":
+            assert path[0] in SACConfig.__dataclass_fields__
+        else:  # fb.<group>.<field>
+            assert path[1] in type(getattr(fb, path[0])).__dataclass_fields__
 
 
 def test_finished_runs_are_skipped_and_the_report_counts_the_plateau(bisection, tmp_path):
