@@ -470,20 +470,19 @@ class DeepTAMERTrainer(HumanInTheLoopTrainer):
                  **kwargs: Any) -> None:
         self.method_cfg = method_cfg or DeepTAMERConfig()
         checkpoint = self.method_cfg.teacher_checkpoint
-        build_teacher = kwargs.get("teacher") is None
-        if build_teacher:
+        if kwargs.get("teacher") is None:
             if checkpoint is None:
                 raise ValueError(
                     "Deep TAMER's teacher is the Q-value of a trained SAC agent: pass "
                     "teacher=QValueTeacher(...) or DeepTAMERConfig(teacher_checkpoint=<run dir>); "
                     + _TRAIN_HINT.format(env_id="<task>"))
-            _find_checkpoint(checkpoint)  # fail before the envs are built
+            _find_checkpoint(checkpoint)  # fail before any env is built
+            # Handed in like any teacher, so the base checks it once. Built before the base
+            # seeds torch: a run's random stream after construction is PEBBLE's.
+            env_id = args[0] if args else kwargs["env_id"]
+            kwargs["teacher"] = QValueTeacher(load_sac_agent(
+                checkpoint, env_id=env_id, device=resolve_device(kwargs.get("device"))))
         super().__init__(*args, **kwargs)
-        if build_teacher:
-            agent = load_sac_agent(checkpoint, env_id=self.task.env_id,
-                                   obs_dim=self.env.observation_spec["observation"].shape[-1],
-                                   action_spec=self.env.action_spec, device=self.device)
-            self.teacher = QValueTeacher(agent)
 
     def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> GreedyRewardAgent:
         """The greedy actor on ``self.reward_model`` (no critic)."""
