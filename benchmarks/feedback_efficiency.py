@@ -10,8 +10,8 @@ The Deep TAMER teacher above is committed (``results/teachers/README.md``); the 
 Deep TAMER results were made with the same file at ``runs/benchmarks/sac_oracle/...``.
 
 Each run is ``recipes/pebble.py`` in its own process (one torch thread). A finished run's
-curve goes to ``results/feedback_efficiency/<name>/<method>_seed<k>.json`` at once (and is
-committed with ``--commit``); re-running skips finished runs, so the benchmark can be
+curve goes to ``results/feedback_efficiency/<name>/<method>_seed<k>.json`` at once (commit it
+yourself: ``git add results/feedback_efficiency && git commit``); re-running skips finished runs, so the benchmark can be
 stopped and resumed. The report (``results/feedback_efficiency/<name>.md`` and ``.png``)
 uses the library's own statistics (``sdp_torchrl.analysis``): final return and AUC as
 mean ± 1.96·std(ddof=0)/√n, and Welch's one-sided test (SDP + X > X), as the paper's tables;
@@ -140,12 +140,6 @@ def _launch(args, results: Path) -> None:
                                    "labels": summary["labels"],
                                    "wall_time_s": summary["wall_time_s"]}, indent=2))
         print(f"done: {out.name} final {final_score(scores):.1f}", flush=True)
-        if args.commit:
-            subprocess.run(["git", "-C", str(ROOT), "add", str(out)], check=False)
-            # Only this file: whatever else is staged in the checkout stays staged.
-            subprocess.run(["git", "-C", str(ROOT), "commit", "-q", "-m",
-                            f"benchmark result {out.parent.name}/{out.name}", "--", str(out)],
-                           check=False)
 
 
 RANDOM_STEPS = 50_000  # the presets' random steps (the sub-optimal data)
@@ -292,7 +286,6 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "benchmarks" / "feedback_efficiency")
-    parser.add_argument("--commit", action="store_true", help="git-commit each finished run's result")
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--summary", action="store_true",
                         help="only write results/feedback_efficiency/README.md: every table in one")
@@ -304,7 +297,7 @@ def main() -> None:
     results = _results_root(args) / _name(args)
     results.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/feedback_efficiency.py " + shlex.join(
-        [a for a in sys.argv[1:] if a not in ("--report-only", "--commit")])
+        [a for a in sys.argv[1:] if a != "--report-only"])
     if not args.report_only:
         _launch(args, results)
     _report(args, results, command)
