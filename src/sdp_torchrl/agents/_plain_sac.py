@@ -50,19 +50,21 @@ def critics(layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor,
     return h.squeeze(-1)
 
 
-def tanh_normal_rsample(loc: torch.Tensor, scale: torch.Tensor, low: torch.Tensor,
-                        high: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def tanh_normal_rsample(loc: torch.Tensor, scale: torch.Tensor, low: torch.Tensor | None,
+                        high: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
     """A reparametrised tanh-Gaussian action and its log-probability, as TorchRL's
     ``TanhNormal.rsample_and_log_prob``: the same normal draw, scored at the pre-tanh value.
-    Bounds other than [-1, 1] add the affine map and its log-determinant."""
+    Bounds other than [-1, 1] add the affine map and its log-determinant; None for both
+    means [-1, 1] (decided once by the caller: comparing the bounds here would sync the
+    device twice per update)."""
     eps = torch.empty_like(loc).normal_()
     x = loc + eps * scale
     log_prob = (-((x - loc) ** 2) / (2 * scale**2) - scale.log() - 0.5 * math.log(2 * math.pi))
     log_prob = log_prob - 2.0 * (_LOG2 - x - F.softplus(-2.0 * x))
     lim = 1.0 - torch.finfo(x.dtype).resolution  # TorchRL's safe tanh bound
     y = torch.tanh(x).clamp(-lim, lim)
-    half = (high - low) / 2
-    if bool(((low != -1) | (high != 1)).any()):
+    if low is not None:
+        half = (high - low) / 2
         y = y * half + (high + low) / 2
         log_prob = log_prob - half.abs().log()
     return y, log_prob.sum(-1)
@@ -78,8 +80,8 @@ def sac_losses(
     reward_key: str,
     gamma: float,
     target_entropy: torch.Tensor | float,
-    low: torch.Tensor,
-    high: torch.Tensor,
+    low: torch.Tensor | None = None,
+    high: torch.Tensor | None = None,
     loss_function: str = "l2",
 ) -> dict[str, torch.Tensor]:
     """SAC v2's critic, actor and temperature losses for one batch, as ``SACLoss`` computes

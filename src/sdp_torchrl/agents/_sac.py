@@ -156,7 +156,9 @@ class SACAgent:
         # The hot path (agents/_plain_sac.py) reads the same parameters as the loss module.
         self._actor_net = self.actor.module[0].module
         space = action_spec.space
-        self._low, self._high = space.low.to(self.device), space.high.to(self.device)
+        unit = bool(((space.low == -1) & (space.high == 1)).all())
+        self._low, self._high = ((None, None) if unit else
+                                 (space.low.to(self.device), space.high.to(self.device)))
         self.num_updates = 0
 
     def _autocast(self):
