@@ -116,3 +116,40 @@ def test_rows_are_a_view_of_every_stored_row_in_order():
     assert view.get("observation").reshape(-1).tolist() == [0.0, 1.0, 2.0, 3.0]
     view.get("observation").zero_()  # a view: the storage sees the write
     assert buffer.rows().get("observation").abs().sum() == 0
+
+
+@pytest.mark.parametrize("memmap", [False, True])
+@pytest.mark.parametrize("saved_rows", [6, 10, 13])  # part-full, exactly full, wrapped
+def test_a_smaller_saved_buffer_loads_into_the_first_rows_oldest_first(tmp_path, memmap,
+                                                                     saved_rows):
+    small = make_agent_buffer(10, 4, memmap=memmap)
+    small.extend(_rows(saved_rows))
+    small.dumps(str(tmp_path / "buffer"))
+    kept = sorted(small.rows()["observation"][:, 0].tolist())  # what survived any wrap
+
+    grown = make_agent_buffer(25, 4, memmap=memmap)
+    grown.loads(str(tmp_path / "buffer"))
+    assert len(grown) == len(kept)
+    assert grown.rows()["observation"][:, 0].tolist() == kept  # chronological
+    grown.extend(_rows(5, start=100))
+    assert len(grown) == len(kept) + 5
+    assert grown.rows()["observation"][:, 0].tolist() == kept + [100, 101, 102, 103, 104]
+
+
+def test_a_saved_buffer_of_the_same_capacity_round_trips(tmp_path):
+    buffer = make_agent_buffer(10, 4)
+    buffer.extend(_rows(13))
+    buffer.dumps(str(tmp_path / "buffer"))
+    again = make_agent_buffer(10, 4)
+    again.loads(str(tmp_path / "buffer"))
+    assert torch.equal(again.rows()["observation"], buffer.rows()["observation"])
+    again.extend(_rows(1, start=50))  # the writer's cursor came back too: row 3 is replaced
+    assert again.rows()["observation"][3, 0].item() == 50
+
+
+def test_a_larger_saved_buffer_is_refused_with_the_fix(tmp_path):
+    big = make_agent_buffer(20, 4)
+    big.extend(_rows(20))
+    big.dumps(str(tmp_path / "buffer"))
+    with pytest.raises(ValueError, match="at least as many total steps"):
+        make_agent_buffer(10, 4).loads(str(tmp_path / "buffer"))

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Literal
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler
 from torchrl.data.replay_buffers.writers import RoundRobinWriter
@@ -101,6 +102,37 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
         index = super().extend(data)
         self.num_prior = len(data)
         return index
+
+    def loads(self, path: str | Path) -> None:
+        """Loads a buffer written by :meth:`dumps`.
+
+        A buffer saved with a smaller capacity (a finished run resumed with more steps)
+        goes into this one's first rows, in the order it was written, and new rows follow
+        them; one saved with a larger capacity is refused, since its rows would not fit.
+        """
+        storage_dir = Path(path) / "storage"
+        meta_file = storage_dir / "storage_metadata.json"
+        if not meta_file.exists():
+            return super().loads(path)
+        saved_len = int(json.loads(meta_file.read_text())["len"])
+        saved = TensorDict.load_memmap(storage_dir)
+        capacity = self.storage.max_size
+        if saved.shape[0] == capacity:
+            return super().loads(path)
+        if saved.shape[0] > capacity:
+            raise ValueError(
+                f"The buffer in {path} was saved with capacity {saved.shape[0]}, more than "
+                f"this buffer's {capacity}: its rows would not fit. Resume with at least as "
+                "many total steps as the saved run had.")
+        writer = json.loads((Path(path) / "writer" / "metadata.json").read_text())
+        rows = saved[:saved_len]
+        cursor = int(writer.get("cursor", 0))
+        if saved_len == saved.shape[0] and cursor:  # a full buffer that wrapped: oldest first
+            rows = torch.cat([rows[cursor:], rows[:cursor]])
+        self.storage.set(torch.arange(saved_len), self._on_storage_device(rows.clone()))
+        self._writer._cursor = saved_len
+        self._writer._write_count = int(writer.get("write_count", saved_len))
+        self._stored_keys = None
 
     def extend(self, data: TensorDictBase, *args, **kwargs) -> torch.Tensor:
         """Adds online transitions (marked ``is_prior=False``)."""
