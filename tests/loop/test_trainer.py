@@ -218,3 +218,24 @@ def test_collaborators_handed_in_are_the_ones_trained(tmp_path):
     assert trainer.reward_model is model and trainer.buffer is buffer
     assert len(buffer) == 400 and len(pool) == 400 and store.num_labels() == 4
     assert any(not torch.equal(a, b) for a, b in zip(before, model.parameters(), strict=True))
+
+
+def test_every_phase_of_a_run_is_timed_and_the_feedback_work_lies_inside_its_phase(tmp_path):
+    fb = FeedbackConfig(sdp=SDPConfig(enabled=True),
+                        reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1,
+                                                       max_epochs=1),
+                        queries=QueryConfig(budget=4, per_session=2, segment_length=10,
+                                            pool_episodes=1),
+                        schedule=ScheduleConfig(random_steps=200, unsup_steps=100,
+                                                learning_steps=300, feedback_frequency=100,
+                                                reset_updates=1))
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                                    eval_every=10_000, eval_episodes=1, progress=False)
+    trainer.train()
+    t = trainer.timings
+    for phase in ("random", "unsup", "pretrain", "agent_update", "feedback_phase",
+                  "feedback_sessions", "reward_training", "relabel", "checkpoint", "eval"):
+        assert t[phase] > 0, phase
+    # Reward training and relabels run inside the sessions (the first session's included).
+    assert t["reward_training"] + t["relabel"] <= t["feedback_sessions"] + 1e-6

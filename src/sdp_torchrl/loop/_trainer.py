@@ -37,6 +37,8 @@ import math
 import shutil
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -274,10 +276,19 @@ class HumanInTheLoopTrainer:
         if self.step // self.eval_every > prev // self.eval_every:
             self.evaluate()
 
-    def evaluate(self) -> dict[str, float]:
+    @contextmanager
+    def _timed(self, name: str) -> Iterator[None]:
+        """Adds the wall time of the ``with`` block to ``timings[name]`` (logged as
+        ``time/<name>`` at the end; ``benchmarks/throughput.py`` reads them per phase)."""
         start = time.time()
-        self.last_eval, _ = evaluate(self.eval_env, self.agent.actor, self.eval_episodes)
-        self.timings["eval"] = self.timings.get("eval", 0.0) + time.time() - start
+        try:
+            yield
+        finally:
+            self.timings[name] = self.timings.get(name, 0.0) + time.time() - start
+
+    def evaluate(self) -> dict[str, float]:
+        with self._timed("eval"):
+            self.last_eval, _ = evaluate(self.eval_env, self.agent.actor, self.eval_episodes)
         self.logger.log({**self.last_eval, "feedback/labels": self.store.num_labels()}, self.step)
         return self.last_eval
 
@@ -314,8 +325,9 @@ class HumanInTheLoopTrainer:
         """Relabels the agent buffer with the current reward model; with
         ``sdp.relabel_prior=False`` the prior rows are written ``r_min`` instead (the
         no-relabel ablation and the Yu et al. (2022) baseline)."""
-        relabel_buffer_(self.buffer, self.reward_model,
-                        freeze_prior=not self.cfg.sdp.relabel_prior, prior_value=self.r_min)
+        with self._timed("relabel"):
+            relabel_buffer_(self.buffer, self.reward_model,
+                            freeze_prior=not self.cfg.sdp.relabel_prior, prior_value=self.r_min)
 
     def _store(self, batch: TensorDictBase, phase: str) -> None:
         """Stores a phase's batch where the fairness table sends it."""
@@ -361,20 +373,20 @@ class HumanInTheLoopTrainer:
         steps, the fairness rule) and never enter the query pool: their true reward is the
         source task's, so a scripted teacher would rate them for the wrong task.
         """
-        start = time.time()
         prev = self.step
-        if self.prior_data is not None:
-            batch = self._prior_batch(self.prior_data)[: self.total_steps]
-            self._store(self._unique_traj_ids(batch), "prior_data")
-            self.step += batch.numel()
-        else:
-            steps = min(self.cfg.schedule.random_steps, self.total_steps)
-            collector = self._collector(RandomPolicy(self.env.action_spec), steps, random=True)
-            # SDP: D_sub; the baseline: the same transitions as seed steps (FAIRNESS).
-            collect_and_update(collector, store=lambda batch: self._store(batch, "random"),
-                               after_batch=self._count, bar=self._bar(steps, "random steps"))
-        self._end_phase()
-        self.timings["random"] = time.time() - start
+        with self._timed("random"):
+            if self.prior_data is not None:
+                batch = self._prior_batch(self.prior_data)[: self.total_steps]
+                self._store(self._unique_traj_ids(batch), "prior_data")
+                self.step += batch.numel()
+            else:
+                steps = min(self.cfg.schedule.random_steps, self.total_steps)
+                collector = self._collector(RandomPolicy(self.env.action_spec), steps,
+                                            random=True)
+                # SDP: D_sub; the baseline: the same transitions as seed steps (FAIRNESS).
+                collect_and_update(collector, store=lambda batch: self._store(batch, "random"),
+                                   after_batch=self._count, bar=self._bar(steps, "random steps"))
+            self._end_phase()
         # The actor does not change during this phase: one evaluation stands for every
         # evaluation step the phase crossed.
         crossed = self.step // self.eval_every - prev // self.eval_every
@@ -389,7 +401,7 @@ class HumanInTheLoopTrainer:
         steps = min(self.cfg.schedule.unsup_steps, self.total_steps - self.step)
         if steps <= 0:
             return
-        start = time.time()
+        unsup_start = time.time()
         self.agent.set_reward_key("intrinsic_reward")
         stored = {}
 
@@ -411,7 +423,8 @@ class HumanInTheLoopTrainer:
                            bar=self._bar(steps, "unsupervised exploration"))
         self.agent.set_reward_key("learned_reward")
         self._end_phase()
-        self.timings["unsup"] = time.time() - start
+        # Evaluations inside the phase count here and under "eval" alike.
+        self.timings["unsup"] = time.time() - unsup_start
 
     def pretraining_inputs(self) -> TensorDictBase:
         """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
@@ -440,11 +453,13 @@ class HumanInTheLoopTrainer:
             self.reward_model.zero_init_()
             metrics["reward_model/pretrain_zero_init"] = 1.0
         elif sdp.pretrain:
-            metrics.update(pretrain_reward_model(
-                self.reward_model, self.pretraining_inputs(), self.r_min, form=sdp.pretrain_form,
-                activation=sdp.pretrain_activation, max_epochs=sdp.pretrain_max_epochs,
-                segment_length=self.cfg.queries.segment_length, seed=self.seed,
-                progress=self.progress))
+            with self._timed("pretrain"):
+                metrics.update(pretrain_reward_model(
+                    self.reward_model, self.pretraining_inputs(), self.r_min,
+                    form=sdp.pretrain_form, activation=sdp.pretrain_activation,
+                    max_epochs=sdp.pretrain_max_epochs,
+                    segment_length=self.cfg.queries.segment_length, seed=self.seed,
+                    progress=self.progress))
         start_feedback_phase(self.reward_model, self.cfg.reward_model.feedback_activation)
         if metrics:
             self.logger.log(metrics, self.step)
@@ -460,15 +475,16 @@ class HumanInTheLoopTrainer:
                     self.total_steps - self.step)
         # Without pre-training the model has learned nothing about the prior rows: they
         # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
-        metrics = agent_update_phase(
-            self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
-            store=lambda batch: self._store(batch, "agent_update"), reset_critic=True,
-            reset_updates=schedule.reset_updates,
-            freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
-            prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
-            frames_per_batch=self._block(steps),
-            on_batch=self._on_env_batch, update_fn=self.agent_step)
-        self._end_phase()
+        with self._timed("agent_update"):
+            metrics = agent_update_phase(
+                self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
+                store=lambda batch: self._store(batch, "agent_update"), reset_critic=True,
+                reset_updates=schedule.reset_updates,
+                freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
+                prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
+                frames_per_batch=self._block(steps),
+                on_batch=self._on_env_batch, update_fn=self.agent_step)
+            self._end_phase()
         self.logger.log(metrics, self.step)
         return metrics
 
@@ -506,6 +522,8 @@ class HumanInTheLoopTrainer:
             "reward_model/true_corr": self.reward_correlation(),
             "time/feedback_session": time.time() - start,
         })
+        self.timings["feedback_sessions"] = (self.timings.get("feedback_sessions", 0.0)
+                                             + time.time() - start)
         self._last_feedback_step = self.step
         self.logger.log(metrics, self.step)
         return metrics
@@ -513,11 +531,12 @@ class HumanInTheLoopTrainer:
     def fit_reward(self) -> dict[str, float]:
         """Fits the reward model on every stored label (``cfg.reward_model``'s schedule)."""
         rm = self.cfg.reward_model
-        return fit_reward_model(
-            self.reward_loss, self.reward_optim, self.store.training_set(self.kind.name),
-            max_epochs=rm.max_epochs, batch_size=rm.batch_size,
-            stop_accuracy=self.kind.stop_accuracy(rm.stop_accuracy),
-            generator=self.generator, device=self.device)
+        with self._timed("reward_training"):
+            return fit_reward_model(
+                self.reward_loss, self.reward_optim, self.store.training_set(self.kind.name),
+                max_epochs=rm.max_epochs, batch_size=rm.batch_size,
+                stop_accuracy=self.kind.stop_accuracy(rm.stop_accuracy),
+                generator=self.generator, device=self.device)
 
     @torch.no_grad()
     def reward_correlation(self) -> float:
@@ -547,6 +566,11 @@ class HumanInTheLoopTrainer:
         """Checkpoints everything the feedback phase needs to resume: networks, optimisers,
         the agent buffer, the query pool, counters and RNG states. (The labels themselves
         are already on disk in the feedback store.)"""
+        with self._timed("checkpoint"):
+            self._write_checkpoint()
+        self._last_save_step = self.step
+
+    def _write_checkpoint(self) -> None:
         write_checkpoint(self.checkpoint_dir, {
             "agent": self.agent.state_dict(),
             "reward_model": self.reward_model.state_dict(),
@@ -560,7 +584,6 @@ class HumanInTheLoopTrainer:
             "timings": self.timings, "extra": self.extra_state(),
             "queries": self.store.num_queries, "first_session_due": self._first_session_due,
         }, self.buffer, self.pool)
-        self._last_save_step = self.step
 
     def resume(self) -> bool:
         """Restores the last checkpoint, if any; returns whether it did.
@@ -674,7 +697,6 @@ class HumanInTheLoopTrainer:
         """Phase 4: SAC on the learned reward, with feedback sessions on schedule."""
         remaining = self.total_steps - self.step
         if remaining > 0:
-            main_start = time.time()
             bar = self._bar(remaining, "feedback phase")
 
             def after_batch(batch):
@@ -688,10 +710,11 @@ class HumanInTheLoopTrainer:
                     bar.set_postfix(score=f"{self.last_eval['eval/score']:.1f}",
                                     sessions=self.sessions, refresh=False)
 
-            collect_and_update(self._collector(self.agent.actor, remaining),
-                               store=lambda batch: self._store(batch, "feedback"),
-                               update=lambda: self.agent_step(self.buffer.sample()),
-                               updates_per_step=self.sac_cfg.updates_per_step,
-                               after_batch=after_batch, bar=bar)
-            self.timings["feedback_phase"] = self.timings.get("feedback_phase", 0.0) + time.time() - main_start
+            # Its sessions, evaluations and checkpoints count here and under their own names.
+            with self._timed("feedback_phase"):
+                collect_and_update(self._collector(self.agent.actor, remaining),
+                                   store=lambda batch: self._store(batch, "feedback"),
+                                   update=lambda: self.agent_step(self.buffer.sample()),
+                                   updates_per_step=self.sac_cfg.updates_per_step,
+                                   after_batch=after_batch, bar=bar)
 
