@@ -1,13 +1,28 @@
-"""Throughput of the SAC recipe against a bare loop of the same TorchRL pieces.
+"""Throughput of every part of a run against plain references, measured in one process.
 
-Both run the same env, ``Collector``, agent buffer and ``SACAgent`` at the same sizes
-(``cpu`` preset, one gradient step per env step); the recipe adds its logging, progress bar,
-timers and schedule checks. Runs alternate (bare, recipe, bare, recipe, ...) in one process
-so both see the same machine state; each reports env steps/s over the training loop,
-updates included, evaluation and checkpointing excluded. Writes
-``results/throughput_sac.{md,json}``.
+    python benchmarks/throughput.py
 
-    python benchmarks/throughput.py --steps 3000 --repeats 3
+For each torch thread count (default 1 and 2), in this order, so that neighbours see the
+same machine state:
+
+1. **Update**: ``SACAgent.update`` against the plain-PyTorch SAC update of
+   ``benchmarks/sac_update.py`` (same sizes, pre-sampled batches, alternating).
+2. **SAC loop**: a CleanRL-style loop written here (dm_control directly, torch tensors as
+   the buffer, the plain update, one update per env step) against the training loop of
+   ``recipes/sac.py``, both over the same env steps, random steps included; evaluation and
+   checkpointing excluded from the recipe.
+3. **Raw env stepping**: uniform random actions through the TorchRL env, no storage.
+4. **Phases** of SDP + PEBBLE, PEBBLE, SDP + R-PEBBLE and R-PEBBLE runs at the cpu preset
+   with a short schedule (``--random-steps``, ``--unsup-steps``, ``--learning-steps``,
+   feedback every ``--feedback-frequency`` steps), read from the trainer's phase timers.
+   Random steps are compared with raw env stepping; exploration, SDP's agent update and
+   the feedback phase with the CleanRL loop's learning steps (env step + update). The
+   feedback phase counts its sessions (query selection, teacher, store, reward training,
+   relabels) and checkpoints, the first session included; evaluation is switched off.
+
+Writes ``results/throughput.{md,json}`` with the ratios and the command. Cartpole's
+preference preset runs no exploration; the benchmark gives every arm ``--unsup-steps`` of
+it so that the phase is measured.
 """
 
 from __future__ import annotations
@@ -21,88 +36,241 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
-from torchrl.collectors import Collector
+from dm_control import suite
+from torchrl.envs.utils import RandomPolicy
 
+from sac_update import PlainSAC
+from sac_update import measure as measure_update
 from sdp_torchrl import make_env
-from sdp_torchrl.agents import SACAgent, sac_preset
-from sdp_torchrl.data import make_agent_buffer
+from sdp_torchrl.agents import sac_preset
+from sdp_torchrl.loop import RewardModelConfig, feedback_preset
+from sdp_torchrl.methods import make_trainer
 from sdp_torchrl.recipes import compose_config, register_resolvers, run_sac
+from sdp_torchrl.training import RunLogger
 
 ROOT = Path(__file__).resolve().parents[1]
-register_resolvers()
+ARMS = ("sdp+pebble", "pebble", "sdp+rpebble", "rpebble")
 
 
-def bare_loop(env_id: str, steps: int, random_steps: int, seed: int) -> float:
-    """The same pieces as the recipe, with nothing else: env steps/s over the loop."""
+def cleanrl_loop(env_id: str, steps: int, random_steps: int, seed: int) -> dict[str, float]:
+    """SAC as a single-file loop: dm_control directly, preallocated tensors as the buffer.
+
+    Returns env steps/s over all steps and over the learning steps alone (env step +
+    update each).
+    """
     torch.manual_seed(seed)
+    domain, task = env_id.split(":", 1)[1].split("-", 1)
+    env = suite.load(domain, task, task_kwargs={"random": seed})
+    spec = env.action_spec()
+    low, high = torch.tensor(spec.minimum), torch.tensor(spec.maximum)
     cfg = sac_preset(env_id, "preference", "cpu")
-    env = make_env(env_id, seed=seed)
-    agent = SACAgent(cfg, env.observation_spec["observation"].shape[-1], env.action_spec)
-    buffer = make_agent_buffer(steps, cfg.batch_size)
-    collector = Collector(env, agent.actor, frames_per_batch=1, total_frames=steps,
-                          init_random_frames=random_steps)
-    done = 0
-    start = time.time()
-    for batch in collector:
-        buffer.extend(batch.reshape(-1).exclude("loc", "scale"))
-        done += batch.numel()
-        if done > random_steps:
-            agent.update(buffer.sample())
-    elapsed = time.time() - start
-    collector.shutdown()
-    return steps / elapsed
+
+    def flat(ts) -> torch.Tensor:
+        return torch.as_tensor(np.concatenate([np.ravel(v) for v in ts.observation.values()]),
+                               dtype=torch.float32)
+
+    timestep = env.reset()
+    obs = flat(timestep)
+    act_dim = spec.shape[0]
+    sac = PlainSAC(obs.numel(), act_dim, cfg.hidden_sizes, cfg.critic_lr, cfg.gamma, cfg.tau,
+                   cfg.init_temperature)
+    buf_obs = torch.empty(steps, obs.numel())
+    buf_next = torch.empty(steps, obs.numel())
+    buf_act = torch.empty(steps, act_dim)
+    buf_rew = torch.empty(steps)
+    buf_term = torch.zeros(steps, dtype=torch.bool)  # DMC episodes only truncate
+    start = learn_start = time.perf_counter()
+    for t in range(steps):
+        if t == random_steps:
+            learn_start = time.perf_counter()
+        if t < random_steps:
+            action = torch.rand(act_dim) * 2 - 1
+        else:
+            with torch.no_grad():
+                action = sac._policy(obs[None])[0][0]
+        timestep = env.step((low + (action + 1) * (high - low) / 2).numpy())
+        nxt = flat(timestep)
+        buf_obs[t], buf_act[t], buf_rew[t], buf_next[t] = obs, action, timestep.reward, nxt
+        obs = flat(env.reset()) if timestep.last() else nxt
+        if t >= random_steps:
+            idx = torch.randint(0, t + 1, (cfg.batch_size,))
+            sac.update(buf_obs[idx], buf_act[idx], buf_rew[idx], buf_next[idx], buf_term[idx])
+    end = time.perf_counter()
+    return {"all": steps / (end - start),
+            "learning": (steps - random_steps) / max(end - learn_start, 1e-9)}
 
 
 def recipe_loop(env_id: str, steps: int, random_steps: int, seed: int) -> float:
+    """``recipes/sac.py``'s env steps/s over the same steps (its own measure)."""
     with tempfile.TemporaryDirectory() as tmp:
         cfg = compose_config(ROOT / "recipes" / "configs", "sac", [
             f"env_id={env_id}", f"seed={seed}", "scale=cpu", f"total_steps={steps}",
             f"random_steps={random_steps}", f"eval_every={10 * steps}", "eval_episodes=1",
-            f"checkpoint_every={10 * steps}", f"run_dir={tmp}", "wandb.mode=disabled"])
+            f"checkpoint_every={10 * steps}", f"run_dir={tmp}", "wandb.mode=disabled",
+            "threads=0"])
         return run_sac(cfg)["train_env_steps_per_s"]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def raw_env_rate(env_id: str, steps: int, seed: int) -> float:
+    """Random-action env steps/s through the TorchRL env, nothing stored or learned."""
+    env = make_env(env_id, seed=seed)
+    policy = RandomPolicy(env.action_spec)
+    start = time.perf_counter()
+    env.rollout(steps, policy, break_when_any_done=False)
+    return steps / (time.perf_counter() - start)
+
+
+def phase_times(arm: str, env_id: str, args: argparse.Namespace, seed: int) -> dict:
+    """One short run of ``arm``; the trainer's phase timers and the steps of each phase."""
+    feedback = "scalar" if arm.endswith("rpebble") else "preference"
+    sdp = arm.startswith("sdp+")
+    fb = feedback_preset(env_id, feedback, sdp=sdp, scale="cpu")
+    sessions = args.learning_steps // args.feedback_frequency
+    fb = fb.override(
+        schedule={"random_steps": args.random_steps, "unsup_steps": args.unsup_steps,
+                  "learning_steps": args.learning_steps,
+                  "feedback_frequency": args.feedback_frequency},
+        queries={"budget": fb.queries.per_session * sessions})
+    sac_cfg = sac_preset(env_id, feedback, "cpu")
+    with tempfile.TemporaryDirectory() as tmp:
+        logger = RunLogger(tmp, {}, wandb_mode="disabled")
+        trainer = make_trainer("pebble", env_id, sac_cfg, fb, tmp, logger, seed=seed,
+                               eval_every=10 ** 9, eval_episodes=1, progress=False)
+        summary = trainer.train()
+        logger.close()
+    agent_update = args.feedback_frequency if sdp else 0
+    return {"timings": dict(trainer.timings), "labels": summary["labels"],
+            "sessions": summary["sessions"],
+            "steps": {"random": args.random_steps, "unsup": args.unsup_steps,
+                      "agent_update": agent_update,
+                      "feedback_phase": args.learning_steps - agent_update}}
+
+
+def phase_ratios(run: dict, raw: float, sac_loop: float) -> dict[str, float]:
+    """Env steps/s of each phase divided by its reference."""
+    t, n = run["timings"], run["steps"]
+    feedback_time = t["feedback_phase"] + t.get("first_session", 0.0)
+    rates = {"random": n["random"] / t["random"] / raw,
+             "unsup": n["unsup"] / t["unsup"] / sac_loop,
+             "feedback_phase": n["feedback_phase"] / feedback_time / sac_loop}
+    if n["agent_update"]:
+        rates["agent_update"] = n["agent_update"] / t["agent_update"] / sac_loop
+    # The share of the feedback phase spent outside env steps and agent updates.
+    rates["feedback_machinery_share"] = (t["feedback_sessions"] + t.get("checkpoint", 0.0)) / feedback_time
+    return rates
+
+
+def measure(threads: int, args: argparse.Namespace) -> dict:
+    torch.set_num_threads(threads)
+    print(f"-- {threads} thread(s)", flush=True)
+    update = measure_update(threads, args.updates, args.update_repeats)
+    print(f"update: ours/plain {update['median_ratio']:.1%}", flush=True)
+    clean, recipe = [], []
+    for rep in range(args.loop_repeats):
+        clean.append(cleanrl_loop(args.env_id, args.loop_steps, args.loop_random_steps, rep))
+        recipe.append(recipe_loop(args.env_id, args.loop_steps, args.loop_random_steps, rep))
+        print(f"loop {rep}: cleanrl {clean[-1]['all']:.1f}/s, recipe {recipe[-1]:.1f}/s",
+              flush=True)
+    raw = raw_env_rate(args.env_id, args.raw_steps, 0)
+    sac_loop = statistics.median(c["learning"] for c in clean)
+    arms = {}
+    for arm in ARMS:
+        run = phase_times(arm, args.env_id, args, seed=0)
+        run["ratios"] = phase_ratios(run, raw, sac_loop)
+        arms[arm] = run
+        print(f"{arm}: " + ", ".join(f"{k} {v:.1%}" for k, v in run["ratios"].items()),
+              flush=True)
+    return {"threads": threads, "update": update,
+            "loop": {"cleanrl": clean, "recipe": recipe,
+                     "ratio": statistics.median(recipe) / statistics.median(c["all"] for c in clean)},
+            "raw_env_steps_per_s": raw, "sac_loop_learning_steps_per_s": sac_loop,
+            "arms": arms}
+
+
+TARGETS = {"update": 1.0, "loop": 1.0, "feedback_phase": 0.95, "unsup": 0.90, "random": 0.50}
+
+
+def report(result: dict) -> str:
+    a = result["args"]
+    lines = [
+        "# Throughput: every part of a run against plain references", "",
+        f"Command: `{result['command']}` ({result['date']}, 2-core machine, torch "
+        f"{torch.__version__}).", "",
+        f"`{a['env_id']}`, cpu preset ({result['sizes']}). Each ratio is ours / reference "
+        "measured in the same process minutes apart; the targets are issue 23's.", "",
+        "| threads | SAC update: ours / plain | SAC loop: recipe / CleanRL-style | raw env "
+        "(steps/s) | CleanRL learning steps (steps/s) |", "|---|---|---|---|---|"]
+    for r in result["runs"]:
+        lines.append(f"| {r['threads']} | {r['update']['median_ratio']:.1%} (target 100%) | "
+                     f"{r['loop']['ratio']:.1%} (target 100%) | {r['raw_env_steps_per_s']:.0f} | "
+                     f"{r['sac_loop_learning_steps_per_s']:.1f} |")
+    lines += ["", f"Phases, from short runs ({a['random_steps']} random steps, "
+              f"{a['unsup_steps']} exploration steps, {a['learning_steps']} learning steps, "
+              f"a session every {a['feedback_frequency']} steps: "
+              f"{5000 // a['feedback_frequency']}x the cpu preset's session density). Random "
+              "steps against raw env stepping, the rest against the CleanRL loop's learning "
+              "steps; the feedback phase includes its sessions and checkpoints.", "",
+              "| threads | arm | random (target 50%) | exploration (target 90%) | SDP agent "
+              "update | feedback phase (target 95%) | feedback machinery share | labels |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in result["runs"]:
+        for arm, run in r["arms"].items():
+            q = run["ratios"]
+            au = f"{q['agent_update']:.1%}" if "agent_update" in q else "-"
+            lines.append(f"| {r['threads']} | {arm} | {q['random']:.1%} | {q['unsup']:.1%} | {au} "
+                         f"| {q['feedback_phase']:.1%} | {q['feedback_machinery_share']:.1%} "
+                         f"| {run['labels']} |")
+    lines += ["", "Seconds per phase (trainer timers; `feedback_sessions` holds reward "
+              "training and relabels):", "",
+              "| threads | arm | " + " | ".join(TIMERS) + " |",
+              "|---|---|" + "---|" * len(TIMERS)]
+    for r in result["runs"]:
+        for arm, run in r["arms"].items():
+            t = run["timings"]
+            lines.append(f"| {r['threads']} | {arm} | "
+                         + " | ".join(f"{t.get(k, 0.0):.1f}" for k in TIMERS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+TIMERS = ("random", "unsup", "pretrain", "agent_update", "first_session", "feedback_phase",
+          "feedback_sessions", "reward_training", "relabel", "checkpoint")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env-id", default="dmc:cartpole-swingup")
-    parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--random-steps", type=int, default=1000)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "throughput_sac")
-    args = parser.parse_args()
-    torch.set_num_threads(args.threads)
-    command = "python benchmarks/throughput.py " + shlex.join(sys.argv[1:])
-    bare, recipe = [], []
-    for rep in range(args.repeats):
-        bare.append(bare_loop(args.env_id, args.steps, args.random_steps, rep))
-        recipe.append(recipe_loop(args.env_id, args.steps, args.random_steps, rep))
-        print(f"repeat {rep}: bare {bare[-1]:.1f} steps/s, recipe {recipe[-1]:.1f} steps/s", flush=True)
-    ratio = statistics.median(recipe) / statistics.median(bare)
-    paired = [r / b for r, b in zip(recipe, bare, strict=False)]
-    cfg = sac_preset(args.env_id, "preference", "cpu")
-    result = {"command": command, "env_id": args.env_id, "steps": args.steps,
-              "random_steps": args.random_steps, "threads": args.threads,
-              "sizes": {"hidden": cfg.hidden_sizes, "batch": cfg.batch_size},
-              "bare_steps_per_s": bare, "recipe_steps_per_s": recipe,
-              "median_ratio": ratio, "paired_ratios": paired,
-              "date": time.strftime("%Y-%m-%d %H:%M")}
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--updates", type=int, default=200)
+    parser.add_argument("--update-repeats", type=int, default=3)
+    parser.add_argument("--loop-steps", type=int, default=3000)
+    parser.add_argument("--loop-random-steps", type=int, default=1000)
+    parser.add_argument("--loop-repeats", type=int, default=2)
+    parser.add_argument("--raw-steps", type=int, default=5000)
+    parser.add_argument("--random-steps", type=int, default=5000)
+    parser.add_argument("--unsup-steps", type=int, default=1000)
+    parser.add_argument("--learning-steps", type=int, default=5000)
+    parser.add_argument("--feedback-frequency", type=int, default=1000)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "throughput")
+    args = parser.parse_args(argv)
+    register_resolvers()
+    command = "python benchmarks/throughput.py " + shlex.join(sys.argv[1:] if argv is None else argv)
+    runs = [measure(t, args) for t in args.threads]
+    sac_cfg, rm = sac_preset(args.env_id, "preference", "cpu"), RewardModelConfig()
+    sizes = (f"SAC {len(sac_cfg.hidden_sizes)}x{sac_cfg.hidden_sizes[0]}, batch "
+             f"{sac_cfg.batch_size}; reward model {rm.num_members}x"
+             f"({len(rm.hidden_sizes)}x{rm.hidden_sizes[0]})")
+    result = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M"), "sizes": sizes,
+              "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
+              "runs": runs}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps(result, indent=2))
-    lines = [
-        "# SAC recipe throughput vs a bare loop of the same TorchRL pieces", "",
-        f"Command: `{command}` ({result['date']}, {args.threads} torch thread(s), 2-core machine).",
-        "", f"`{args.env_id}`, cpu preset ({len(cfg.hidden_sizes)}x{cfg.hidden_sizes[0]}, batch "
-        f"{cfg.batch_size}), {args.steps} env steps of which {args.random_steps} random, one "
-        "gradient step per env step after them. Env steps/s over the training loop, "
-        "updates included, evaluation and checkpointing excluded.", "",
-        "| repeat | bare loop (steps/s) | recipe (steps/s) | recipe / bare |", "|---|---|---|---|"]
-    for i, (b, r) in enumerate(zip(bare, recipe, strict=False)):
-        lines.append(f"| {i} | {b:.1f} | {r:.1f} | {r / b:.1%} |")
-    lines += ["", f"Median recipe / median bare: **{ratio:.1%}** (target >= 90%)."]
-    args.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    text = report(result)
+    args.out.with_suffix(".md").write_text(text)
+    print(text)
+    return result
 
 
 if __name__ == "__main__":

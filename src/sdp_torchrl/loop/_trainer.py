@@ -654,7 +654,8 @@ class HumanInTheLoopTrainer:
             if self.cfg.sdp.enabled:
                 self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
                 self.agent_update()  # SDP phase 2: the agent learns on them
-            self.first_feedback_session()
+            with self._timed("first_session"):
+                self.first_feedback_session()
         self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
         if self.step % self.eval_every:
             self.evaluate()
