@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shlex
 import subprocess
 import sys
@@ -36,7 +37,9 @@ from sdp_torchrl.analysis import (
     auc,
     ci95,
     final_score,
+    headline_bars,
     learning_auc,
+    paper_final,
     plot_curves,
     score_at,
     welch_test,
@@ -242,6 +245,7 @@ def summary(root: Path) -> str:
              "test, one-sided (SDP arm > base arm).", "",
              "| table | base arm | SDP arm | n | final, base | final, SDP | p (final) | "
              "AUC, base | AUC, SDP | p (AUC) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    bars = []
     for folder in sorted(d for d in root.iterdir() if d.is_dir()):
         arms: dict[str, list[dict]] = {}
         for path in sorted(folder.glob("*_seed*.json")):
@@ -257,6 +261,20 @@ def summary(root: Path) -> str:
             row += [f"{np.mean(b):.1f} ± {ci95(b):.1f}", f"{np.mean(a):.1f} ± {ci95(a):.1f}",
                     f"{welch_test(a, b):.3f}" if min(len(a), len(b)) >= 2 else "-"]
         lines.append("| " + " | ".join(row) + " |")
+        base_final, sdp_final = [r["final"] for r in arms[base]], [r["final"] for r in arms[sdp]]
+        name = re.match(r"(preference|scalar)_(.+)_budget(\d+)", folder.name)
+        bars.append({
+            "label": f"{base} vs {sdp}\n{name.group(2) if name else folder.name}",
+            "ours": (np.mean(base_final), ci95(base_final), len(base_final),
+                     np.mean(sdp_final), ci95(sdp_final), len(sdp_final)),
+            "paper": name and paper_final(name.group(2), name.group(1), base, int(name.group(3)))})
+    if bars:
+        headline_bars(bars, root / "summary.png",
+                      title="Final return: ours (cpu preset) beside the paper's")
+        lines += ["", "![final returns beside the paper's](summary.png)", "",
+                  "`summary.png`: each table's final return, ours beside the paper's where the "
+                  "paper has the row (pale bars), mean with its 95% interval; our n (base / SDP) "
+                  "under each group."]
     text = "\n".join(lines) + "\n"
     (root / "README.md").write_text(text)
     return text

@@ -23,6 +23,7 @@ def test_feedback_efficiency_summary_has_one_row_per_table(tmp_path):
     text = summary(tmp_path)
     rows = [line for line in text.splitlines() if line.startswith("| [")]
     assert len(rows) == 1 and (tmp_path / "README.md").read_text() == text
+    assert (tmp_path / "summary.png").stat().st_size > 0 and "summary.png" in text
     # By hand: 2 ± 1.96 * 1 / sqrt(2) = 1.4; 6 ± 1.96 * 2 / sqrt(2) = 2.8.
     p = welch_test([4.0, 8.0], [1.0, 3.0])
     assert (f"| pebble | sdp+pebble | 2 / 2 | 2.0 ± 1.4 | 6.0 ± 2.8 | {p:.3f} | 20.0 ± 13.9 | "

@@ -35,7 +35,15 @@ from sdp_torchrl.analysis._human_tables import (
     comparison_markdown,
     participants_markdown,
 )
-from sdp_torchrl.analysis._plots import arm_bars, bar_chart, plot_curve, plot_curves, plot_paired
+from sdp_torchrl.analysis._paper import PAPER_FINAL, paper_final
+from sdp_torchrl.analysis._plots import (
+    arm_bars,
+    bar_chart,
+    headline_bars,
+    plot_curve,
+    plot_curves,
+    plot_paired,
+)
 from sdp_torchrl.analysis._results import mean_curve, plot_results, result_curves, results_report
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
@@ -59,6 +67,7 @@ from sdp_torchrl.analysis._tables import (
 )
 
 __all__ = [
+    "PAPER_FINAL",
     "Breakdown",
     "Comparison",
     "FigureData",
@@ -80,12 +89,14 @@ __all__ = [
     "comparison_markdown",
     "demographic_breakdowns",
     "final_score",
+    "headline_bars",
     "learning_auc",
     "load_participant",
     "load_runs",
     "load_study",
     "mean_curve",
     "paired_test",
+    "paper_final",
     "participants_markdown",
     "plot_curve",
     "plot_curves",

@@ -183,3 +183,40 @@ def plot_paired(comparison: StudyComparison, path: str | Path, *, title: str = "
         ax.set_ylabel(what)
     fig.suptitle(title or f"{comparison.env_id} (n = {len(comparison.participants)})")
     return _save(plt, fig, path)
+
+
+def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
+    """Final returns of our tables beside the paper's: one group per table, four bars
+    (paper X, paper SDP + X, ours X, ours SDP + X), each with its 95% error bar.
+
+    Args:
+        rows: one dict per table: ``label`` (the group's name), ``ours`` (``(base mean,
+            interval, n, SDP mean, interval, n)``) and ``paper`` (``(base mean, interval,
+            SDP mean, interval)`` of :data:`~sdp_torchrl.analysis._paper.PAPER_FINAL`, or
+            None where the paper has no such row: its bars are left out).
+        path: the image to write.
+        title: the figure's title.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(max(6.5, 2.4 * len(rows)), 4.5))
+    width = 0.2
+    bars = (("paper X", "tab:blue", 0.35), ("paper SDP + X", "tab:orange", 0.35),
+            ("ours X", "tab:blue", 1.0), ("ours SDP + X", "tab:orange", 1.0))
+    for i, row in enumerate(rows):
+        paper, ours = row["paper"], row["ours"]
+        values = [None if paper is None else paper[0:2], None if paper is None else paper[2:4],
+                  ours[0:2], ours[3:5]]
+        for j, ((name, colour, alpha), value) in enumerate(zip(bars, values, strict=True)):
+            if value is None:
+                continue
+            ax.bar(i + (j - 1.5) * width, value[0], width, yerr=value[1], capsize=3,
+                   color=colour, alpha=alpha, label=name if i == 0 or paper is None else None)
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles, strict=True))
+    ax.legend(unique.values(), unique.keys(), fontsize=8)
+    ax.set_xticks(np.arange(len(rows)),
+                  [f"{row['label']}\n(ours: n = {row['ours'][2]} / {row['ours'][5]})" for row in rows],
+                  fontsize=8)
+    ax.set_ylabel("final return (mean, 95% interval)")
+    ax.set_title(title)
+    return _save(plt, fig, path)
