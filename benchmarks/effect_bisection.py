@@ -8,7 +8,8 @@
 The cpu preset now runs the settings of the loop that showed SDP's effect at this scale
 (issue "The paper's effect, shown"): batch 256, block collection, the target critics moved
 after every update, TorchRL's biased-softplus std, a tanh reward output in every phase and
-no exploration phase, with 100k learning steps after the 50k random steps. Each step here
+no exploration phase, with the preset's 200k learning steps after the 50k random steps
+(100k until SDP's arm was seen to leave the plateau only after 130k). Each step here
 is ``recipes/pebble.py`` with that preset and **one** difference of the old preset put back,
 so a step whose SDP arm stays on the swing-up plateau (≈ 160) names a cause. ``full`` is
 the new preset itself (the headline's SDP arm, ``benchmarks/feedback_efficiency.py``), and
@@ -116,7 +117,7 @@ def report(results: Path, out: Path) -> str:
     lines = ["# SDP + PEBBLE on cartpole-swingup: the new cpu preset with one old setting back",
              "", "Written by `python benchmarks/effect_bisection.py` (its docstring says how). "
              "Every run: " + " ".join(f"`{o}`" for o in BASE) + ", i.e. 50k random steps then "
-             "100k learning steps, 48 oracle preferences. Scores are true returns, 5 "
+             "the preset's learning steps (200k on cartpole), 48 oracle preferences. Scores are true returns, 5 "
              "deterministic episodes per evaluation; mean ± 1.96·std(ddof=0)/√n. "
              f"\"left the plateau\": an evaluation above {PLATEAU:.0f} after the random steps.",
              "", "| step | overrides | n | final | learning-window AUC | best | left the plateau "

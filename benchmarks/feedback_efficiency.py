@@ -50,9 +50,14 @@ from sdp_torchrl.training import read_metrics
 ROOT = Path(__file__).resolve().parents[1]
 
 # The cpu preset's schedule: 50k random steps (the paper's sub-optimal data), then the
-# preset's exploration and 100k learning steps (fb.schedule.learning_steps), feedback every 5000.
+# preset's exploration and learning steps (fb.schedule.learning_steps: 100k, cartpole 200k),
+# feedback every 5000.
 SCHEDULES = {
     "learning": ["scale=cpu", "eval_every=10000", "eval_episodes=5"],
+    # The cpu preset before cartpole's window grew to 200k learning steps: every run of its
+    # cartpole table is still on the swing-up plateau at its end.
+    "learning_100k": ["scale=cpu", "fb.schedule.learning_steps=100000", "eval_every=10000",
+                      "eval_episodes=5"],
     # The short schedule of the first tables: 80k steps in all, of which 50k random and
     # 2k exploration, feedback every 4000, the old SAC preset (batch 128, an update after
     # every step, target every 2nd update, tanh-bounded log-std, leaky-ReLU output). Every
@@ -110,7 +115,7 @@ def _launch(args, results: Path) -> None:
             out = results / f"{_method(args, bool(arm))}_seed{seed}.json"
             if out.exists():
                 continue
-            runs = args.runs if args.schedule == "short" else args.runs / "learning"
+            runs = args.runs if args.schedule == "short" else args.runs / args.schedule
             run_dir = runs / _name(args) / _method(args, bool(arm)) / f"seed{seed}"
             # Deep TAMER's labels are per state-action: a budget of segments is 50x as many.
             budget = args.budget * (TAMER_SEGMENT if method == "deep_tamer" else 1)
@@ -120,6 +125,13 @@ def _launch(args, results: Path) -> None:
                    "progress=false", "wandb.mode=disabled", f"run_dir={run_dir}",
                    *_schedule(args), *args.overrides, *extra]
             pending.append((out, run_dir, cmd))
+    if args.collect_only:
+        for out, run_dir, _ in pending:
+            if (run_dir / "summary.json").exists():
+                _write_seed(out, run_dir)
+            else:
+                print(f"not finished, left out: {run_dir}", flush=True)
+        return
     running = []
     while pending or running:
         while pending and len(running) < args.jobs:
@@ -132,17 +144,24 @@ def _launch(args, results: Path) -> None:
         if proc.wait() != 0:
             print(f"FAILED ({proc.returncode}): see {run_dir / 'stdout.log'}", flush=True)
             continue
-        steps, scores = read_metrics(run_dir)["eval/score"]
-        summary = json.loads((run_dir / "summary.json").read_text())
-        fb = yaml.safe_load((run_dir / "config.yaml").read_text())["resolved_feedback"]
-        schedule = fb.get("schedule", fb)  # runs written before FeedbackConfig's groups: flat
-        out.write_text(json.dumps({"steps": steps.tolist(), "scores": scores.tolist(),
-                                   "final": final_score(scores), "auc": auc(scores),
-                                   "learning_start": schedule["random_steps"]
-                                   + schedule["unsup_steps"],
-                                   "labels": summary["labels"],
-                                   "wall_time_s": summary["wall_time_s"]}, indent=2))
-        print(f"done: {out.name} final {final_score(scores):.1f}", flush=True)
+        _write_seed(out, run_dir)
+
+
+def _write_seed(out: Path, run_dir: Path) -> None:
+    """The per-seed result file of one finished run folder."""
+    steps, scores = read_metrics(run_dir)["eval/score"]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    fb = config["resolved_feedback"]
+    schedule = fb.get("schedule", fb)  # runs written before FeedbackConfig's groups: flat
+    out.write_text(json.dumps({"steps": steps.tolist(), "scores": scores.tolist(),
+                               "final": final_score(scores), "auc": auc(scores),
+                               "learning_start": schedule["random_steps"]
+                               + schedule["unsup_steps"],
+                               "labels": summary["labels"],
+                               "wall_time_s": summary["wall_time_s"],
+                               "code": config.get("code_version")}, indent=2))
+    print(f"done: {out.name} final {final_score(scores):.1f}", flush=True)
 
 
 RANDOM_STEPS = 50_000  # the presets' random steps (the sub-optimal data)
@@ -282,7 +301,7 @@ def summary(root: Path) -> str:
 
 def _results_root(args) -> Path:
     root = ROOT / "results" / "feedback_efficiency"
-    return root / "short_schedule" if args.schedule == "short" else root
+    return root / {"short": "short_schedule", "learning": ""}.get(args.schedule, args.schedule)
 
 
 def main() -> None:
@@ -298,13 +317,17 @@ def main() -> None:
     parser.add_argument("--baseline-args", nargs="*", default=[],
                         help="Hydra overrides for the baseline arm only")
     parser.add_argument("--schedule", choices=sorted(SCHEDULES), default="learning",
-                        help="learning: the cpu preset (100k learning steps, the default); "
-                             "short: the first tables' 80k-step schedule, written under "
-                             "results/feedback_efficiency/short_schedule/")
+                        help="learning: the cpu preset (100k learning steps, cartpole 200k; "
+                             "the default); learning_100k: the preset before cartpole's window "
+                             "grew; short: the first tables' 80k-step schedule. Other schedules "
+                             "than learning write under results/feedback_efficiency/<schedule>/ "
+                             "(short: short_schedule/)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "benchmarks" / "feedback_efficiency")
     parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--collect-only", action="store_true",
+                        help="write the result files of the finished run folders, launch nothing")
     parser.add_argument("--summary", action="store_true",
                         help="only write results/feedback_efficiency/README.md: every table in one")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for the recipe")
@@ -315,7 +338,7 @@ def main() -> None:
     results = _results_root(args) / _name(args)
     results.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/feedback_efficiency.py " + shlex.join(
-        [a for a in sys.argv[1:] if a != "--report-only"])
+        [a for a in sys.argv[1:] if a not in ("--report-only", "--collect-only")])
     if not args.report_only:
         _launch(args, results)
     _report(args, results, command)

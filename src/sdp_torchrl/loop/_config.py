@@ -378,6 +378,11 @@ _TRANSFER_BUDGET_CHOSEN = {"walker-walk": 100, "quadruped-run": 500}
 _MW_CPU_FREQUENCY_DIVISOR = 5
 # cpu scale, DMControl: the learning window after the random steps and the exploration.
 _CPU_LEARNING_STEPS = 100_000
+# Cartpole's is longer: at 100k no feedback arm left the swing-up plateau, SDP's included,
+# while SDP + PEBBLE seed 3, run on to 200k, left it after 130k learning steps
+# (results/effect_bisection.md, "The learning window"). The SAC oracle leaves it within 20k,
+# so its curve alone had not shown that the window was too short.
+_CPU_LEARNING_STEPS_TASK = {"cartpole-swingup": 200_000}
 
 
 def feedback_preset(
@@ -456,14 +461,19 @@ def feedback_preset(
         return cfg
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
+    learning = _CPU_LEARNING_STEPS_TASK.get(name, _CPU_LEARNING_STEPS)
     schedule: dict[str, Any] = {"feedback_frequency": 5_000, "unsup_steps": 2_000,
-                                "learning_steps": _CPU_LEARNING_STEPS}
+                                "learning_steps": learning}
     reward_model: dict[str, Any] = {}
-    text = ("cpu scale: 100k learning steps after the 50000 random steps (the sub-optimal "
-            "data, as the paper) and the exploration (paper: 1M or 500k steps in all); "
-            "feedback every 5000 env steps, 5% of the learning window (paper 20000 of "
-            "about 450k); 2000 unsupervised exploration steps (paper 9000); reward model "
-            "3x(4x128) as the paper; the SAC side follows the cpu SAC preset")
+    text = (f"cpu scale: {learning // 1000}k learning steps after the 50000 random steps (the "
+            "sub-optimal data, as the paper) and the exploration (paper: 1M or 500k steps in "
+            f"all); feedback every 5000 env steps, {5_000 / learning:.1%} of the learning "
+            "window (paper 20000 of about 450k); 2000 unsupervised exploration steps (paper "
+            "9000); reward model 3x(4x128) as the paper; the SAC side follows the cpu SAC "
+            "preset")
+    if learning != _CPU_LEARNING_STEPS:
+        text += (f"; {name}: {learning // 1000}k learning steps, not 100k: at 100k no feedback "
+                 "arm had left the swing-up plateau (results/effect_bisection.md)")
     if name == "cartpole-swingup" and not human and feedback == "preference":
         # results/effect_bisection.md: the loop that showed SDP's effect on cartpole at this
         # scale used a tanh output in every phase and no exploration phase. Preferences
@@ -473,8 +483,8 @@ def feedback_preset(
         text += ("; cartpole: tanh reward output in every phase and both arms (paper: leaky "
                  "ReLU after pre-training) and no unsupervised exploration (paper 9000 steps), "
                  "as the loop that showed SDP's effect at this scale "
-                 "(results/effect_bisection.md); the 48 labels are spent by 30k of the 100k "
-                 "learning steps")
+                 "(results/effect_bisection.md); the 48 labels are spent by 30k of the "
+                 f"{learning // 1000}k learning steps")
     notes.append(text)
     return cfg.override(schedule=schedule, reward_model=reward_model, scale="cpu",
                         note="; ".join(notes))
