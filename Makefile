@@ -15,12 +15,10 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q -e ".[dev]"
 	touch $@
 
-# The main job: SDP + PEBBLE on cartpole-swingup with the scripted oracle teacher, cpu preset,
-# the paper's 48-preference budget (schedule compressed: feedback every 4000 steps).
+# The main job: SDP + PEBBLE and PEBBLE on cartpole-swingup, same seed, side by side, with
+# the scripted oracle teacher, cpu preset and the paper's 48 preferences; 40k learning steps.
 demo: setup
-	$(PY) recipes/pebble.py env_id=dmc:cartpole-swingup sdp=true feedback=preference scale=cpu \
-		total_steps=80000 fb.schedule.feedback_frequency=4000 eval_every=10000 eval_episodes=5 \
-		run_dir=runs/demo/sdp_pebble_cartpole_swingup
+	$(PY) recipes/demo.py
 
 test: setup
 	$(PY) -m pytest -q

@@ -43,6 +43,7 @@ from sdp_torchrl.analysis._plots import (
     plot_curve,
     plot_curves,
     plot_paired,
+    plot_runs_with_labels,
 )
 from sdp_torchrl.analysis._results import mean_curve, plot_results, result_curves, results_report
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
@@ -100,6 +101,7 @@ __all__ = [
     "participants_markdown",
     "plot_curve",
     "plot_curves",
+    "plot_runs_with_labels",
     "plot_paired",
     "plot_results",
     "plot_state_distributions",

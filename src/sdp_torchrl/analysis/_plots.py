@@ -220,3 +220,34 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") ->
     ax.set_ylabel("final return (mean, 95% interval)")
     ax.set_title(title)
     return _save(plt, fig, path)
+
+
+def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
+                          title: str = "") -> Path:
+    """Evaluation curves of a few runs in one axes, and on a second axis the labels each
+    had received by then (``feedback/labels``), so a gap can be read against the feedback
+    that bought it.
+
+    Args:
+        run_dirs: legend name -> run folder (with its ``metrics.csv``).
+        path: the image to write.
+        title: the figure's title.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    labels_ax = ax.twinx()
+    for (name, run_dir), colour in zip(run_dirs.items(), ("tab:orange", "tab:blue", "tab:green",
+                                                          "tab:red"), strict=False):
+        metrics = read_metrics(run_dir)
+        if "eval/score" in metrics:
+            ax.plot(*metrics["eval/score"], marker="o", ms=3, color=colour, label=name)
+        if "feedback/labels" in metrics:
+            labels_ax.step(*metrics["feedback/labels"], where="post", color=colour, alpha=0.4,
+                           linestyle="--")
+    ax.set_xlabel("env steps (random steps included)")
+    ax.set_ylabel("episode return (true reward)")
+    labels_ax.set_ylabel("labels received (dashed)")
+    labels_ax.set_ylim(bottom=0)
+    ax.set_title(title)
+    ax.legend(loc="upper left")
+    return _save(plt, fig, path)

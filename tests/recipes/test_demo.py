@@ -1,0 +1,19 @@
+"""The demo runs both arms side by side, prints both finals and the gap, and plots both."""
+
+import runpy
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_demo_runs_both_arms_and_reports_the_gap(tmp_path, capsys):
+    demo = runpy.run_path(str(ROOT / "recipes" / "demo.py"), run_name="demo")
+    result = demo["main"](["--random-steps", "200", "--learning-steps", "200",
+                           "--out", str(tmp_path), "sac.hidden_sizes=[16,16]",
+                           "fb.reward_model.hidden_sizes=[16]"])
+    assert result["gap"] == result["SDP + PEBBLE"] - result["PEBBLE"]
+    out = capsys.readouterr().out
+    assert f"gap (SDP + PEBBLE minus PEBBLE): {result['gap']:+.1f}" in out
+    assert (tmp_path / "comparison_seed0.png").stat().st_size > 0
+    for arm in ("sdp_pebble_seed0", "pebble_seed0"):
+        assert (tmp_path / arm / "summary.json").exists()
