@@ -147,9 +147,19 @@ def test_a_saved_buffer_of_the_same_capacity_round_trips(tmp_path):
     assert again.rows()["observation"][3, 0].item() == 50
 
 
-def test_a_larger_saved_buffer_is_refused_with_the_fix(tmp_path):
+def test_a_larger_saved_buffer_loads_if_its_rows_fit(tmp_path):
     big = make_agent_buffer(20, 4)
-    big.extend(_rows(20))
+    big.extend(_rows(8))
     big.dumps(str(tmp_path / "buffer"))
-    with pytest.raises(ValueError, match="at least as many total steps"):
+    small = make_agent_buffer(10, 4)
+    small.loads(str(tmp_path / "buffer"))
+    small.extend(_rows(3, start=100))  # two fit, the third wraps onto the oldest row
+    assert small.rows()["observation"][:, 0].tolist() == [102, 1, 2, 3, 4, 5, 6, 7, 100, 101]
+
+
+def test_a_saved_buffer_with_more_rows_than_the_capacity_is_refused_with_the_fix(tmp_path):
+    big = make_agent_buffer(20, 4)
+    big.extend(_rows(12))
+    big.dumps(str(tmp_path / "buffer"))
+    with pytest.raises(ValueError, match="holds 12 rows.*at least as many total steps"):
         make_agent_buffer(10, 4).loads(str(tmp_path / "buffer"))

@@ -106,9 +106,9 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
     def loads(self, path: str | Path) -> None:
         """Loads a buffer written by :meth:`dumps`.
 
-        A buffer saved with a smaller capacity (a finished run resumed with more steps)
-        goes into this one's first rows, in the order it was written, and new rows follow
-        them; one saved with a larger capacity is refused, since its rows would not fit.
+        A buffer saved with another capacity (a finished run resumed with more, or fewer,
+        steps) goes into this one's first rows, in the order it was written, and new rows
+        follow them; one holding more rows than this buffer's capacity is refused.
         """
         storage_dir = Path(path) / "storage"
         meta_file = storage_dir / "storage_metadata.json"
@@ -119,11 +119,11 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
         capacity = self.storage.max_size
         if saved.shape[0] == capacity:
             return super().loads(path)
-        if saved.shape[0] > capacity:
+        if saved_len > capacity:
             raise ValueError(
-                f"The buffer in {path} was saved with capacity {saved.shape[0]}, more than "
-                f"this buffer's {capacity}: its rows would not fit. Resume with at least as "
-                "many total steps as the saved run had.")
+                f"The buffer in {path} holds {saved_len} rows, more than this buffer's "
+                f"capacity {capacity}: they would not fit. Resume with at least as many total "
+                "steps as the saved run had taken.")
         writer = json.loads((Path(path) / "writer" / "metadata.json").read_text())
         rows = saved[:saved_len]
         cursor = int(writer.get("cursor", 0))
