@@ -249,7 +249,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--loop-random-steps", type=int, default=1000)
     parser.add_argument("--loop-repeats", type=int, default=2)
     parser.add_argument("--raw-steps", type=int, default=5000)
-    parser.add_argument("--random-steps", type=int, default=5000)
+    parser.add_argument("--random-steps", type=int, default=50_000,
+                        help="the preset's 50k by default: the exploration's k-NN runs over every "
+                             "stored state, so a smaller buffer would flatter it")
     parser.add_argument("--unsup-steps", type=int, default=1000)
     parser.add_argument("--learning-steps", type=int, default=5000)
     parser.add_argument("--feedback-frequency", type=int, default=1000)
