@@ -293,13 +293,3 @@ def test_every_field_has_a_doc_line():
         for f in fields(cls):
             assert f"        {f.name}: " in cls.__doc__, f"{cls.__name__}.{f.name} is undocumented"
 
-
-@pytest.mark.parametrize("feedback", ["preference", "scalar"])
-def test_cartpoles_cpu_window_is_200k_learning_steps_and_the_note_says_why(feedback):
-    cartpole = feedback_preset("dmc:cartpole-swingup", feedback, sdp=True, scale="cpu")
-    walker = feedback_preset("dmc:walker-walk", feedback, sdp=True, scale="cpu")
-    assert cartpole.schedule.learning_steps == 200_000
-    assert walker.schedule.learning_steps == 100_000
-    assert "200k learning steps, not 100k" in cartpole.note
-    assert "2.5% of the learning window" in cartpole.note
-    assert "100k learning steps" in walker.note and "not 100k" not in walker.note

@@ -39,17 +39,21 @@ def test_nonpositive_learning_steps_are_refused():
         FeedbackConfig(schedule=ScheduleConfig(learning_steps=0))
 
 
-def test_the_cpu_cartpole_preset_learns_for_100k_steps_with_five_percent_sessions():
+def test_the_cpu_cartpole_preset_learns_for_200k_steps_and_says_why():
     for sdp in (True, False):
         fb = feedback_preset("dmc:cartpole-swingup", "preference", sdp=sdp, scale="cpu")
-        assert fb.schedule.learning_steps == 100_000
-        assert fb.schedule.feedback_frequency == 5_000  # 5% of the learning window
+        # 200k, not the other tasks' 100k: results/effect_bisection.md, "The learning window".
+        assert fb.schedule.learning_steps == 200_000
+        assert fb.schedule.feedback_frequency == 5_000  # 2.5% of the learning window
         assert fb.schedule.unsup_steps == 0 and fb.reward_model.feedback_activation == "tanh"
-        assert fb.run_length(default=0) == 150_000
+        assert fb.run_length(default=0) == 250_000
         # The budget is spent in the first 40% of the window.
         sessions = math.ceil(fb.queries.budget / fb.queries.per_session)
         assert sessions * fb.schedule.feedback_frequency <= 0.4 * fb.schedule.learning_steps
         assert "tanh" in fb.note and "exploration" in fb.note
+        assert "200k learning steps, not 100k" in fb.note and "2.5% of the learning window" in fb.note
+    walker = feedback_preset("dmc:walker-walk", "preference", sdp=True, scale="cpu")
+    assert walker.schedule.learning_steps == 100_000 and "not 100k" not in walker.note
     # The paper preset keeps the paper's values.
     paper = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)
     assert paper.schedule.learning_steps is None
@@ -145,7 +149,7 @@ def test_scalar_cartpole_keeps_an_unbounded_output_and_deep_tamer_too():
 
     scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
     assert scalar.reward_model.feedback_activation == "leaky_relu"
-    assert scalar.schedule.unsup_steps == 2_000 and scalar.schedule.learning_steps == 100_000
+    assert scalar.schedule.unsup_steps == 2_000 and scalar.schedule.learning_steps == 200_000
     tamer = method_feedback_config("deep_tamer", scalar,
                                    method_config("deep_tamer", "dmc:cartpole-swingup", "cpu", {}))
     assert tamer.reward_model.feedback_activation == "leaky_relu"
