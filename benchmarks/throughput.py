@@ -189,7 +189,8 @@ def measure(threads: int, args: argparse.Namespace) -> dict:
             "arms": arms}
 
 
-TARGETS = {"update": 1.0, "loop": 1.0, "feedback_phase": 0.95, "unsup": 0.90, "random": 0.50}
+TIMERS = ("random", "unsup", "pretrain", "agent_update", "first_session", "feedback_phase",
+          "feedback_sessions", "reward_training", "relabel", "checkpoint")
 
 
 def report(result: dict) -> str:
@@ -232,10 +233,6 @@ def report(result: dict) -> str:
             lines.append(f"| {r['threads']} | {arm} | "
                          + " | ".join(f"{t.get(k, 0.0):.1f}" for k in TIMERS) + " |")
     return "\n".join(lines) + "\n"
-
-
-TIMERS = ("random", "unsup", "pretrain", "agent_update", "first_session", "feedback_phase",
-          "feedback_sessions", "reward_training", "relabel", "checkpoint")
 
 
 def main(argv: list[str] | None = None) -> dict:

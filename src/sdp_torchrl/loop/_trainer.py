@@ -401,30 +401,29 @@ class HumanInTheLoopTrainer:
         steps = min(self.cfg.schedule.unsup_steps, self.total_steps - self.step)
         if steps <= 0:
             return
-        unsup_start = time.time()
-        self.agent.set_reward_key("intrinsic_reward")
-        stored = {}
-
-        def store(batch):
-            self._store(batch, "exploration")
-            stored["observation"] = self.buffer.rows().get("observation")
-
-        def update():
-            sample = self.buffer.sample()
-            # BPref's state entropy: k-NN distance of the sampled s_t to all stored states
-            # (s_t is stored itself, hence the (k+1)-th neighbour).
-            sample.set(("next", "intrinsic_reward"),
-                       self.bonus(sample.get("observation"), stored["observation"]))
-            return self.agent.update(sample)
-
-        collect_and_update(self._collector(self.agent.actor, steps), store=store, update=update,
-                           updates_per_step=self.sac_cfg.updates_per_step,
-                           after_batch=self._advance,
-                           bar=self._bar(steps, "unsupervised exploration"))
-        self.agent.set_reward_key("learned_reward")
-        self._end_phase()
         # Evaluations inside the phase count here and under "eval" alike.
-        self.timings["unsup"] = time.time() - unsup_start
+        with self._timed("unsup"):
+            self.agent.set_reward_key("intrinsic_reward")
+            stored = {}
+
+            def store(batch):
+                self._store(batch, "exploration")
+                stored["observation"] = self.buffer.rows().get("observation")
+
+            def update():
+                sample = self.buffer.sample()
+                # BPref's state entropy: k-NN distance of the sampled s_t to all stored states
+                # (s_t is stored itself, hence the (k+1)-th neighbour).
+                sample.set(("next", "intrinsic_reward"),
+                           self.bonus(sample.get("observation"), stored["observation"]))
+                return self.agent.update(sample)
+
+            collect_and_update(self._collector(self.agent.actor, steps), store=store, update=update,
+                               updates_per_step=self.sac_cfg.updates_per_step,
+                               after_batch=self._advance,
+                               bar=self._bar(steps, "unsupervised exploration"))
+            self.agent.set_reward_key("learned_reward")
+            self._end_phase()
 
     def pretraining_inputs(self) -> TensorDictBase:
         """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
