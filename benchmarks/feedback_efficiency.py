@@ -51,9 +51,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # The cpu preset's schedule: 50k random steps (the paper's sub-optimal data), then the
 # preset's exploration and learning steps (fb.schedule.learning_steps: 100k, cartpole 200k),
-# feedback every 5000.
+# feedback every 5% of the learning window (cartpole 10000).
 SCHEDULES = {
     "learning": ["scale=cpu", "eval_every=10000", "eval_episodes=5"],
+    # Cartpole's 200k window with the 100k window's feedback every 5000: the 48 labels
+    # spent by 30k learning steps (results/effect_bisection.md, "The learning window").
+    "learning_freq5000": ["scale=cpu", "fb.schedule.feedback_frequency=5000",
+                          "eval_every=10000", "eval_episodes=5"],
     # The cpu preset before cartpole's window grew to 200k learning steps: every run of its
     # cartpole table is still on the swing-up plateau at its end.
     "learning_100k": ["scale=cpu", "fb.schedule.learning_steps=100000", "eval_every=10000",
@@ -318,8 +322,9 @@ def main() -> None:
                         help="Hydra overrides for the baseline arm only")
     parser.add_argument("--schedule", choices=sorted(SCHEDULES), default="learning",
                         help="learning: the cpu preset (100k learning steps, cartpole 200k; "
-                             "the default); learning_100k: the preset before cartpole's window "
-                             "grew; short: the first tables' 80k-step schedule. Other schedules "
+                             "the default); learning_freq5000: cartpole's 200k window with "
+                             "feedback every 5000; learning_100k: the preset before cartpole's "
+                             "window grew; short: the first tables' 80k-step schedule. Other schedules "
                              "than learning write under results/feedback_efficiency/<schedule>/ "
                              "(short: short_schedule/)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])

@@ -44,16 +44,19 @@ def test_the_cpu_cartpole_preset_learns_for_200k_steps_and_says_why():
         fb = feedback_preset("dmc:cartpole-swingup", "preference", sdp=sdp, scale="cpu")
         # 200k, not the other tasks' 100k: results/effect_bisection.md, "The learning window".
         assert fb.schedule.learning_steps == 200_000
-        assert fb.schedule.feedback_frequency == 5_000  # 2.5% of the learning window
+        # Sessions every 5% of the window, as the paper's 20000 of about 450k.
+        assert fb.schedule.feedback_frequency == 10_000
         assert fb.schedule.unsup_steps == 0 and fb.reward_model.feedback_activation == "tanh"
         assert fb.run_length(default=0) == 250_000
         # The budget is spent in the first 40% of the window.
         sessions = math.ceil(fb.queries.budget / fb.queries.per_session)
         assert sessions * fb.schedule.feedback_frequency <= 0.4 * fb.schedule.learning_steps
         assert "tanh" in fb.note and "exploration" in fb.note
-        assert "200k learning steps, not 100k" in fb.note and "2.5% of the learning window" in fb.note
+        assert "200k learning steps, not 100k" in fb.note and "5% of the learning window" in fb.note
+        assert "spent by 60k of the 200k" in fb.note
     walker = feedback_preset("dmc:walker-walk", "preference", sdp=True, scale="cpu")
     assert walker.schedule.learning_steps == 100_000 and "not 100k" not in walker.note
+    assert walker.schedule.feedback_frequency == 5_000
     # The paper preset keeps the paper's values.
     paper = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)
     assert paper.schedule.learning_steps is None

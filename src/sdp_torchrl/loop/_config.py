@@ -383,6 +383,7 @@ _CPU_LEARNING_STEPS = 100_000
 # (results/effect_bisection.md, "The learning window"). The SAC oracle leaves it within 20k,
 # so its curve alone had not shown that the window was too short.
 _CPU_LEARNING_STEPS_TASK = {"cartpole-swingup": 200_000}
+_CPU_SESSIONS_PER_WINDOW = 20  # feedback frequency = 5% of the learning window
 
 
 def feedback_preset(
@@ -462,13 +463,16 @@ def feedback_preset(
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
     learning = _CPU_LEARNING_STEPS_TASK.get(name, _CPU_LEARNING_STEPS)
-    schedule: dict[str, Any] = {"feedback_frequency": 5_000, "unsup_steps": 2_000,
+    # The paper's DMControl sessions come every 20000 of about 450k learning steps (4.4%);
+    # the cpu window keeps that share (5%), so a longer window spreads the budget as far.
+    frequency = learning // _CPU_SESSIONS_PER_WINDOW
+    schedule: dict[str, Any] = {"feedback_frequency": frequency, "unsup_steps": 2_000,
                                 "learning_steps": learning}
     reward_model: dict[str, Any] = {}
     text = (f"cpu scale: {learning // 1000}k learning steps after the 50000 random steps (the "
             "sub-optimal data, as the paper) and the exploration (paper: 1M or 500k steps in "
-            f"all); feedback every 5000 env steps, {5_000 / learning:.1%} of the learning "
-            "window (paper 20000 of about 450k); 2000 unsupervised exploration steps (paper "
+            f"all); feedback every {frequency} env steps, {frequency / learning:.0%} of the "
+            "learning window (paper 20000 of about 450k); 2000 unsupervised exploration steps (paper "
             "9000); reward model 3x(4x128) as the paper; the SAC side follows the cpu SAC "
             "preset")
     if learning != _CPU_LEARNING_STEPS:
@@ -483,8 +487,9 @@ def feedback_preset(
         text += ("; cartpole: tanh reward output in every phase and both arms (paper: leaky "
                  "ReLU after pre-training) and no unsupervised exploration (paper 9000 steps), "
                  "as the loop that showed SDP's effect at this scale "
-                 "(results/effect_bisection.md); the 48 labels are spent by 30k of the "
-                 f"{learning // 1000}k learning steps")
+                 f"(results/effect_bisection.md); the {budget} labels are spent by "
+                 f"{-(-budget // per_session) * frequency // 1000}k of the {learning // 1000}k "
+                 "learning steps")
     notes.append(text)
     return cfg.override(schedule=schedule, reward_model=reward_model, scale="cpu",
                         note="; ".join(notes))
