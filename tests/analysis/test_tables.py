@@ -18,17 +18,20 @@ from sdp_torchrl.analysis import (
     read_run,
     to_latex,
     to_markdown,
+    welch_test,
 )
 
 
 def _write_run(root, name, scores, *, method="pebble", feedback="preference", sdp=False,
                seed=0, env_id="dmc:cartpole-swingup", finished=True, oracle=False,
-               variant=None):
+               variant=None, schedule=None):
     run = root / name
     run.mkdir(parents=True)
     cfg = {"env_id": env_id, "seed": seed}
     if not oracle:
         cfg.update(method=method, feedback=feedback, sdp=sdp)
+    if schedule:
+        cfg["resolved_feedback"] = {"schedule": schedule}
     if variant:
         cfg["variant_name"] = variant
     (run / "config.yaml").write_text(yaml.safe_dump(cfg))
@@ -71,6 +74,25 @@ def test_compare_matches_hand_computation(runs):
     assert row.p_final["greater"] == pytest.approx(0.0106558, abs=1e-6)
     assert row.p_final["two-sided"] == pytest.approx(0.0213116, abs=1e-6)
     assert row.n_baseline == row.n_treatment == 3
+
+
+def test_the_learning_auc_sums_the_evaluations_after_the_random_steps_and_exploration(tmp_path):
+    # Evaluations at 10k, 20k, 30k; the window starts at 15k (10k random + 5k exploration),
+    # so it sums the last two. Baseline 2+3 = 5 and 3+5 = 8; SDP 6+7 = 13 and 8+9 = 17.
+    schedule = {"random_steps": 10_000, "unsup_steps": 5_000}
+    for seed, (base, sdp) in enumerate((([1.0, 2.0, 3.0], [1.0, 6.0, 7.0]),
+                                        ([1.0, 3.0, 5.0], [1.0, 8.0, 9.0]))):
+        _write_run(tmp_path, f"base{seed}", base, seed=seed, schedule=schedule)
+        _write_run(tmp_path, f"sdp{seed}", sdp, seed=seed, sdp=True, schedule=schedule)
+    runs = load_runs(tmp_path)
+    assert {r.learning_start for r in runs} == {15_000}
+    row = compare(runs, "dmc:cartpole-swingup", ("pebble", "preference", False),
+                  ("pebble", "preference", True))
+    assert row.learning_auc["baseline"] == pytest.approx((6.5, 1.96 * 1.5 / math.sqrt(2)))
+    assert row.learning_auc["treatment"] == pytest.approx((15.0, 1.96 * 2.0 / math.sqrt(2)))
+    assert row.p_learning_auc["greater"] == pytest.approx(
+        welch_test([13.0, 17.0], [5.0, 8.0]))
+    assert "| 6 ± 2 | 15 ± 3 |" in to_markdown([row])
 
 
 def test_missing_arm_is_a_clear_error(runs):

@@ -26,6 +26,8 @@ class RunRecord:
         scores: evaluation scores (return, or success rate in % for Meta-World).
         finished: the run wrote its ``summary.json``.
         variant: the ablation variant (an experiment config's ``variant_name``), or ``""``.
+        learning_start: the env step where the learning window starts (random steps plus
+            exploration, ``FeedbackConfig.run_length``); 0 for a run that records none.
     """
 
     run_dir: Path
@@ -38,6 +40,7 @@ class RunRecord:
     scores: np.ndarray
     finished: bool
     variant: str = ""
+    learning_start: int = 0
 
     @property
     def arm(self) -> tuple:
@@ -79,7 +82,15 @@ def read_run(run_dir: str | Path) -> RunRecord:
         feedback="oracle" if oracle else cfg["feedback"],
         sdp=bool(cfg.get("sdp", False)), seed=int(cfg["seed"]),
         steps=steps, scores=scores, finished=(run_dir / "summary.json").exists(),
-        variant=str(cfg.get("variant_name") or ""))
+        variant=str(cfg.get("variant_name") or ""), learning_start=_learning_start(cfg))
+
+
+def _learning_start(cfg: dict) -> int:
+    """Random steps plus exploration of a feedback run (its resolved feedback config; runs
+    written before the config had groups keep the fields flat); 0 for the SAC oracle."""
+    fb = cfg.get("resolved_feedback") or {}
+    schedule = fb.get("schedule", fb)
+    return int(schedule.get("random_steps", 0) or 0) + int(schedule.get("unsup_steps", 0) or 0)
 
 
 def load_runs(root: str | Path, *, finished_only: bool = True) -> list[RunRecord]:

@@ -8,7 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from sdp_torchrl.analysis._runs import RunRecord
-from sdp_torchrl.analysis._stats import Alternative, auc, ci95, final_score, welch_test
+from sdp_torchrl.analysis._stats import (
+    Alternative,
+    auc,
+    ci95,
+    final_score,
+    learning_auc,
+    welch_test,
+)
 from sdp_torchrl.envs import get_task
 
 Arm = tuple  # (method, feedback, sdp), plus the ablation variant for ablation runs
@@ -32,7 +39,9 @@ class Comparison:
 
     ``final`` and ``auc`` hold ``(mean, ci95)`` per arm; ``p_*`` are Welch's tests of
     treatment > baseline (``greater``, the paper's tables) and the two-sided test.
-    Meta-World scores are already success rates in %.
+    ``learning_auc`` is the AUC over the learning window alone (the evaluations after each
+    run's random steps and exploration: :func:`~sdp_torchrl.analysis.learning_auc`), which
+    is not a paper statistic. Meta-World scores are already success rates in %.
     """
 
     env_id: str
@@ -44,6 +53,8 @@ class Comparison:
     auc: dict[str, tuple[float, float]]
     p_final: dict[str, float]
     p_auc: dict[str, float]
+    learning_auc: dict[str, tuple[float, float]]
+    p_learning_auc: dict[str, float]
 
 
 def _stats(values: Sequence[float]) -> tuple[float, float]:
@@ -81,6 +92,8 @@ def compare(runs: Sequence[RunRecord], env_id: str, baseline: Arm, treatment: Ar
     groups = {"baseline": base_runs, "treatment": treatment_runs}
     finals = {k: [final_score(r.scores[:length]) for r in g] for k, g in groups.items()}
     aucs = {k: [auc(r.scores[:length]) for r in g] for k, g in groups.items()}
+    window = {k: [learning_auc(r.steps[:length], r.scores[:length], r.learning_start)
+                  for r in g] for k, g in groups.items()}
     return Comparison(
         env_id=env_id, baseline=baseline, treatment=treatment,
         n_baseline=len(groups["baseline"]), n_treatment=len(groups["treatment"]),
@@ -89,7 +102,10 @@ def compare(runs: Sequence[RunRecord], env_id: str, baseline: Arm, treatment: Ar
         p_final={alt: _p(finals["treatment"], finals["baseline"], alt)
                  for alt in ("greater", "two-sided")},
         p_auc={alt: _p(aucs["treatment"], aucs["baseline"], alt)
-               for alt in ("greater", "two-sided")})
+               for alt in ("greater", "two-sided")},
+        learning_auc={k: _stats(v) for k, v in window.items()},
+        p_learning_auc={alt: _p(window["treatment"], window["baseline"], alt)
+                        for alt in ("greater", "two-sided")})
 
 
 def arm_stats(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm], what: str = "final"
@@ -129,8 +145,9 @@ def to_markdown(rows: Sequence[Comparison], title: str = "") -> str:
     """The rows as a Markdown table; the p-value columns say which test they use."""
     lines = [f"## {title}", ""] if title else []
     lines += ["| task | baseline | final | AUC | SDP | final | AUC | n | p final (one-sided) "
-              "| p AUC (one-sided) | p final (two-sided) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "| p AUC (one-sided) | p final (two-sided) | learning AUC | SDP learning AUC "
+              "| p learning AUC (one-sided) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         unit = _unit(r.env_id)
         lines.append(
@@ -138,10 +155,14 @@ def to_markdown(rows: Sequence[Comparison], title: str = "") -> str:
             f"{_fmt(r.auc['baseline'], 0)} | {arm_title(r.treatment)} | "
             f"{_fmt(r.final['treatment'], 1)} | {_fmt(r.auc['treatment'], 0)} | "
             f"{r.n_baseline}/{r.n_treatment} | {r.p_final['greater']:.3f} | "
-            f"{r.p_auc['greater']:.3f} | {r.p_final['two-sided']:.3f} |")
+            f"{r.p_auc['greater']:.3f} | {r.p_final['two-sided']:.3f} | "
+            f"{_fmt(r.learning_auc['baseline'], 0)} | {_fmt(r.learning_auc['treatment'], 0)} | "
+            f"{r.p_learning_auc['greater']:.3f} |")
     lines += ["", "Intervals: 1.96·std(ddof=0)/√n. p: Welch's t-test, one-sided (the "
               "right-hand arm > the left-hand one; SDP + X > X, as in the paper's tables); "
-              "two-sided for reference."]
+              "two-sided for reference. Learning AUC: the sum of the evaluations after the "
+              "random steps and the exploration (not a paper statistic: before it both arms "
+              "of a seed evaluate the same untrained actor)."]
     return "\n".join(lines) + "\n"
 
 

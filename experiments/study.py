@@ -1,0 +1,333 @@
+"""A study: one or more experiment grids run in order, snapshotted into ``results/``, reported.
+
+    python experiments/study.py headline_preference --seeds 0 1 2 3 4 --jobs 2
+    python experiments/study.py ablations --grids ablation_phases --seeds 0
+    python experiments/study.py headline_preference --report-only      # tables and plots again
+    python experiments/study.py --list                                  # every study
+
+A study is ``experiments/studies/<name>.yaml``: a title, its seeds, and the grids it runs,
+each an experiment config (``experiments/<grid>.yaml``) with the Hydra overrides that pick
+the study's slice of it (``scale=cpu method=pebble env_id=dmc:cartpole-swingup``). Each grid
+is one Hydra multirun of the grid's recipe (``recipes/pebble.py``, ``sac.py`` or
+``transfer.py``) on the joblib pool, ``SDP_JOBS`` processes with one torch thread each.
+
+Runs go to ``runs/studies/<name>/<grid>/...`` (the grid's own folder layout), so two studies
+that slice one grid differently never share a run folder. Re-running a study skips finished
+runs and resumes crashed ones from their checkpoints; a run whose whole resolved config
+matches a finished run of the same study (an arm two grids share) copies it (``reuse``).
+
+While a grid runs, and when it ends, every finished run's ``config.yaml``, ``metrics.csv``
+and ``summary.json`` are copied to ``results/studies/<name>/runs/<grid>/`` (a few KB per
+run; commit them yourself: ``git add results/studies/<name> && git commit``), and
+``experiments/report.py`` writes the grid's table, curves and bars from that copy to
+``results/studies/<name>/``. ``README.md`` there gives the exact commands and the code that
+made the runs.
+
+The snapshots carry a study across machines: before a grid starts, they are put back under
+``runs/studies/_snapshots/<name>/``, where ``reuse`` finds them. A run is taken from a
+snapshot only when its resolved config matches, ``code_version`` (the git commit) included,
+so resume a study on another machine from a checkout of the commit the README names.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "experiments" / "studies"
+RESULTS = ROOT / "results" / "studies"
+RUNS = Path("runs") / "studies"  # under --workdir, where the recipes run
+RESTORED = RUNS / "_snapshots"
+GRID_RUNS = "runs/experiments/"  # how every grid's own folders start
+# A run's small files; summary.json last, since it marks the copy as a finished run.
+_KEPT = ("config.yaml", "metrics.csv", "REUSED_FROM", "summary.json")
+SNAPSHOT_EVERY_S = 60
+
+
+@dataclass(frozen=True)
+class Export:
+    """A policy checkpoint a grid reads (``prior_policy=``, ``high_quality_policy=``),
+    exported once from a committed ``recipes/sac.py`` run (``sdp_torchrl.data.export_policy``)."""
+
+    run: str
+    to: str
+
+
+@dataclass(frozen=True)
+class Grid:
+    """One experiment grid of a study and the overrides that slice it."""
+
+    grid: str
+    overrides: tuple[str, ...] = ()
+    join: tuple[str, ...] = ()  # grids of the same study whose runs join this grid's report
+
+
+@dataclass(frozen=True)
+class Study:
+    """``experiments/studies/<name>.yaml``, read by :func:`load_study`."""
+
+    name: str
+    title: str
+    seeds: tuple[int, ...]
+    grids: tuple[Grid, ...]
+    out: Path  # results/studies/<name>
+    note: str = ""
+    exports: tuple[Export, ...] = field(default=())
+
+
+def study_names(studies: Path = STUDIES) -> list[str]:
+    return sorted(p.stem for p in studies.glob("*.yaml"))
+
+
+def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS) -> Study:
+    """Reads and checks ``<studies>/<name>.yaml``; its results go to ``<results>/<name>``.
+
+    Raises:
+        SystemExit: naming the problem and the fix, for an unknown study, an unknown key or
+            a grid without its experiment config.
+    """
+    path = studies / f"{name}.yaml"
+    if not path.exists():
+        sys.exit(f"No study {name!r}: {studies} holds {study_names(studies)}.")
+    raw = yaml.safe_load(path.read_text()) or {}
+    unknown = set(raw) - {"title", "seeds", "grids", "note", "exports"}
+    if unknown:
+        sys.exit(f"{path}: unknown keys {sorted(unknown)}; a study has title, seeds, grids, "
+                 "note and exports.")
+    grids = []
+    for entry in raw.get("grids") or []:
+        grid = Grid(grid=entry["grid"], overrides=tuple(entry.get("overrides") or ()),
+                    join=tuple(entry.get("join") or ()))
+        if not (ROOT / "experiments" / f"{grid.grid}.yaml").exists():
+            sys.exit(f"{path}: grid {grid.grid!r} has no experiments/{grid.grid}.yaml.")
+        for option in grid.overrides:
+            if option.split("=", 1)[0] in ("seed", "run_dir", "reuse", "prior_dir"):
+                sys.exit(f"{path}: {grid.grid}'s override {option!r} sets what the study "
+                         "sets itself (seeds: the study's `seeds`; folders: runs/studies/).")
+        grids.append(grid)
+    if not grids:
+        sys.exit(f"{path}: a study needs at least one grid under `grids`.")
+    return Study(name=name, title=str(raw.get("title", name)),
+                 seeds=tuple(int(s) for s in raw.get("seeds", (0, 1, 2))), grids=tuple(grids),
+                 out=Path(results) / name, note=str(raw.get("note", "")).strip(),
+                 exports=tuple(Export(**e) for e in raw.get("exports") or ()))
+
+
+def _grid_config(grid: str) -> dict:
+    return yaml.safe_load((ROOT / "experiments" / f"{grid}.yaml").read_text())
+
+
+def recipe_of(grid: str) -> str:
+    """The recipe a grid runs: the first entry of its ``defaults`` (``pebble``, ``sac``,
+    ``transfer``), which names the recipe's config."""
+    first = _grid_config(grid)["defaults"][0]
+    return first if isinstance(first, str) else next(iter(first.values()))
+
+
+def scale_of(grid: Grid) -> str:
+    """The scale the study runs the grid at: its ``scale=`` override, else the grid's."""
+    for option in grid.overrides:
+        if option.startswith("scale="):
+            return option.split("=", 1)[1]
+    return str(_grid_config(grid.grid).get("scale", "paper"))
+
+
+def folders(study: Study, grid: str) -> list[str]:
+    """The grid's folder keys (``run_dir``, the transfer grid's ``prior_dir``) moved from
+    ``runs/experiments/`` to ``runs/studies/<study>/``, as quoted Hydra overrides (quoted,
+    so Hydra keeps the grid's interpolations)."""
+    out = []
+    for key, value in _grid_config(grid).items():
+        if key != "reuse" and isinstance(value, str) and value.startswith(GRID_RUNS):
+            moved = f"{RUNS.as_posix()}/{study.name}/" + value[len(GRID_RUNS):]
+            out.append(f"{key}='{moved}'")
+    return out
+
+
+def grid_command(study: Study, grid: Grid, seeds: list[int], extra: list[str]) -> list[str]:
+    """The Hydra multirun command of one grid of the study; ``extra`` comes last, so a
+    smoke run's short schedule wins."""
+    # Grids whose recipe copies finished runs (pebble's) name their search folder: the
+    # study's runs, its restored snapshots included. The SAC and transfer recipes have none.
+    reuse = [f"reuse={RUNS.as_posix()}"] if "reuse" in _grid_config(grid.grid) else []
+    return [sys.executable, str(ROOT / "recipes" / f"{recipe_of(grid.grid)}.py"),
+            "--config-dir", str(ROOT / "experiments"), "--config-name", grid.grid, "-m",
+            *grid.overrides, f"seed={','.join(map(str, seeds))}", *folders(study, grid.grid),
+            *reuse, f"hydra.sweep.dir={RUNS.as_posix()}/{study.name}/hydra/{grid.grid}", *extra]
+
+
+def _copy_run(source: Path, target: Path) -> None:
+    target.mkdir(parents=True, exist_ok=True)
+    for name in _KEPT:
+        if (source / name).exists():
+            shutil.copy2(source / name, target / name)
+
+
+def restore(study: Study, grid: str, workdir: Path) -> int:
+    """Puts the grid's committed snapshots under ``<workdir>/runs/studies/_snapshots``, where
+    ``reuse`` copies one into a run whose resolved config matches it; how many it put."""
+    source, count = study.out / "runs" / grid, 0
+    for summary in sorted(source.rglob("summary.json")):
+        target = workdir / RESTORED / study.name / grid / summary.parent.relative_to(source)
+        if not (target / "summary.json").exists():
+            _copy_run(summary.parent, target)
+            count += 1
+    return count
+
+
+def snapshot(study: Study, grid: str, workdir: Path) -> int:
+    """Copies the small files of the grid's finished runs to ``results/studies/<study>/runs/
+    <grid>``; how many finished runs the snapshot holds.
+
+    A run copied from its own restored snapshot is skipped (that snapshot is already there);
+    a run copied from another grid's run (a shared arm) is kept, so each grid's folder holds
+    every arm its report compares.
+    """
+    source = workdir / RUNS / study.name / grid
+    for summary in sorted(source.rglob("summary.json")):
+        run = summary.parent.relative_to(source)
+        origin = summary.parent / "REUSED_FROM"
+        if origin.exists():
+            # The recipes run in the workdir, so a relative origin is relative to it.
+            origin = workdir / origin.read_text().strip()
+            if origin.resolve() == (workdir / RESTORED / study.name / grid / run).resolve():
+                continue
+        _copy_run(summary.parent, study.out / "runs" / grid / run)
+    return len(list((study.out / "runs" / grid).rglob("summary.json")))
+
+
+def export_policies(study: Study, workdir: Path) -> None:
+    """Writes each of the study's policy checkpoints once (under the workdir)."""
+    for export in study.exports:
+        target = workdir / export.to
+        if target.exists():
+            continue
+        run = ROOT / export.run
+        if not (run / "summary.json").exists():
+            sys.exit(f"Study {study.name} needs the finished SAC run {export.run} to export "
+                     f"{export.to}; it is missing (restore it with `git checkout -- "
+                     f"{export.run}`, or leave the grid that reads it out with --grids).")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.run([sys.executable, str(ROOT / "experiments" / "export_policy.py"),
+                        str(run), str(target)], check=True, cwd=workdir)
+
+
+def run_grid(command: list[str], study: Study, grid: str, workdir: Path, env: dict) -> int:
+    """Runs one grid's multirun, snapshotting finished runs every minute; its exit code."""
+    proc = subprocess.Popen(command, cwd=workdir, env=env)
+    while True:
+        try:
+            return proc.wait(timeout=SNAPSHOT_EVERY_S)
+        except subprocess.TimeoutExpired:
+            snapshot(study, grid, workdir)  # a stopped machine loses no finished run
+
+
+def report(study: Study, grid: Grid) -> None:
+    """``experiments/report.py`` on the grid's snapshot, into ``results/studies/<study>/``."""
+    scale = scale_of(grid)
+    runs = study.out / "runs" / grid.grid / scale
+    if not runs.is_dir():
+        print(f"[study] {grid.grid}: no finished run at {scale} scale yet; no report", flush=True)
+        return
+    join = ["--join", *grid.join] if grid.join else []
+    subprocess.run([sys.executable, str(ROOT / "experiments" / "report.py"), grid.grid,
+                    "--scale", scale, "--runs", os.path.relpath(runs, ROOT),
+                    "--out", os.path.relpath(study.out, ROOT), *join], cwd=ROOT, check=True)
+
+
+def _shown(command: list[str]) -> str:
+    return shlex.join(command).replace(sys.executable, "python").replace(str(ROOT) + "/", "")
+
+
+def write_readme(study: Study) -> Path:
+    """``results/studies/<study>/README.md``: what the study is, its commands and its code."""
+    lines = [f"# {study.title}", ""]
+    if study.note:
+        lines += [study.note, ""]
+    lines += [f"All of it, resumable: `python experiments/study.py {study.name} --seeds "
+              f"{' '.join(map(str, study.seeds))} --jobs 2`. The grids, in order "
+              f"(`SDP_JOBS=2`, one thread per run):", ""]
+    lines += [f"    {_shown(grid_command(study, g, list(study.seeds), []))}" for g in study.grids]
+    versions = sorted({str(yaml.safe_load(c.read_text()).get("code_version"))
+                       for c in (study.out / "runs").rglob("config.yaml")})
+    if versions:
+        lines += ["", f"The runs were made by code {', '.join(f'`{v}`' for v in versions)}. "
+                  "A run is taken from a snapshot only by the same code, so resume on another "
+                  "machine from a checkout of that commit (`git worktree add <dir> <commit>`, "
+                  "then copy this folder and the newest `experiments/study.py` into it; "
+                  "`experiments/`, `results/` and `benchmarks/` are not part of the code "
+                  "version)."]
+    lines += ["", "Tables: `<grid>_<scale>.md` / `.tex`; curves `<grid>_<scale>_<task>.png`; "
+              "bars `<grid>_<scale>_bars.png`, `_auc_bars.png`. `runs/` holds each finished "
+              "run's config and metrics (commit it: it is what a fresh machine resumes from "
+              "and reports from)."]
+    study.out.mkdir(parents=True, exist_ok=True)
+    path = study.out / "README.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("name", nargs="?", help="the study (experiments/studies/<name>.yaml)")
+    parser.add_argument("--list", action="store_true", help="list the studies and stop")
+    parser.add_argument("--grids", nargs="+", default=None, help="only these grids of the study")
+    parser.add_argument("--seeds", nargs="+", type=int, default=None,
+                        help="default: the study's seeds")
+    parser.add_argument("--jobs", type=int, default=2, help="runs in parallel (SDP_JOBS)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="rewrite the snapshots and reports from the finished runs")
+    parser.add_argument("--extra", nargs="*", default=[],
+                        help="more Hydra overrides for every grid (a smoke run's short schedule)")
+    parser.add_argument("--workdir", type=Path, default=ROOT,
+                        help="where the grids run: their runs/studies folder lies here")
+    parser.add_argument("--studies", type=Path, default=STUDIES, help=argparse.SUPPRESS)
+    parser.add_argument("--results", type=Path, default=RESULTS,
+                        help="where <name>/ with the snapshots and reports goes")
+    args = parser.parse_args(argv)
+    if args.list or not args.name:
+        for name in study_names(args.studies):
+            print(f"{name}: {load_study(name, args.studies).title}")
+        return
+    study = load_study(args.name, args.studies, args.results.resolve())
+    known = [g.grid for g in study.grids]
+    if args.grids and not set(args.grids) <= set(known):
+        sys.exit(f"Study {study.name} has the grids {known}, not {sorted(set(args.grids) - set(known))}.")
+    grids = [g for g in study.grids if not args.grids or g.grid in args.grids]
+    seeds = args.seeds if args.seeds is not None else list(study.seeds)
+    args.workdir.mkdir(parents=True, exist_ok=True)
+    # PYTHONPATH: the recipes run the library next to this script (a worktree's own code).
+    env = {**os.environ, "SDP_JOBS": str(args.jobs), "OMP_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
+    if not args.report_only:
+        export_policies(study, args.workdir)
+    for grid in grids:
+        if not args.report_only:
+            command = grid_command(study, grid, seeds, args.extra)
+            restored = restore(study, grid.grid, args.workdir)
+            print(f"[study] {time.strftime('%H:%M:%S')} {study.name}/{grid.grid}: {restored} "
+                  f"snapshots restored; {shlex.join(command)}", flush=True)
+            code = run_grid(command, study, grid.grid, args.workdir, env)
+            if code:
+                print(f"[study] {grid.grid} failed ({code}); its finished runs are kept, "
+                      "re-run to resume. Going on with the next grid.", flush=True)
+        finished = snapshot(study, grid.grid, args.workdir)
+        print(f"[study] {study.name}/{grid.grid}: {finished} finished runs", flush=True)
+        if finished:
+            report(study, grid)
+    print(f"[study] {write_readme(study)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,157 @@
+"""experiments/study.py: every study's grids compose with its overrides, and a study runs its
+grids in order, shares arms between them, snapshots, reports, and resumes on a fresh machine
+from its snapshots alone."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+
+from sdp_torchrl.recipes import register_resolvers
+
+from ..recipes.test_pebble_recipe import TINY
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "experiments"))
+import study as study_module  # noqa: E402  (experiments/ is a folder of scripts)
+
+SEARCH = f"hydra.searchpath=[file://{ROOT / 'recipes' / 'configs'}]"
+
+
+def _first_point(option: str) -> str:
+    """A sweep's first value (``method=rune,surf,mrn`` -> ``method=rune``): compose takes one
+    point of a grid, not the sweep."""
+    key, _, value = option.partition("=")
+    quoted = value.startswith("'")
+    return option if quoted or "," not in value or "[" in value else f"{key}={value.split(',')[0]}"
+
+
+@pytest.mark.parametrize("name", study_module.study_names())
+def test_every_study_composes_and_runs_in_its_own_folders(name):
+    register_resolvers()  # the run folders' ${slug:...} and ${sdp_name:...}
+    study = study_module.load_study(name)
+    assert study.title and study.seeds and study.out == study_module.RESULTS / name
+    for grid in study.grids:
+        command = study_module.grid_command(study, grid, [0], [])
+        options = command[command.index("-m") + 1:]
+        with initialize_config_dir(config_dir=str(ROOT / "experiments"), version_base="1.3"):
+            # An unknown key in a study's overrides fails here, as it would in the run.
+            cfg = compose(config_name=grid.grid, return_hydra_config=True,
+                          overrides=[SEARCH, *(_first_point(o)
+                                               for o in options if not o.startswith("hydra."))])
+        HydraConfig.instance().set_config(cfg)
+        try:
+            run_dir = str(cfg.run_dir)
+        finally:
+            HydraConfig.instance().cfg = None
+        assert run_dir.startswith(f"runs/studies/{name}/{grid.grid}/"), run_dir
+        assert cfg.get("reuse", "runs/studies") == "runs/studies" and cfg.seed == 0
+        assert study_module.recipe_of(grid.grid) in ("pebble", "sac", "transfer", "deep_tamer")
+        assert (ROOT / "recipes" / f"{study_module.recipe_of(grid.grid)}.py").exists()
+        for joined in grid.join:
+            assert joined in [g.grid for g in study.grids]
+
+
+def test_a_bad_study_file_is_a_clear_error(tmp_path):
+    (tmp_path / "bad.yaml").write_text("title: x\ngrids:\n  - grid: preference_dmcontrol\n"
+                                       "    overrides: [seed=3]\n")
+    with pytest.raises(SystemExit, match="sets what the study sets itself"):
+        study_module.load_study("bad", tmp_path)
+    (tmp_path / "typo.yaml").write_text("title: x\ngrid: []\n")
+    with pytest.raises(SystemExit, match="unknown keys"):
+        study_module.load_study("typo", tmp_path)
+    with pytest.raises(SystemExit, match="No study 'nothing'"):
+        study_module.load_study("nothing", tmp_path)
+
+
+@pytest.mark.timeout(600)
+def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):
+    studies, results = tmp_path / "studies", tmp_path / "results"
+    studies.mkdir()
+    (studies / "smoke.yaml").write_text(
+        "title: smoke\nseeds: [0, 1, 2]\ngrids:\n"
+        "  - {grid: ablation_zero_init, overrides: [scale=cpu, task=cartpole_scalar]}\n"
+        "  - {grid: ablation_no_relabel, overrides: [scale=cpu, task=cartpole_scalar]}\n")
+    cmd = [sys.executable, "experiments/study.py", "smoke", "--seeds", "0", "--jobs", "2",
+           "--workdir", str(tmp_path), "--studies", str(studies), "--results", str(results),
+           "--extra", *TINY, "variant=sdp,baseline"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=590)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    out = results / "smoke"
+    trained = sorted((out / "runs" / "ablation_zero_init").rglob("summary.json"))
+    copied = sorted((out / "runs" / "ablation_no_relabel").rglob("summary.json"))
+    assert len(trained) == len(copied) == 2
+    assert not any((p.parent / "REUSED_FROM").exists() for p in trained)
+    assert all((p.parent / "REUSED_FROM").exists() for p in copied)
+    for grid in ("ablation_zero_init", "ablation_no_relabel"):
+        rows = [line for line in (out / f"{grid}_cpu.md").read_text().splitlines()
+                if line.startswith("| dmc:cartpole-swingup")]
+        assert len(rows) == 1, rows  # the SDP arm against its baseline, one row
+        assert "R-PEBBLE [baseline]" in rows[0] and "SDP + R-PEBBLE [sdp]" in rows[0]
+        assert (out / f"{grid}_cpu_dmc_cartpole-swingup.png").exists()
+    readme = (out / "README.md").read_text()
+    assert "task=cartpole_scalar" in readme and str(ROOT) not in readme
+    # It lists the whole study at the study's seeds, not the smoke call's seeds or schedule.
+    listed = [line for line in readme.splitlines() if "--config-name" in line]
+    assert len(listed) == 2 and all("seed=0,1,2" in line and "total_steps=1600" not in line
+                                    for line in listed)
+
+    # A fresh machine: the run folders are gone, only the snapshots remain. The same
+    # command trains nothing; every run is taken from its restored snapshot.
+    shutil.rmtree(tmp_path / "runs")
+    before = {p: p.read_bytes() for p in sorted((out / "runs").rglob("*")) if p.is_file()}
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=590)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "2 snapshots restored" in proc.stdout
+    rerun = sorted((tmp_path / "runs" / "studies" / "smoke").glob("ablation_*/cpu/**/summary.json"))
+    assert len(rerun) == 4 and all((p.parent / "REUSED_FROM").exists() for p in rerun)
+    assert not list((tmp_path / "runs" / "studies" / "smoke").rglob("checkpoint"))  # none trained
+    after = {p: p.read_bytes() for p in sorted((out / "runs").rglob("*")) if p.is_file()}
+    assert after.keys() == before.keys()
+    assert all(after[p] == before[p] for p in before if p.name == "metrics.csv")
+
+    # --report-only on a machine with the snapshots and no runs still writes the reports.
+    shutil.rmtree(tmp_path / "runs")
+    for report in out.glob("ablation_*_cpu.md"):
+        report.unlink()
+    proc = subprocess.run([*cmd, "--report-only"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert (out / "ablation_zero_init_cpu.md").exists() and (out / "ablation_no_relabel_cpu.md").exists()
+
+
+def _finished_run(folder, reused_from=None):
+    folder.mkdir(parents=True)
+    for name in ("config.yaml", "metrics.csv", "summary.json"):
+        (folder / name).write_text(name)
+    if reused_from:
+        (folder / "REUSED_FROM").write_text(reused_from)
+
+
+def test_snapshot_keeps_arms_shared_from_another_grid_and_skips_the_grids_own(tmp_path):
+    # A fresh machine: the phases grid's snapshots were restored, and the zero-init grid
+    # reused its SDP arm from them, and its zero-init arm from its own restored snapshot.
+    (tmp_path / "s.yaml").write_text("grids: [{grid: ablation_zero_init}]\n")
+    study = study_module.load_study("s", tmp_path, tmp_path / "results")
+    workdir, out = tmp_path / "work", study.out
+    grid = workdir / "runs" / "studies" / "s" / "ablation_zero_init" / "cpu"
+    restored = "runs/studies/_snapshots/s"
+    _finished_run(grid / "sdp" / "seed0", f"{restored}/ablation_phases/cpu/sdp/seed0")
+    # Its own snapshot, named relative to the workdir and absolutely: both skipped.
+    _finished_run(grid / "zero_init" / "seed0", f"{restored}/ablation_zero_init/cpu/zero_init/seed0")
+    _finished_run(grid / "zero_init" / "seed2",
+                  str(workdir / restored / "ablation_zero_init" / "cpu" / "zero_init" / "seed2"))
+    _finished_run(grid / "zero_init" / "seed1")  # trained here
+    # Copied from its own grid's snapshot of another run: kept, it is not this run's.
+    _finished_run(grid / "zero_init" / "seed3", f"{restored}/ablation_zero_init/cpu/zero_init/seed1")
+    assert study_module.snapshot(study, "ablation_zero_init", workdir) == 3
+    kept = sorted(str(p.parent.relative_to(out / "runs" / "ablation_zero_init"))
+                  for p in (out / "runs").rglob("summary.json"))
+    assert kept == ["cpu/sdp/seed0", "cpu/zero_init/seed1", "cpu/zero_init/seed3"]
+    assert (out / "runs" / "ablation_zero_init" / "cpu" / "sdp" / "seed0" / "REUSED_FROM").exists()
