@@ -12,7 +12,7 @@ no exploration phase, with the preset's 200k learning steps after the 50k random
 (100k until SDP's arm was seen to leave the plateau only after 130k). Each step here
 is ``recipes/pebble.py`` with that preset and **one** difference of the old preset put back,
 so a step whose SDP arm stays on the swing-up plateau (≈ 160) names a cause. ``full`` is
-the new preset itself (the headline's SDP arm, ``benchmarks/feedback_efficiency.py``), and
+the new preset itself (the headline's SDP arm, ``experiments/studies/headline_preference.yaml``), and
 ``old_preset`` puts every difference back at once.
 
 Each run is its own process (one torch thread). A finished run's curve goes to

@@ -4,6 +4,7 @@
     python experiments/study.py ablations --grids ablation_phases --seeds 0
     python experiments/study.py headline_preference --report-only      # tables and plots again
     python experiments/study.py --list                                  # every study
+    python experiments/study.py --summary      # every study's comparisons, beside the paper's
 
 A study is ``experiments/studies/<name>.yaml``: a title, its seeds, and the grids it runs,
 each an experiment config (``experiments/<grid>.yaml``) with the Hydra overrides that pick
@@ -277,11 +278,75 @@ def write_readme(study: Study) -> Path:
     return path
 
 
+def _paper_label(arm) -> str:
+    """The paper table's name of a baseline arm (``r-pebble``, ``deep-tamer``, ``rune``)."""
+    method, feedback = arm[0], arm[1]
+    return "r-pebble" if (method, feedback) == ("pebble", "scalar") else method.replace("_", "-")
+
+
+def _budget(runs, row) -> int:
+    """The label budget of a row's baseline runs (their resolved feedback config)."""
+    run = next(r for r in runs if r.env_id == row.env_id and r.arm == row.baseline)
+    fb = yaml.safe_load((run.run_dir / "config.yaml").read_text()).get("resolved_feedback", {})
+    return int(fb.get("queries", fb).get("budget", 0))
+
+
+def summary(results: Path = RESULTS) -> str:
+    """Every study's comparisons in one table and one figure beside the paper's rows:
+    ``<results>/README.md`` and ``summary.png``, from the snapshots alone; returns the text."""
+    from report import comparisons  # experiments/report.py, beside this file
+
+    from sdp_torchrl.analysis import arm_title, headline_bars, load_runs, paper_final
+
+    lines = ["# Every study: the comparisons", "",
+             "Written by `python experiments/study.py --summary` from the snapshots under "
+             "`<study>/runs/`; each study's own reports (with their commands) lie in its folder. "
+             "mean ± 1.96·std(ddof=0)/√n; p: Welch's test, one-sided (SDP arm > base arm).", "",
+             "| study | grid | task | base arm | SDP arm | n | final, base | final, SDP | "
+             "p (final) | AUC p | learning AUC p | paper: base, SDP |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    bars = []
+    for runs_dir in sorted(results.glob("*/runs/*/*")):
+        study, grid, scale = runs_dir.parts[-4], runs_dir.parts[-2], runs_dir.parts[-1]
+        runs = load_runs(runs_dir)
+        for row in comparisons(runs) if runs else []:
+            task = row.env_id.split(":", 1)[1]
+            paper = paper_final(task, row.baseline[1], _paper_label(row.baseline),
+                                _budget(runs, row))
+            fmt = "{0[0]:.1f} ± {0[1]:.1f}".format
+            lines.append(
+                f"| [{study}]({study}/README.md) | {grid} ({scale}) | {task} | "
+                f"{arm_title(row.baseline)} | {arm_title(row.treatment)} | "
+                f"{row.n_baseline} / {row.n_treatment} | {fmt(row.final['baseline'])} | "
+                f"{fmt(row.final['treatment'])} | {row.p_final['greater']:.3f} | "
+                f"{row.p_auc['greater']:.3f} | {row.p_learning_auc['greater']:.3f} | "
+                f"{'-' if paper is None else f'{paper[0]:.1f}, {paper[2]:.1f}'} |")
+            if len(row.baseline) == 3:  # an ablation's arms have no paper row to stand beside
+                bars.append({"label": f"{arm_title(row.baseline)}\n{task}",
+                             "ours": (*row.final["baseline"], row.n_baseline,
+                                      *row.final["treatment"], row.n_treatment),
+                             "paper": paper})
+    if bars:
+        headline_bars(bars, results / "summary.png",
+                      title="Final return: ours (cpu preset) beside the paper's")
+        lines += ["", "![final returns beside the paper's](summary.png)", "",
+                  "`summary.png`: each comparison's final return, ours beside the paper's where "
+                  "the paper has the row (pale bars), mean with its 95% interval; our n (base / "
+                  "SDP) under each group."]
+    results.mkdir(parents=True, exist_ok=True)
+    text = "\n".join(lines) + "\n"
+    (results / "README.md").write_text(text)
+    return text
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("name", nargs="?", help="the study (experiments/studies/<name>.yaml)")
     parser.add_argument("--list", action="store_true", help="list the studies and stop")
+    parser.add_argument("--summary", action="store_true",
+                        help="only write <results>/README.md and summary.png: every study's "
+                             "comparisons beside the paper's rows")
     parser.add_argument("--grids", nargs="+", default=None, help="only these grids of the study")
     parser.add_argument("--seeds", nargs="+", type=int, default=None,
                         help="default: the study's seeds")
@@ -296,6 +361,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--results", type=Path, default=RESULTS,
                         help="where <name>/ with the snapshots and reports goes")
     args = parser.parse_args(argv)
+    if args.summary:
+        print(summary(args.results))
+        return
     if args.list or not args.name:
         for name in study_names(args.studies):
             print(f"{name}: {load_study(name, args.studies).title}")

@@ -155,3 +155,41 @@ def test_snapshot_keeps_arms_shared_from_another_grid_and_skips_the_grids_own(tm
                   for p in (out / "runs").rglob("summary.json"))
     assert kept == ["cpu/sdp/seed0", "cpu/zero_init/seed1", "cpu/zero_init/seed3"]
     assert (out / "runs" / "ablation_zero_init" / "cpu" / "sdp" / "seed0" / "REUSED_FROM").exists()
+
+
+def test_the_summary_has_one_row_per_comparison_beside_the_papers(tmp_path):
+    import yaml
+
+    from sdp_torchrl.analysis import welch_test
+
+    grid = tmp_path / "headline" / "runs" / "preference_dmcontrol" / "cpu"
+    for sdp, finals in ((False, [1.0, 3.0]), (True, [4.0, 8.0])):
+        for seed, final in enumerate(finals):
+            run = grid / f"sdp{sdp}" / f"seed{seed}"
+            run.mkdir(parents=True)
+            (run / "config.yaml").write_text(yaml.safe_dump({
+                "env_id": "dmc:cartpole-swingup", "seed": seed, "method": "pebble",
+                "feedback": "preference", "sdp": sdp,
+                "resolved_feedback": {"queries": {"budget": 48},
+                                      "schedule": {"random_steps": 10_000, "unsup_steps": 0}}}))
+            (run / "metrics.csv").write_text("step,key,value,wall_time\n"
+                                             f"10000,eval/score,0,0\n20000,eval/score,{final},0\n")
+            (run / "summary.json").write_text("{}")
+    (tmp_path / "empty" / "runs").mkdir(parents=True)  # no finished run: no row
+    text = study_module.summary(tmp_path)
+    rows = [line for line in text.splitlines() if line.startswith("| [")]
+    assert len(rows) == 1 and (tmp_path / "README.md").read_text() == text
+    assert (tmp_path / "summary.png").stat().st_size > 0
+    # By hand: 2 ± 1.96 * 1 / sqrt(2) = 1.4; 6 ± 1.96 * 2 / sqrt(2) = 2.8; the learning
+    # window (after 10k) holds only the final evaluation, so its p is the final's.
+    p = welch_test([4.0, 8.0], [1.0, 3.0])
+    assert (f"| PEBBLE | SDP + PEBBLE | 2 / 2 | 2.0 ± 1.4 | 6.0 ± 2.8 | {p:.3f} | {p:.3f} | "
+            f"{p:.3f} | 226.4, 533.9 |") in rows[0]
+
+
+@pytest.mark.skipif(not (ROOT / ".git").exists(), reason="needs the git checkout")
+def test_the_snapshots_are_not_ignored_by_git():
+    # They are what a fresh machine resumes and reports from: an ignored one is never committed.
+    snapshot = study_module.RESULTS / "s" / "runs" / "grid" / "cpu" / "seed0" / "summary.json"
+    ignored = subprocess.run(["git", "check-ignore", "-q", str(snapshot)], cwd=ROOT)
+    assert ignored.returncode == 1, "results/studies/*/runs/ is ignored: see .gitignore"

@@ -45,7 +45,6 @@ from sdp_torchrl.analysis._plots import (
     plot_paired,
     plot_runs_with_labels,
 )
-from sdp_torchrl.analysis._results import mean_curve, plot_results, result_curves, results_report
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
     auc,
@@ -95,7 +94,6 @@ __all__ = [
     "load_participant",
     "load_runs",
     "load_study",
-    "mean_curve",
     "paired_test",
     "paper_final",
     "participants_markdown",
@@ -103,13 +101,10 @@ __all__ = [
     "plot_curves",
     "plot_runs_with_labels",
     "plot_paired",
-    "plot_results",
     "plot_state_distributions",
     "plot_true_reward_distribution",
     "plot_weight_histograms",
     "read_run",
-    "result_curves",
-    "results_report",
     "score_at",
     "read_survey",
     "to_latex",

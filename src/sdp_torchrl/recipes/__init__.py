@@ -5,8 +5,8 @@
 uses for its prior-task policy. The scripts stay thin Hydra entry points, so a recipe is
 reused by importing it from here, never by loading another script. Besides: the resolvers
 the YAML uses, composing a config in-process, the overridden fields of a section, the
-printed preset notes, and one recipe run in its own process (:func:`run_recipe_process`,
-for the benchmarks' grids).
+and the printed preset notes. Grids of runs go through Hydra's multirun
+(``experiments/``), studies of grids through ``experiments/study.py``.
 """
 
 from sdp_torchrl.recipes._config import (
@@ -23,7 +23,6 @@ from sdp_torchrl.recipes._pebble import (
     resolve_pebble_config,
     run_pebble,
 )
-from sdp_torchrl.recipes._process import run_recipe_process
 from sdp_torchrl.recipes._sac import run_sac
 
 __all__ = [
@@ -34,7 +33,6 @@ __all__ = [
     "register_resolvers",
     "resolve_pebble_config",
     "run_pebble",
-    "run_recipe_process",
     "run_sac",
     "sdp_name",
     "set_fields",
