@@ -33,6 +33,7 @@ so resume a study on another machine from a checkout of the commit the README na
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import shlex
 import shutil
@@ -81,9 +82,21 @@ class Study:
     title: str
     seeds: tuple[int, ...]
     grids: tuple[Grid, ...]
-    out: Path  # results/studies/<name>
+    out: Path  # results/studies/<folder>
     note: str = ""
     exports: tuple[Export, ...] = field(default=())
+    label: str = ""  # a variant's name (--label): its runs and results lie apart
+    extra: tuple[str, ...] = ()  # the variant's overrides of every grid (--extra)
+
+    @property
+    def folder(self) -> str:
+        """``<name>``, or ``<name>_<label>`` for a variant run with other settings."""
+        return f"{self.name}_{self.label}" if self.label else self.name
+
+    def variant(self, label: str, extra: list[str]) -> Study:
+        """The study with ``extra`` overrides in its own folders, ``<name>_<label>``."""
+        return dataclasses.replace(self, label=label, extra=tuple(extra),
+                                   out=self.out.parent / f"{self.name}_{label}")
 
 
 def study_names(studies: Path = STUDIES) -> list[str]:
@@ -150,7 +163,7 @@ def folders(study: Study, grid: str) -> list[str]:
     out = []
     for key, value in _grid_config(grid).items():
         if key != "reuse" and isinstance(value, str) and value.startswith(GRID_RUNS):
-            moved = f"{RUNS.as_posix()}/{study.name}/" + value[len(GRID_RUNS):]
+            moved = f"{RUNS.as_posix()}/{study.folder}/" + value[len(GRID_RUNS):]
             out.append(f"{key}='{moved}'")
     return out
 
@@ -164,7 +177,8 @@ def grid_command(study: Study, grid: Grid, seeds: list[int], extra: list[str]) -
     return [sys.executable, str(ROOT / "recipes" / f"{recipe_of(grid.grid)}.py"),
             "--config-dir", str(ROOT / "experiments"), "--config-name", grid.grid, "-m",
             *grid.overrides, f"seed={','.join(map(str, seeds))}", *folders(study, grid.grid),
-            *reuse, f"hydra.sweep.dir={RUNS.as_posix()}/{study.name}/hydra/{grid.grid}", *extra]
+            *reuse, f"hydra.sweep.dir={RUNS.as_posix()}/{study.folder}/hydra/{grid.grid}",
+            *study.extra, *extra]
 
 
 def _copy_run(source: Path, target: Path) -> None:
@@ -179,7 +193,7 @@ def restore(study: Study, grid: str, workdir: Path) -> int:
     ``reuse`` copies one into a run whose resolved config matches it; how many it put."""
     source, count = study.out / "runs" / grid, 0
     for summary in sorted(source.rglob("summary.json")):
-        target = workdir / RESTORED / study.name / grid / summary.parent.relative_to(source)
+        target = workdir / RESTORED / study.folder / grid / summary.parent.relative_to(source)
         if not (target / "summary.json").exists():
             _copy_run(summary.parent, target)
             count += 1
@@ -194,14 +208,14 @@ def snapshot(study: Study, grid: str, workdir: Path) -> int:
     a run copied from another grid's run (a shared arm) is kept, so each grid's folder holds
     every arm its report compares.
     """
-    source = workdir / RUNS / study.name / grid
+    source = workdir / RUNS / study.folder / grid
     for summary in sorted(source.rglob("summary.json")):
         run = summary.parent.relative_to(source)
         origin = summary.parent / "REUSED_FROM"
         if origin.exists():
             # The recipes run in the workdir, so a relative origin is relative to it.
             origin = workdir / origin.read_text().strip()
-            if origin.resolve() == (workdir / RESTORED / study.name / grid / run).resolve():
+            if origin.resolve() == (workdir / RESTORED / study.folder / grid / run).resolve():
                 continue
         _copy_run(summary.parent, study.out / "runs" / grid / run)
     return len(list((study.out / "runs" / grid).rglob("summary.json")))
@@ -255,8 +269,10 @@ def write_readme(study: Study) -> Path:
     lines = [f"# {study.title}", ""]
     if study.note:
         lines += [study.note, ""]
+    variant = (f" --label {study.label} --extra {shlex.join(study.extra)}" if study.label
+               else "")
     lines += [f"All of it, resumable: `python experiments/study.py {study.name} --seeds "
-              f"{' '.join(map(str, study.seeds))} --jobs 2`. The grids, in order "
+              f"{' '.join(map(str, study.seeds))} --jobs 2{variant}`. The grids, in order "
               f"(`SDP_JOBS=2`, one thread per run):", ""]
     lines += [f"    {_shown(grid_command(study, g, list(study.seeds), []))}" for g in study.grids]
     versions = sorted({str(yaml.safe_load(c.read_text()).get("code_version"))
@@ -354,7 +370,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite the snapshots and reports from the finished runs")
     parser.add_argument("--extra", nargs="*", default=[],
-                        help="more Hydra overrides for every grid (a smoke run's short schedule)")
+                        help="more Hydra overrides for every grid; with --label, a variant of "
+                             "the study in its own folders (without, a smoke run's: only with "
+                             "--results elsewhere)")
+    parser.add_argument("--label", default="",
+                        help="runs the study with --extra as the variant <name>_<label>, in "
+                             "runs/studies/<name>_<label> and results/studies/<name>_<label>")
     parser.add_argument("--workdir", type=Path, default=ROOT,
                         help="where the grids run: their runs/studies folder lies here")
     parser.add_argument("--studies", type=Path, default=STUDIES, help=argparse.SUPPRESS)
@@ -369,6 +390,14 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{name}: {load_study(name, args.studies).title}")
         return
     study = load_study(args.name, args.studies, args.results.resolve())
+    extra = args.extra
+    if args.label:
+        study, extra = study.variant(args.label, args.extra), []
+    elif args.extra and args.results.resolve() == RESULTS.resolve():
+        # A run's folder does not encode its settings: a run with other settings in the
+        # study's own folders would stand for the study's, and the next call would skip it.
+        sys.exit("--extra changes the runs: give the variant a name with --label (its runs "
+                 "and results then lie in <name>_<label>), or --results elsewhere for a smoke run.")
     known = [g.grid for g in study.grids]
     if args.grids and not set(args.grids) <= set(known):
         sys.exit(f"Study {study.name} has the grids {known}, not {sorted(set(args.grids) - set(known))}.")
@@ -382,7 +411,7 @@ def main(argv: list[str] | None = None) -> None:
         export_policies(study, args.workdir)
     for grid in grids:
         if not args.report_only:
-            command = grid_command(study, grid, seeds, args.extra)
+            command = grid_command(study, grid, seeds, extra)
             restored = restore(study, grid.grid, args.workdir)
             print(f"[study] {time.strftime('%H:%M:%S')} {study.name}/{grid.grid}: {restored} "
                   f"snapshots restored; {shlex.join(command)}", flush=True)

@@ -193,3 +193,16 @@ def test_the_snapshots_are_not_ignored_by_git():
     snapshot = study_module.RESULTS / "s" / "runs" / "grid" / "cpu" / "seed0" / "summary.json"
     ignored = subprocess.run(["git", "check-ignore", "-q", str(snapshot)], cwd=ROOT)
     assert ignored.returncode == 1, "results/studies/*/runs/ is ignored: see .gitignore"
+
+
+def test_a_variant_runs_and_reports_in_its_own_folders():
+    study = study_module.load_study("metaworld_preference")
+    variant = study.variant("100k", ["total_steps=100000"])
+    assert variant.folder == "metaworld_preference_100k"
+    assert variant.out == study_module.RESULTS / "metaworld_preference_100k"
+    command = study_module.grid_command(variant, variant.grids[0], [0], [])
+    assert "total_steps=100000" in command
+    assert any(o.startswith("run_dir='runs/studies/metaworld_preference_100k/") for o in command)
+    # Without a label, other settings would land in the study's own folders: refused.
+    with pytest.raises(SystemExit, match="--label"):
+        study_module.main(["metaworld_preference", "--extra", "total_steps=100000"])
