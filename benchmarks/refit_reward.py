@@ -1,0 +1,154 @@
+"""What a cartpole run's labels teach a reward model, refitted offline under other settings.
+
+    python benchmarks/refit_reward.py runs/.../sdp+pebble/seed0
+    python benchmarks/refit_reward.py RUN --variants sdp_stop sdp_all_epochs pebble_stop
+
+A diagnostic of issue "The paper's effect, shown". It rebuilds the run's trainer from its
+``config.yaml`` (same seed and code, so the same 50k random steps and, for SDP, the same
+pre-trained model), then replays the run's feedback sessions on the run's own stored
+labels, in order (session k trains on every label of sessions 1..k), under each variant:
+
+- ``sdp_stop``: the run's SDP pre-training and its reward training (stop above 0.97
+  accuracy): the run's own model again, a check that the replay is faithful;
+- ``sdp_all_epochs``: the same, every session training its full ``max_epochs``;
+- ``pebble_stop`` / ``pebble_all_epochs``: a randomly initialised model (the baseline's),
+  the same labels, with and without the accuracy stop.
+
+No agent is trained: the labels are fixed, so only the reward model's start and training
+differ. For each variant it gives r̂ of the hand-made states of
+``probe_cartpole_reward.py`` (ensemble mean), the reward's scale over the run's 50k
+random transitions (std of the ensemble-mean r̂), its Pearson correlation with the true
+reward there, and the epochs each session trained. Writes
+``results/effect_bisection/refit_<arm>_seed<k>.md`` with the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shlex
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+import yaml
+
+from probe_cartpole_reward import STATES
+from sdp_torchrl.agents import SACConfig, sac_preset
+from sdp_torchrl.feedback import FeedbackStore
+from sdp_torchrl.loop import FeedbackConfig, feedback_preset, fit_reward_model
+from sdp_torchrl.methods import make_trainer
+from sdp_torchrl.training import RunLogger
+
+ROOT = Path(__file__).resolve().parents[1]
+VARIANTS = ("sdp_stop", "sdp_all_epochs", "pebble_stop", "pebble_all_epochs")
+
+
+def _plain(config) -> dict:
+    return json.loads(json.dumps(dataclasses.asdict(config)))
+
+
+def _config(run_dir: Path) -> tuple[dict, FeedbackConfig, SACConfig]:
+    """The run's config and its cpu presets, checked equal to what the run resolved."""
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    fb = feedback_preset(cfg["env_id"], cfg["feedback"], sdp=bool(cfg["sdp"]), scale="cpu")
+    sac = sac_preset(cfg["env_id"], cfg["feedback"], "cpu")
+    if _plain(fb) != cfg["resolved_feedback"] or _plain(sac) != cfg["resolved_sac"]:
+        sys.exit(f"{run_dir} did not run the cpu presets of this code; refit it from a "
+                 f"checkout of its code_version ({cfg.get('code_version')}).")
+    return cfg, fb, sac
+
+
+def _labels_by_session(run_dir: Path):
+    """The run's labelled queries, and each one's session number."""
+    store = FeedbackStore(run_dir / "feedback")
+    labels = store.training_set("preference")
+    session = {a["query_id"]: a["session"] for a in store.answers()}
+    sessions = torch.tensor([session[int(q)] for q in labels["query_id"]])
+    store.close()
+    return labels, sessions
+
+
+def refit(run_dir: Path, variant: str, tmp: Path) -> dict:
+    """One variant's replay: the final model's probe, scale, true correlation, epochs."""
+    cfg, fb, sac = _config(run_dir)
+    sdp = variant.startswith("sdp")
+    fb = fb.override(sdp={"enabled": sdp})
+    logger = RunLogger(tmp / variant, {}, wandb_mode="disabled")
+    trainer = make_trainer(cfg.get("method", "pebble"), cfg["env_id"], sac, fb, tmp / variant,
+                           logger, seed=int(cfg["seed"]), eval_every=10 ** 9, eval_episodes=1,
+                           progress=False)
+    trainer.collect_random()  # the run's random steps: same seed, same transitions
+    if sdp:
+        trainer.pretrain_reward()
+    else:
+        from sdp_torchrl.sdp import start_feedback_phase
+
+        start_feedback_phase(trainer.reward_model, fb.reward_model.feedback_activation)
+    labels, sessions = _labels_by_session(run_dir)
+    rm = fb.reward_model
+    stop = rm.stop_accuracy if variant.endswith("_stop") else None
+    epochs = []
+    for k in sorted(set(sessions.tolist())):
+        metrics = fit_reward_model(trainer.reward_loss, trainer.reward_optim,
+                                   labels[sessions <= k], max_epochs=rm.max_epochs,
+                                   batch_size=rm.batch_size, stop_accuracy=stop,
+                                   generator=trainer.generator, device=trainer.device)
+        epochs.append(int(metrics.get("reward_model/epochs", metrics.get("epochs", 0))))
+    rows = trainer.buffer.rows()
+    obs, act = rows["observation"], rows["action"]
+    with torch.no_grad():
+        learned = trainer.reward_model.member_rewards(obs, act).mean(-1)
+        states = torch.tensor(list(STATES.values()))
+        probe = trainer.reward_model.member_rewards(states, torch.zeros(len(states), 1)).mean(-1)
+    true = rows["next", "reward"].reshape(-1)
+    corr = torch.corrcoef(torch.stack([learned.reshape(-1), true]))[0, 1]
+    logger.close()
+    return {"probe": dict(zip(STATES, probe.tolist(), strict=True)),
+            "scale": float(learned.std()), "true_corr": float(corr), "epochs": epochs}
+
+
+def report(run_dir: Path, results: dict[str, dict], command: str) -> str:
+    names = list(STATES)
+    lines = [f"# Refitting `{run_dir}`'s reward offline", "",
+             f"Command: `{command}` ({time.strftime('%Y-%m-%d %H:%M')}). The run's labels, "
+             "sessions replayed in order; r̂ is the ensemble mean (action 0); scale and "
+             "correlation over the run's 50k random transitions.", "",
+             "| variant | " + " | ".join(names) + " | scale (std) | corr. with true | "
+             "epochs per session |", "|---|" + "---|" * (len(names) + 3)]
+    for variant, r in results.items():
+        lines.append(f"| {variant} | " + " | ".join(f"{r['probe'][n]:+.3f}" for n in names)
+                     + f" | {r['scale']:.3f} | {r['true_corr']:+.2f} | "
+                     + " ".join(map(str, r["epochs"])) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> str:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=Path, help="a finished cartpole preference run")
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for variant in args.variants:
+            results[variant] = refit(args.run_dir, variant, Path(tmp))
+            print(f"[refit] {variant}: {results[variant]}", flush=True)
+    cfg = yaml.safe_load((args.run_dir / "config.yaml").read_text())
+    arm = ("sdp+" if cfg.get("sdp") else "") + cfg.get("method", "pebble")
+    out = args.out or ROOT / "results" / "effect_bisection" / f"refit_{arm}_seed{cfg['seed']}.md"
+    command = "python benchmarks/refit_reward.py " + shlex.join(argv if argv is not None else sys.argv[1:])
+    text = report(args.run_dir, results, command)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    main()
