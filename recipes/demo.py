@@ -1,7 +1,7 @@
 """The demo: SDP + PEBBLE and PEBBLE on the same seed, side by side, one plot for both.
 
     python recipes/demo.py                                  # what `make demo` runs
-    python recipes/demo.py --seed 1 --learning-steps 200000  # the cpu preset's whole window
+    python recipes/demo.py --seed 1 --learning-steps 200000 --feedback-frequency 10000  # the cpu preset
     python recipes/demo.py fb.queries.teacher=mistake        # extra overrides, both arms
 
 Each arm is ``recipes/pebble.py`` in its own process with one torch thread (two cores, two
@@ -47,6 +47,10 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
                         help="the sub-optimal data (SDP) and the seed steps (PEBBLE)")
     parser.add_argument("--learning-steps", type=int, default=40_000,
                         help="env steps after the random steps (the cpu preset: 200000)")
+    # The preset's frequency follows its own 200k window (10000); the demo's short window
+    # keeps the 5000 it was timed with, so its 48 labels are spent by 30k learning steps.
+    parser.add_argument("--feedback-frequency", type=int, default=5_000,
+                        help="env steps between feedback sessions (the cpu preset: 10000)")
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "demo")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for both arms")
     args = parser.parse_args(argv)
@@ -59,7 +63,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
                "env_id=dmc:cartpole-swingup", f"seed={args.seed}", "feedback=preference",
                f"sdp={sdp}", "fb.queries.budget=48", "scale=cpu",
                f"fb.schedule.random_steps={args.random_steps}",
-               f"fb.schedule.learning_steps={args.learning_steps}", "eval_every=10000",
+               f"fb.schedule.learning_steps={args.learning_steps}",
+               f"fb.schedule.feedback_frequency={args.feedback_frequency}", "eval_every=10000",
                "eval_episodes=5", "threads=1", "progress=false", f"run_dir={run_dir}",
                *args.overrides]
         log = open(run_dir / "demo.log", "a")  # noqa: SIM115 - closed with the process
