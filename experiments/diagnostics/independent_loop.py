@@ -1,13 +1,13 @@
 """PEBBLE and SDP + PEBBLE written from TorchRL and torch alone: no ``sdp_torchrl`` import.
 
-    python benchmarks/independent_loop.py --arm sdp --seed 0      # 50k random + 100k learning
-    python benchmarks/independent_loop.py --arm pebble --seed 0
-    python benchmarks/independent_loop.py --tiny                  # a smoke run of seconds
+    python experiments/diagnostics/independent_loop.py --arm sdp --seed 0      # 50k random + 100k learning
+    python experiments/diagnostics/independent_loop.py --arm pebble --seed 0
+    python experiments/diagnostics/independent_loop.py --tiny                  # a smoke run of seconds
 
 The reference of issue "The paper's effect, shown": the loop that issue describes (an
 independent PEBBLE-style loop that showed SDP + PEBBLE 554 +- 26 against PEBBLE 159 +- 13 on
 cartpole-swingup), rebuilt here from its description with nothing of the library, so
-that ``benchmarks/minimal_loop.py`` (the same schedule from the library's pieces) can be
+that ``experiments/diagnostics/minimal_loop.py`` (the same schedule from the library's pieces) can be
 compared with it piece by piece. Its parts:
 
 - TorchRL ``DMControlEnv`` cartpole-swingup, observations concatenated, float32;
@@ -254,7 +254,7 @@ def run(args: argparse.Namespace) -> dict:
     result = {"arm": args.arm, "seed": args.seed, "steps": [s for s, _ in curve],
               "scores": [v for _, v in curve], "final": curve[-1][1] if curve else None,
               "labels": sessions * per_session, "wall_time_s": time.time() - start,
-              "command": "python benchmarks/independent_loop.py " + shlex.join(sys.argv[1:])}
+              "command": "python experiments/diagnostics/independent_loop.py " + shlex.join(sys.argv[1:])}
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(result, indent=2))

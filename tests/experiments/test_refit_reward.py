@@ -1,4 +1,4 @@
-"""benchmarks/refit_reward.py refuses a run that did not run this code's cpu presets: its
+"""experiments/diagnostics/refit_reward.py refuses a run that did not run this code's cpu presets: its
 replay would rebuild another trainer than the run's."""
 
 import sys
@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import refit_reward  # noqa: E402  (benchmarks/ is a folder of scripts)
+sys.path.insert(0, str(ROOT / "experiments" / "diagnostics"))
+import refit_reward  # noqa: E402  (experiments/diagnostics/ is a folder of scripts)
 
 
 def test_a_run_of_other_settings_is_refused_with_the_fix(tmp_path):

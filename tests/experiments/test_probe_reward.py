@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
     {"num_members": 2, "hidden_sizes": [8]},  # a run written before FeedbackConfig's groups
 ])
 def test_the_probe_gives_each_members_reward_of_each_state(tmp_path, resolved):
-    probe = runpy.run_path(str(ROOT / "benchmarks" / "probe_cartpole_reward.py"), run_name="probe")
+    probe = runpy.run_path(str(ROOT / "experiments" / "diagnostics" / "probe_cartpole_reward.py"), run_name="probe")
     torch.manual_seed(0)
     model = RewardEnsemble(5, 1, num_members=2, hidden_sizes=(8,), output_activation="tanh")
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"resolved_feedback": resolved}))

@@ -1,6 +1,6 @@
 """What a cartpole run's learned reward prefers: r̂ of hand-made states, per ensemble member.
 
-    python benchmarks/probe_cartpole_reward.py runs/.../sdp+pebble/seed0 runs/.../pebble/seed0
+    python experiments/diagnostics/probe_cartpole_reward.py runs/.../sdp+pebble/seed0 runs/.../pebble/seed0
 
 The swing-up plateau (returns near 130-180) is the pole spinning through the top, never
 held there. A learned reward that ranks "upright, spinning" above "upright, still" pays

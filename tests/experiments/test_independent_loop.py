@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SCRIPT = ROOT / "benchmarks" / "independent_loop.py"
+SCRIPT = ROOT / "experiments" / "diagnostics" / "independent_loop.py"
 
 
 def test_the_independent_loop_imports_nothing_of_the_library():

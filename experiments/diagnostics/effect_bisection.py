@@ -1,9 +1,9 @@
 """Which difference of the old cpu preset loses SDP's effect on cartpole-swingup.
 
-    python benchmarks/effect_bisection.py --seeds 0 1 --jobs 2            # every step
-    python benchmarks/effect_bisection.py --steps leaky_output per_step --seeds 0
-    python benchmarks/effect_bisection.py --report-only
-    python benchmarks/effect_bisection.py --dry-run                        # the commands
+    python experiments/diagnostics/effect_bisection.py --seeds 0 1 --jobs 2            # every step
+    python experiments/diagnostics/effect_bisection.py --steps leaky_output per_step --seeds 0
+    python experiments/diagnostics/effect_bisection.py --report-only
+    python experiments/diagnostics/effect_bisection.py --dry-run                        # the commands
 
 The cpu preset now runs the settings of the loop that showed SDP's effect at this scale
 (issue "The paper's effect, shown"): batch 256, block collection, the target critics moved
@@ -38,7 +38,7 @@ import yaml
 from sdp_torchrl.analysis import ci95, final_score, learning_auc
 from sdp_torchrl.training import read_metrics
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 PLATEAU = 300.0  # the swing-up plateau ends near 200; balancing scores 500-850
 BASE = ["env_id=dmc:cartpole-swingup", "method=pebble", "feedback=preference", "sdp=true",
@@ -115,7 +115,7 @@ def launch(pending, jobs: int) -> None:
 def report(results: Path, out: Path) -> str:
     """The table of every step with finished seeds; writes ``out`` and returns its text."""
     lines = ["# SDP + PEBBLE on cartpole-swingup: the new cpu preset with one old setting back",
-             "", "Written by `python benchmarks/effect_bisection.py` (its docstring says how). "
+             "", "Written by `python experiments/diagnostics/effect_bisection.py` (its docstring says how). "
              "Every run: " + " ".join(f"`{o}`" for o in BASE) + ", i.e. 50k random steps then "
              "the preset's learning steps (200k on cartpole), 48 oracle preferences. Scores are true returns, 5 "
              "deterministic episodes per evaluation; mean ± 1.96·std(ddof=0)/√n. "

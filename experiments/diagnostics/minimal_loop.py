@@ -1,9 +1,9 @@
 """PEBBLE and SDP + PEBBLE as one short loop of the library's pieces, no trainer.
 
-    python benchmarks/minimal_loop.py --arm sdp --seed 0            # 50k random + 100k learning
-    python benchmarks/minimal_loop.py --arm pebble --seed 0
-    python benchmarks/minimal_loop.py --arm sdp --seed 0 --per-step --leaky-output
-    python benchmarks/minimal_loop.py --tiny                        # a smoke run of seconds
+    python experiments/diagnostics/minimal_loop.py --arm sdp --seed 0            # 50k random + 100k learning
+    python experiments/diagnostics/minimal_loop.py --arm pebble --seed 0
+    python experiments/diagnostics/minimal_loop.py --arm sdp --seed 0 --per-step --leaky-output
+    python experiments/diagnostics/minimal_loop.py --tiny                        # a smoke run of seconds
 
 The reference for the bisection of issue "The paper's effect, shown": an independent loop
 of this shape showed SDP + PEBBLE 554 ± 26 against PEBBLE 159 ± 13 on cartpole-swingup
@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> dict:
     result = {"arm": args.arm, "seed": args.seed, "steps": [s for s, _ in curve],
               "scores": [v for _, v in curve], "final": curve[-1][1] if curve else None,
               "labels": store.num_labels(), "wall_time_s": time.time() - start,
-              "command": "python benchmarks/minimal_loop.py " + shlex.join(sys.argv[1:])}
+              "command": "python experiments/diagnostics/minimal_loop.py " + shlex.join(sys.argv[1:])}
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(result, indent=2))

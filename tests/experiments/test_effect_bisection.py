@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def bisection():
-    return runpy.run_path(str(ROOT / "benchmarks" / "effect_bisection.py"), run_name="bisection")
+    return runpy.run_path(str(ROOT / "experiments" / "diagnostics" / "effect_bisection.py"), run_name="bisection")
 
 
 def test_each_step_puts_back_one_old_setting_and_old_preset_puts_back_all(bisection):

@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.mark.parametrize("arm", ["sdp", "pebble"])
 def test_a_tiny_minimal_loop_spends_its_budget_and_writes_its_curve(arm, tmp_path):
-    loop = runpy.run_path(str(ROOT / "benchmarks" / "minimal_loop.py"), run_name="minimal")
+    loop = runpy.run_path(str(ROOT / "experiments" / "diagnostics" / "minimal_loop.py"), run_name="minimal")
     out = tmp_path / "r.json"
     result = loop["run"](loop["parse_args"](["--tiny", "--arm", arm, "--out", str(out)]))
     assert result["labels"] == 4  # 2 sessions of 2 queries

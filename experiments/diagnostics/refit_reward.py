@@ -1,7 +1,7 @@
 """What a cartpole run's labels teach a reward model, refitted offline under other settings.
 
-    python benchmarks/refit_reward.py runs/.../sdp+pebble/seed0
-    python benchmarks/refit_reward.py RUN --variants sdp_stop sdp_all_epochs pebble_stop
+    python experiments/diagnostics/refit_reward.py runs/.../sdp+pebble/seed0
+    python experiments/diagnostics/refit_reward.py RUN --variants sdp_stop sdp_all_epochs pebble_stop
 
 A diagnostic of issue "The paper's effect, shown". It rebuilds the run's trainer from its
 ``config.yaml`` (same seed and code, so the same 50k random steps and, for SDP, the same
@@ -35,15 +35,15 @@ from pathlib import Path
 
 import torch
 import yaml
-
 from probe_cartpole_reward import STATES
+
 from sdp_torchrl.agents import SACConfig, sac_preset
 from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset, fit_reward_model
 from sdp_torchrl.methods import make_trainer
 from sdp_torchrl.training import RunLogger
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VARIANTS = ("sdp_stop", "sdp_all_epochs", "pebble_stop", "pebble_all_epochs")
 
 
@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> str:
     cfg = yaml.safe_load((args.run_dir / "config.yaml").read_text())
     arm = ("sdp+" if cfg.get("sdp") else "") + cfg.get("method", "pebble")
     out = args.out or ROOT / "results" / "effect_bisection" / f"refit_{arm}_seed{cfg['seed']}.md"
-    command = "python benchmarks/refit_reward.py " + shlex.join(argv if argv is not None else sys.argv[1:])
+    command = "python experiments/diagnostics/refit_reward.py " + shlex.join(argv if argv is not None else sys.argv[1:])
     text = report(args.run_dir, results, command)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
