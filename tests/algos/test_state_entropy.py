@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from sdp_torchrl.algos import StateEntropyBonus
+from sdp_torchrl.algos import StateEntropyBonus, StoredNeighbours
 from sdp_torchrl.algos._state_entropy import RunningMeanStd
 
 
@@ -49,3 +49,27 @@ def test_the_bonus_is_the_distance_over_the_running_std():
     distance = brute_force_kth(stored[:8], stored, 3)
     assert reward.shape == (8, 1)
     assert torch.allclose(reward.squeeze(-1), distance / bonus.stats.std, atol=1e-6)
+
+
+@pytest.mark.parametrize("block_pairs", [50, 1 << 22])  # many small blocks, one block
+def test_stored_neighbours_match_a_search_of_everything_stored_so_far(block_pairs):
+    gen = torch.Generator().manual_seed(2)
+    neighbours = StoredNeighbours(k=5, block_pairs=block_pairs)
+    stored = torch.empty(0, 3, dtype=torch.float64)
+    for size in (150, 1, 0, 7, 40, 1):  # a prefill, then steps and blocks of steps
+        new = torch.randn(size, 3, generator=gen, dtype=torch.float64)
+        new[:1] *= 0.01  # states near others, so old rows' neighbours change
+        neighbours.extend(new)
+        stored = torch.cat([stored, new])
+        index = torch.arange(len(stored))
+        assert len(neighbours) == len(stored)
+        assert torch.allclose(neighbours.kth(index), brute_force_kth(stored, stored, 5))
+
+
+def test_stored_neighbours_with_fewer_states_than_k_give_the_farthest():
+    neighbours = StoredNeighbours(k=5)
+    neighbours.extend(torch.tensor([[0.0], [1.0]]))
+    neighbours.extend(torch.tensor([[3.0], [7.0]]))
+    assert neighbours.kth(torch.tensor([0, 3])).tolist() == [7.0, 7.0]
+    with pytest.raises(RuntimeError, match="extend it first"):
+        StoredNeighbours().kth(torch.tensor([0]))

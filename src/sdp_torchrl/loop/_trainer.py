@@ -50,7 +50,7 @@ from torchrl.envs.utils import RandomPolicy
 
 from sdp_torchrl.agents import SACAgent, SACConfig
 from sdp_torchrl.agents._sac import adam
-from sdp_torchrl.algos import StateEntropyBonus
+from sdp_torchrl.algos import StateEntropyBonus, StoredNeighbours
 from sdp_torchrl.data import PRIOR_KEY, AgentReplayBuffer, fake_transitions, make_agent_buffer
 from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset, check_compatible
 from sdp_torchrl.envs import make_env
@@ -404,18 +404,29 @@ class HumanInTheLoopTrainer:
         # Evaluations inside the phase count here and under "eval" alike.
         with self._timed("unsup"):
             self.agent.set_reward_key("intrinsic_reward")
+            # BPref's state entropy: the k-NN distance of the sampled s_t to all stored states
+            # (s_t is stored itself, hence the (k+1)-th neighbour). Stored rows never change
+            # until the buffer wraps, so each row's neighbours are kept as rows arrive and an
+            # update looks its batch up; a buffer that would wrap is searched per update.
+            lookup = len(self.buffer) + steps <= self.buffer.storage.max_size
+            neighbours = StoredNeighbours(k=self.bonus.k) if lookup else None
             stored = {}
 
             def store(batch):
                 self._store(batch, "exploration")
-                stored["observation"] = self.buffer.rows().get("observation")
+                rows = self.buffer.rows()
+                if lookup:
+                    neighbours.extend(rows[len(neighbours):].get("observation"))
+                else:
+                    stored["observation"] = rows.get("observation")
 
             def update():
                 sample = self.buffer.sample()
-                # BPref's state entropy: k-NN distance of the sampled s_t to all stored states
-                # (s_t is stored itself, hence the (k+1)-th neighbour).
-                sample.set(("next", "intrinsic_reward"),
-                           self.bonus(sample.get("observation"), stored["observation"]))
+                if lookup:
+                    bonus = self.bonus.normalise(neighbours.kth(sample.get("index")))
+                else:
+                    bonus = self.bonus(sample.get("observation"), stored["observation"])
+                sample.set(("next", "intrinsic_reward"), bonus)
                 return self.agent.update(sample)
 
             collect_and_update(self._collector(self.agent.actor, steps), store=store, update=update,
