@@ -176,7 +176,7 @@ def measure(threads: int, args: argparse.Namespace) -> dict:
     raw = raw_env_rate(args.env_id, args.raw_steps, 0)
     sac_loop = statistics.median(c["learning"] for c in clean)
     arms = {}
-    for arm in ARMS:
+    for arm in args.arms:
         run = phase_times(arm, args.env_id, args, seed=0)
         run["ratios"] = phase_ratios(run, raw, sac_loop)
         arms[arm] = run
@@ -252,6 +252,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--unsup-steps", type=int, default=1000)
     parser.add_argument("--learning-steps", type=int, default=5000)
     parser.add_argument("--feedback-frequency", type=int, default=1000)
+    parser.add_argument("--arms", nargs="+", choices=ARMS, default=list(ARMS),
+                        help="the runs whose phases are timed (default: all four)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "throughput")
     args = parser.parse_args(argv)
     register_resolvers()
