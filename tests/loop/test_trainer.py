@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from sdp_torchrl.agents import SACConfig
-from sdp_torchrl.data import PRIOR_KEY, DatasetMismatchError, collect_suboptimal
+from sdp_torchrl.data import PRIOR_KEY, DatasetMismatchError, collect_suboptimal, make_agent_buffer
 from sdp_torchrl.data._suboptimal import TRAJ_KEY
 from sdp_torchrl.loop import (
     FeedbackConfig,
@@ -239,3 +239,45 @@ def test_every_phase_of_a_run_is_timed_and_the_feedback_work_lies_inside_its_pha
         assert t[phase] > 0, phase
     # Reward training and relabels run inside the sessions (the first session's included).
     assert t["reward_training"] + t["relabel"] <= t["feedback_sessions"] + 1e-6
+
+
+@pytest.mark.parametrize("capacity, searched", [(None, False), (250, True)])
+def test_exploration_rewards_every_sampled_state_with_its_knn_distance(tmp_path, capacity,
+                                                                       searched):
+    """Both ways of exploring give each update the brute-force bonus: the neighbour lookup
+    (a buffer that cannot wrap) and the per-update search (250 rows: the 200 random steps
+    and 100 exploration steps wrap it)."""
+    fb = FeedbackConfig(sdp=SDPConfig(enabled=False),
+                        reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
+                        queries=QueryConfig(budget=4),
+                        schedule=ScheduleConfig(random_steps=200, unsup_steps=100))
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    buffer = None if capacity is None else make_agent_buffer(capacity, SAC.batch_size)
+    trainer = HumanInTheLoopTrainer("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
+                                    total_steps=300, eval_every=10_000, progress=False,
+                                    buffer=buffer)
+    trainer.collect_random()
+    seen, searches = [], []
+    update, search = trainer.agent.update, trainer.bonus.knn_distance
+
+    def spy_update(sample):
+        stored = trainer.buffer.rows().get("observation").clone()  # a view, and rows wrap
+        seen.append((sample.get("observation"), stored,
+                     sample.get(("next", "intrinsic_reward")).squeeze(-1),
+                     trainer.bonus.stats.std))
+        return update(sample)
+
+    def spy_search(states, stored):
+        searches.append(len(stored))
+        return search(states, stored)
+
+    trainer.agent.update, trainer.bonus.knn_distance = spy_update, spy_search
+    trainer.explore_unsupervised()
+    assert len(seen) == 100 and bool(searches) == searched
+    assert len(trainer.buffer) == (capacity or 300)
+    k = trainer.bonus.k
+    for states, stored, bonus, std in seen:
+        # The (k+1)-th smallest distance: each sampled state is stored, at distance 0.
+        # (in float64: float32 cdist on a large reference set rounds to about 1e-4).
+        expected = torch.cdist(states.double(), stored.double()).sort(dim=1).values[:, k] / std
+        torch.testing.assert_close(bonus, expected.float(), rtol=1e-3, atol=1e-4)
