@@ -60,6 +60,23 @@ def test_cpu_inference_paths_agree(model):
     torch.testing.assert_close(per_member, batched)
 
 
+def test_a_single_row_takes_the_batched_kernels(model, monkeypatch):
+    # An env step's label is one row: the per-member loop is slower for it.
+    obs, act = torch.randn(1, OBS), torch.randn(1, ACT)
+    with torch.no_grad():
+        model.cpu_inference_per_member = False
+        batched = model.member_rewards(obs, act)
+        model.cpu_inference_per_member = True
+        monkeypatch.setattr(model, "_per_member_chain",
+                            lambda x: pytest.fail("one row ran the per-member loop"))
+        assert torch.equal(model.member_rewards(obs, act), batched)
+        monkeypatch.undo()
+        # The two paths agree to float rounding (not bit for bit: the kernels sum in
+        # different orders).
+        torch.testing.assert_close(
+            model._per_member_chain(torch.cat([obs, act], -1)).squeeze(-1).T, batched)
+
+
 @pytest.mark.parametrize("batch", [(7,), (4, 6)])
 def test_forward_writes_mean_std_members(model, batch):
     td = TensorDict(observation=torch.randn(*batch, OBS), action=torch.randn(*batch, ACT),

@@ -116,8 +116,8 @@ class RewardEnsemble(TensorDictModuleBase):
     Reads ``in_keys = [observation, action]``, concatenates them, and evaluates all members in
     one vectorised pass (stacked weights ``[M, in, out]``; the shared first layer is one GEMM
     against all members' weights side by side, the others one ``baddbmm`` each). CPU
-    inference without autograd instead runs one GEMM per member and layer over the whole
-    batch, which is faster there (see :meth:`_per_member_chain`); set
+    inference without autograd over more than one row instead runs one GEMM per member and
+    layer over the whole batch, which is faster there (see :meth:`_per_member_chain`); set
     ``cpu_inference_per_member = False`` to keep the batched kernels. Writes, by position of
     ``out_keys``:
 
@@ -314,7 +314,10 @@ class RewardEnsemble(TensorDictModuleBase):
         """
         self._check_inputs(observation, action)
         x = torch.cat([observation, action], dim=-1).reshape(-1, self.obs_dim + self.action_dim)
-        if x.device.type == "cpu" and not torch.is_grad_enabled() and self.cpu_inference_per_member:
+        # One row (an env step's label, once per collected step) runs faster on the batched
+        # kernels (results/env_step_label.md); the per-member GEMMs pay off over many rows.
+        if (x.device.type == "cpu" and not torch.is_grad_enabled() and x.shape[0] > 1
+                and self.cpu_inference_per_member):
             out = self._per_member_chain(x)
         else:
             out = self._batched_chain(x)
@@ -324,11 +327,13 @@ class RewardEnsemble(TensorDictModuleBase):
         """All members at once, one kernel per layer: ``[N, in]`` (shared) or ``[M, N, in]``
         (one row per member) -> ``[M, N, 1]``."""
         hidden = _INPLACE_HIDDEN.get(self.activation, _ACTIVATIONS[self.activation])
-        for layer in self.layers[:-1]:
+        # Unpacked, not sliced: a ModuleList slice builds a new ModuleList on every call.
+        *hidden_layers, last = self.layers
+        for layer in hidden_layers:
             # In place: the layer output is a fresh tensor, and autograd supports in-place
             # leaky ReLU with a positive slope; it saves a full pass over memory per layer.
             x = hidden(layer(x))
-        return _ACTIVATIONS[self._output_activation](self.layers[-1](x))
+        return _ACTIVATIONS[self._output_activation](last(x))
 
     def _per_member_chain(self, x: torch.Tensor) -> torch.Tensor:
         """One GEMM per member and layer over the whole chunk: ``[N, in]`` -> ``[M, N, 1]``.
@@ -341,12 +346,13 @@ class RewardEnsemble(TensorDictModuleBase):
         """
         hidden = _INPLACE_HIDDEN.get(self.activation, _ACTIVATIONS[self.activation])
         output = _ACTIVATIONS[self._output_activation]
+        *hidden_layers, last = self.layers
         outs = []
         for member in range(self.num_members):
             h = x
-            for layer in self.layers[:-1]:
+            for layer in hidden_layers:
                 h = hidden(layer.forward_member(h, member))
-            outs.append(output(self.layers[-1].forward_member(h, member)))
+            outs.append(output(last.forward_member(h, member)))
         return torch.stack(outs)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -35,7 +35,10 @@ def predict_reward(
     no-ops when the inputs are already on the model's device.
     """
     source = observation.device
-    device = module_device(reward_model) or source
+    # The ensemble's own property: module_device walks the parameter generator, a fifth of
+    # the label's cost on an env step.
+    device = (reward_model.device if isinstance(reward_model, RewardEnsemble)
+              else module_device(reward_model)) or source
     # On an env path the action may still be float64 (DoubleToFloat converts it back for
     # the simulator before later transforms' _step sees it); a no-op for float32 inputs.
     observation = observation.to(device=device, dtype=torch.float32)
