@@ -64,6 +64,26 @@ def test_prior_data_replaces_the_random_steps(tmp_path, stand_data, sdp):
     assert online.get(TRAJ_KEY).min() > stand_data.data.get(TRAJ_KEY).max()
 
 
+def test_every_collected_row_carries_the_models_label_of_its_state_and_action(tmp_path):
+    # The trainer labels each collected batch in one call (LearnedReward(per_step=False)
+    # and its postproc): no row may keep the env's zero placeholder.
+    trainer = _trainer(tmp_path, "dmc:cartpole-swingup", None, sdp=False)
+    torch.manual_seed(3)
+    for p in trainer.reward_model.parameters():  # labels far from 0, unlike a fresh model's
+        torch.nn.init.normal_(p)
+    trainer.collect_random()
+    trainer.cfg = trainer.cfg.override(schedule={"unsup_steps": 100})
+    trainer.explore_unsupervised()
+    rows = trainer.buffer.rows()
+    assert len(rows) == 600
+    with torch.no_grad():
+        members = torch.stack([trainer.reward_model.member_rewards(o[None], a[None])[0]
+                               for o, a in zip(rows["observation"], rows["action"], strict=True)])
+    want = members.mean(-1, keepdim=True)
+    assert (rows["next", "learned_reward"] != 0).all()
+    torch.testing.assert_close(rows["next", "learned_reward"], want, atol=1e-5, rtol=1e-5)
+
+
 def test_sdp_pretrains_on_the_prior_data(tmp_path, stand_data):
     trainer = _trainer(tmp_path, "dmc:walker-walk", stand_data)
     trainer.collect_random()

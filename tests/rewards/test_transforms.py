@@ -48,6 +48,23 @@ def test_env_transform_matches_the_model_called_directly():
     assert not torch.allclose(td["next", "learned_reward"], td["next", "reward"])
 
 
+def test_a_batch_labelled_after_collection_gets_the_per_step_labels():
+    model = _model()
+    deferred = LearnedReward(model, per_step=False)
+    env = make_env("dmc:pendulum-swingup", seed=0)
+    env.append_transform(deferred)
+    check_env_specs(env)
+    td = env.rollout(20)
+    # The steps carry zeros until the batch is labelled...
+    assert (td["next", "learned_reward"] == 0).all()
+    assert (td["next", "learned_reward_std"] == 0).all()
+    deferred(td)
+    # ...then r̂(s_t, a_t) of each transition, as the per-step transform writes it.
+    mean, std = _direct(model, td["observation"], td["action"])
+    assert torch.allclose(td["next", "learned_reward"], mean, atol=1e-6)
+    assert torch.allclose(td["next", "learned_reward_std"], std, atol=1e-6)
+
+
 def test_buffer_transform_labels_each_sample_with_the_current_model():
     model = _model()
     buffer = make_agent_buffer(100, 16, transform=LearnedReward(model))

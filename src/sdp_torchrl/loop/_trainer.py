@@ -171,8 +171,11 @@ class HumanInTheLoopTrainer:
         self.reward_model = reward_model if reward_model is not None else RewardEnsemble(
             obs_dim, act_dim, num_members=rm.num_members, hidden_sizes=rm.hidden_sizes,
             output_activation=start_activation, device=self.device)
-        # Every online transition carries r̂(s, a) from the step it was taken.
-        self.env.append_transform(LearnedReward(self.reward_model))
+        # Every online transition carries r̂(s, a) of the model at the step it was taken,
+        # written to each collected batch at once (_postproc): the model changes only
+        # between batches (sessions and pre-training run at batch boundaries).
+        self.labeller = LearnedReward(self.reward_model, per_step=False)
+        self.env.append_transform(self.labeller)
         self.agent = agent if agent is not None else self.make_agent(sac_cfg, obs_dim,
                                                                      self.env.action_spec)
         self.buffer = buffer if buffer is not None else self._make_buffer()
@@ -247,6 +250,11 @@ class HumanInTheLoopTrainer:
     def r_min(self) -> float:
         return self.task.r_min
 
+    def _postproc(self, batch: TensorDictBase) -> TensorDictBase:
+        """Every collected batch: its learned rewards, in one ensemble call, and run-unique
+        trajectory ids."""
+        return self._unique_traj_ids(self.labeller(batch))
+
     def _unique_traj_ids(self, batch: TensorDictBase) -> TensorDictBase:
         """Each phase has its own collector, whose trajectory ids restart at 0; shift them
         so ids stay unique over the run (segments never join two trajectories)."""
@@ -298,7 +306,7 @@ class HumanInTheLoopTrainer:
         # divide the count exactly (a Collector rounds up to whole batches).
         batch = math.gcd(steps, 1000) if random else self._block(steps)
         return make_collector(self.env, policy, frames_per_batch=batch, total_frames=steps,
-                              device=self.device, postproc=self._unique_traj_ids)
+                              device=self.device, postproc=self._postproc)
 
     def _block(self, steps: int) -> int:
         """Env steps per collected batch of a policy phase: the SAC config's
@@ -491,7 +499,7 @@ class HumanInTheLoopTrainer:
                 store=lambda batch: self._store(batch, "agent_update"), reset_critic=True,
                 reset_updates=schedule.reset_updates,
                 freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
-                prior_value=self.r_min, progress=self.progress, postproc=self._unique_traj_ids,
+                prior_value=self.r_min, progress=self.progress, postproc=self._postproc,
                 frames_per_batch=self._block(steps),
                 on_batch=self._on_env_batch, update_fn=self.agent_step)
             self._end_phase()

@@ -59,7 +59,11 @@ class LearnedReward(Transform):
     RUNE's exploration bonus.
 
     - On an env, it labels each step as it happens: the action is needed, so it acts in
-      ``_step``, which sees the root (s_t, a_t) and the next tensordict.
+      ``_step``, which sees the root (s_t, a_t) and the next tensordict. With
+      ``per_step=False`` it writes zeros there instead, and the collector labels each
+      collected batch in one call (``postproc=transform``, i.e. :meth:`forward`): the same
+      labels whenever the model does not change within a batch, at a fraction of the cost
+      (one ensemble call was 35-44% of a labelled env step, ``results/env_step_label.md``).
     - On a replay buffer (``TensorDictReplayBuffer(transform=LearnedReward(model))``), it
       labels every sampled batch with the current model (``forward``), so no relabelling
       pass is ever needed; :func:`relabel_buffer_` is the eager alternative.
@@ -74,6 +78,9 @@ class LearnedReward(Transform):
         out_key: the entry under ``"next"`` for the ensemble-mean reward.
         std_key: the entry under ``"next"`` for the ensemble std (None: not written).
         bf16: run the model under bfloat16 autocast (CPU inference speed-up).
+        per_step: label in the env's ``_step`` (True); False leaves the labels to
+            :meth:`forward` on each collected batch, and the env's steps carry zeros until
+            then.
 
     Examples:
         >>> from sdp_torchrl import make_env
@@ -93,6 +100,7 @@ class LearnedReward(Transform):
         out_key: str = LEARNED_REWARD,
         std_key: str | None = LEARNED_REWARD_STD,
         bf16: bool = False,
+        per_step: bool = True,
     ) -> None:
         in_keys = list(reward_model.in_keys)
         # Env-level names: on an env, the next tensordict is what _step writes into.
@@ -100,6 +108,7 @@ class LearnedReward(Transform):
         super().__init__(in_keys=in_keys, out_keys=out_keys)
         self.reward_model = reward_model
         self.out_key, self.std_key, self.bf16 = out_key, std_key, bf16
+        self.per_step = per_step
 
     def _apply(self, fn, recurse: bool = True):
         # Transform.to / TransformedEnv.to move every submodule; a Collector calls
@@ -119,17 +128,23 @@ class LearnedReward(Transform):
             dest.set(self.std_key, std)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        self._label(tensordict, next_tensordict)
+        if self.per_step:
+            self._label(tensordict, next_tensordict)
+        else:
+            self._zeros(next_tensordict)  # the batch's labels come from forward()
         return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         # No transition yet at reset; write zeros so the entry exists in every step's data,
         # as RewardSum does for the episode return.
-        zero = torch.zeros(*tensordict_reset.batch_size, 1)
-        tensordict_reset.set(self.out_key, zero)
-        if self.std_key:
-            tensordict_reset.set(self.std_key, zero.clone())
+        self._zeros(tensordict_reset)
         return tensordict_reset
+
+    def _zeros(self, dest: TensorDictBase) -> None:
+        zero = torch.zeros(*dest.batch_size, 1)
+        dest.set(self.out_key, zero)
+        if self.std_key:
+            dest.set(self.std_key, zero.clone())
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         self._label(tensordict, tensordict.get("next"))
