@@ -262,7 +262,9 @@ def agent_update_phase(
     Args:
         agent: the SAC agent; its critic must read ``learned_reward``.
         env: the training env, with a :class:`~sdp_torchrl.rewards.LearnedReward` transform
-            so online transitions carry r̂ like the prior data.
+            so online transitions carry r̂ like the prior data (one built with
+            ``per_step=False`` writes zeros: pass a ``postproc`` that applies it to each
+            batch, as the trainer does).
         buffer: the agent buffer, already prefilled with the pseudo-labelled prior data.
         reward_model: the pre-trained ensemble.
         num_steps: env steps of the phase.
