@@ -32,8 +32,8 @@ STATES: dict[str, list[float]] = {
 }
 
 
-def probe(run_dir: str | Path) -> dict[str, list[float]]:
-    """Each probe state's reward under each member of the run's last checkpointed model."""
+def load_reward_model(run_dir: str | Path) -> RewardEnsemble:
+    """The reward ensemble of a cartpole run's last checkpoint (``checkpoint/state.pt``)."""
     run_dir = Path(run_dir)
     fb = yaml.safe_load((run_dir / "config.yaml").read_text())["resolved_feedback"]
     reward_model = fb.get("reward_model", fb)  # runs written before FeedbackConfig's groups: flat
@@ -42,6 +42,12 @@ def probe(run_dir: str | Path) -> dict[str, list[float]]:
                            hidden_sizes=tuple(reward_model["hidden_sizes"]),
                            output_activation=state["reward_activation"])
     model.load_state_dict(state["reward_model"])
+    return model
+
+
+def probe(run_dir: str | Path) -> dict[str, list[float]]:
+    """Each probe state's reward under each member of the run's last checkpointed model."""
+    model = load_reward_model(run_dir)
     obs = torch.tensor(list(STATES.values()))
     with torch.no_grad():
         rewards = model.member_rewards(obs, torch.zeros(len(obs), 1))
