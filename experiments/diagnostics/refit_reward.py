@@ -15,7 +15,12 @@ labels, in order (session k trains on every label of sessions 1..k), under each 
   the same labels, with and without the accuracy stop.
 
 No agent is trained: the labels are fixed, so only the reward model's start and training
-differ. For each variant it gives r̂ of the hand-made states of
+differ. ``--pair A.S B.T`` asks a counterfactual instead: query ``A`` of the run had shown
+its segment ``S`` against segment ``T`` of query ``B`` (both segments the teacher was shown
+in the run), labelled as the oracle labels (the larger true return wins); every variant
+then also runs on those labels, as ``<variant> +pairs``. For example
+``--pair 26.0 25.1`` puts seed 1's held pole of query 26 against the 20 rad/s spinning of
+query 25, both from session 4. For each variant it gives r̂ of the hand-made states of
 ``probe_cartpole_reward.py`` (ensemble mean), the reward's scale over the run's 50k
 random transitions (std of the ensemble-mean r̂), its Pearson correlation with the true
 reward there, and the epochs each session trained. Writes
@@ -35,12 +40,14 @@ from pathlib import Path
 
 import torch
 import yaml
+from omegaconf import OmegaConf
 from probe_cartpole_reward import STATES
 
 from sdp_torchrl.agents import SACConfig, sac_preset
 from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset, fit_reward_model
 from sdp_torchrl.methods import make_trainer
+from sdp_torchrl.recipes import set_fields
 from sdp_torchrl.training import RunLogger
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -56,8 +63,12 @@ def _config(run_dir: Path) -> tuple[dict, FeedbackConfig, SACConfig]:
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     fb = feedback_preset(cfg["env_id"], cfg["feedback"], sdp=bool(cfg["sdp"]), scale="cpu")
     sac = sac_preset(cfg["env_id"], cfg["feedback"], "cpu")
+    # The run's command-line overrides (fb.queries.sampling=disagreement, ...), as the recipe
+    # applies them.
+    fb = fb.override(**set_fields(OmegaConf.create(cfg.get("fb") or {})))
+    sac = sac.override(**set_fields(OmegaConf.create(cfg.get("sac") or {})))
     if _plain(fb) != cfg["resolved_feedback"] or _plain(sac) != cfg["resolved_sac"]:
-        sys.exit(f"{run_dir} did not run the cpu presets of this code; refit it from a "
+        sys.exit(f"{run_dir} did not run the cpu presets of this code (with its overrides); refit it from a "
                  f"checkout of its code_version ({cfg.get('code_version')}).")
     return cfg, fb, sac
 
@@ -72,13 +83,29 @@ def _labels_by_session(run_dir: Path):
     return labels, sessions
 
 
-def refit(run_dir: Path, variant: str, tmp: Path) -> dict:
+def with_pairs(labels, sessions, pairs: list[tuple[str, str]]):
+    """The labels with query ``A`` of each ``(A.S, B.T)`` replaced by segment ``S`` of ``A``
+    against segment ``T`` of ``B``, labelled by the oracle (the larger true return wins)."""
+    labels = labels.clone()
+    for first, second in pairs:
+        (a, s), (b, t) = (map(int, spec.split(".")) for spec in (first, second))
+        if not (0 <= a < len(labels) and 0 <= b < len(labels) and {s, t} <= {0, 1}):
+            sys.exit(f"--pair {first} {second}: give QUERY.SEGMENT with a query index below "
+                     f"{len(labels)} and a segment 0 or 1.")
+        seg_0, seg_1 = labels[a][f"segment_{s}"].clone(), labels[b][f"segment_{t}"].clone()
+        labels["segment_0"][a], labels["segment_1"][a] = seg_0, seg_1  # in place, row a
+        labels["label"][a] = float(seg_1["reward"].sum() > seg_0["reward"].sum())
+    return labels, sessions
+
+
+def refit(run_dir: Path, variant: str, tmp: Path, pairs: list[tuple[str, str]] = ()) -> dict:
     """One variant's replay: the final model's probe, scale, true correlation, epochs."""
     cfg, fb, sac = _config(run_dir)
     sdp = variant.startswith("sdp")
     fb = fb.override(sdp={"enabled": sdp})
-    logger = RunLogger(tmp / variant, {}, wandb_mode="disabled")
-    trainer = make_trainer(cfg.get("method", "pebble"), cfg["env_id"], sac, fb, tmp / variant,
+    folder = tmp / (variant + ("_pairs" if pairs else ""))
+    logger = RunLogger(folder, {}, wandb_mode="disabled")
+    trainer = make_trainer(cfg.get("method", "pebble"), cfg["env_id"], sac, fb, folder,
                            logger, seed=int(cfg["seed"]), eval_every=10 ** 9, eval_episodes=1,
                            progress=False)
     trainer.collect_random()  # the run's random steps: same seed, same transitions
@@ -89,15 +116,22 @@ def refit(run_dir: Path, variant: str, tmp: Path) -> dict:
 
         start_feedback_phase(trainer.reward_model, fb.reward_model.feedback_activation)
     labels, sessions = _labels_by_session(run_dir)
+    if pairs:
+        labels, sessions = with_pairs(labels, sessions, pairs)
     rm = fb.reward_model
     stop = rm.stop_accuracy if variant.endswith("_stop") else None
-    epochs = []
+    epochs, after = [], []
     for k in sorted(set(sessions.tolist())):
         metrics = fit_reward_model(trainer.reward_loss, trainer.reward_optim,
                                    labels[sessions <= k], max_epochs=rm.max_epochs,
                                    batch_size=rm.batch_size, stop_accuracy=stop,
                                    generator=trainer.generator, device=trainer.device)
         epochs.append(int(metrics.get("reward_model/epochs", metrics.get("epochs", 0))))
+        with torch.no_grad():  # what the agent is paid for until the next session
+            still, spun = trainer.reward_model.member_rewards(
+                torch.tensor([STATES["upright, still"], STATES["upright, spinning 30 rad/s"]]),
+                torch.zeros(2, 1)).mean(-1).tolist()
+        after.append(f"{still:+.2f}/{spun:+.2f}")
     rows = trainer.buffer.rows()
     obs, act = rows["observation"], rows["action"]
     with torch.no_grad():
@@ -108,7 +142,8 @@ def refit(run_dir: Path, variant: str, tmp: Path) -> dict:
     corr = torch.corrcoef(torch.stack([learned.reshape(-1), true]))[0, 1]
     logger.close()
     return {"probe": dict(zip(STATES, probe.tolist(), strict=True)),
-            "scale": float(learned.std()), "true_corr": float(corr), "epochs": epochs}
+            "scale": float(learned.std()), "true_corr": float(corr), "epochs": epochs,
+            "after_each_session": after}
 
 
 def report(run_dir: Path, results: dict[str, dict], command: str) -> str:
@@ -118,11 +153,13 @@ def report(run_dir: Path, results: dict[str, dict], command: str) -> str:
              "sessions replayed in order; r̂ is the ensemble mean (action 0); scale and "
              "correlation over the run's 50k random transitions.", "",
              "| variant | " + " | ".join(names) + " | scale (std) | corr. with true | "
-             "epochs per session |", "|---|" + "---|" * (len(names) + 3)]
+             "epochs per session | r̂ upright still / spinning 30 rad/s after each session |",
+             "|---|" + "---|" * (len(names) + 4)]
     for variant, r in results.items():
         lines.append(f"| {variant} | " + " | ".join(f"{r['probe'][n]:+.3f}" for n in names)
                      + f" | {r['scale']:.3f} | {r['true_corr']:+.2f} | "
-                     + " ".join(map(str, r["epochs"])) + " |")
+                     + " ".join(map(str, r["epochs"])) + " | "
+                     + " ".join(r["after_each_session"]) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -131,14 +168,22 @@ def main(argv: list[str] | None = None) -> str:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path, help="a finished cartpole preference run")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    parser.add_argument("--pair", nargs=2, action="append", default=[], metavar=("A.S", "B.T"),
+                        help="replace query A by its segment S against query B's segment T "
+                             "(oracle-labelled); repeatable")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     results = {}
+    pairs = [tuple(p) for p in args.pair]
     with tempfile.TemporaryDirectory() as tmp:
         for variant in args.variants:
             results[variant] = refit(args.run_dir, variant, Path(tmp))
             print(f"[refit] {variant}: {results[variant]}", flush=True)
+            if pairs:
+                name = f"{variant} +pairs " + ", ".join(f"{a}-{b}" for a, b in pairs)
+                results[name] = refit(args.run_dir, variant, Path(tmp), pairs)
+                print(f"[refit] {name}: {results[name]}", flush=True)
     cfg = yaml.safe_load((args.run_dir / "config.yaml").read_text())
     arm = ("sdp+" if cfg.get("sdp") else "") + cfg.get("method", "pebble")
     out = args.out or ROOT / "results" / "effect_bisection" / f"refit_{arm}_seed{cfg['seed']}.md"

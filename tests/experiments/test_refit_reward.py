@@ -28,3 +28,41 @@ def test_a_run_of_other_settings_is_refused_with_the_fix(tmp_path):
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
     with pytest.raises(SystemExit, match="checkout of its code_version \\(abc\\)"):
         refit_reward._config(tmp_path)
+
+
+def test_a_run_with_overrides_is_rebuilt_with_them(tmp_path):
+    from sdp_torchrl.agents import sac_preset
+    from sdp_torchrl.loop import feedback_preset
+
+    preset = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True, scale="cpu")
+    fb = refit_reward._plain(preset.override(queries={"sampling": "disagreement"}))
+    sac = refit_reward._plain(sac_preset("dmc:cartpole-swingup", "preference", "cpu"))
+    config = {"env_id": "dmc:cartpole-swingup", "feedback": "preference", "sdp": True,
+              "seed": 0, "code_version": "abc", "resolved_feedback": fb, "resolved_sac": sac,
+              "fb": {"queries": {"sampling": "disagreement", "budget": None}}, "sac": {"tau": None}}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
+    _, got_fb, _ = refit_reward._config(tmp_path)
+    assert got_fb.queries.sampling == "disagreement"
+
+
+def test_a_pair_replaces_a_query_by_two_shown_segments_with_the_oracles_label():
+    import torch
+    from tensordict import TensorDict
+
+    def segments(returns):  # [3] queries of 2-step segments whose steps pay returns / 2
+        reward = torch.tensor(returns).view(3, 1, 1).expand(3, 2, 1) / 2
+        return TensorDict({"observation": reward.expand(3, 2, 5).clone(), "reward": reward.clone(),
+                           "action": torch.zeros(3, 2, 1)}, batch_size=[3, 2])
+
+    labels = TensorDict({"segment_0": segments([1.0, 2.0, 3.0]), "segment_1": segments([4.0, 5.0, 6.0]),
+                         "label": torch.tensor([1.0, 1.0, 1.0]), "query_id": torch.arange(3)},
+                        batch_size=[3])
+    sessions = torch.tensor([1, 1, 2])
+    got, got_sessions = refit_reward.with_pairs(labels, sessions, [("2.1", "0.0")])
+    # Query 2 now shows its segment 1 (return 6) against query 0's segment 0 (return 1).
+    assert got["segment_0", "reward"][2].sum() == 6.0 and got["segment_1", "reward"][2].sum() == 1.0
+    assert got["label"].tolist() == [1.0, 1.0, 0.0]  # σ0 wins: the oracle's label
+    assert torch.equal(got[:2]["segment_0", "reward"], labels[:2]["segment_0", "reward"])
+    assert torch.equal(got_sessions, sessions) and labels["label"][2] == 1.0  # input untouched
+    with pytest.raises(SystemExit, match="QUERY.SEGMENT"):
+        refit_reward.with_pairs(labels, sessions, [("3.0", "0.0")])
