@@ -10,7 +10,7 @@ folders. From each run's ``metrics.csv`` (every row carries its wall-clock time)
 - the total wall time of each run;
 - the time each run took to reach every evaluation step, and the ratio of the two;
 - the ratio at the *overlap step*: the last evaluation step that every run reached while
-  all of them were still running. After the first run ends, the others have the cores to
+  all of them were running (every one started, none ended). After the first run ends, the others have the cores to
   themselves (or share them with whatever was started next), so only times up to that
   step compare like with like;
 - the SDP phases' own timers where the runs logged them (pre-training, agent update).
@@ -35,12 +35,18 @@ def _run(folder: Path) -> dict:
     summary = json.loads((folder / "summary.json").read_text())
     with (folder / "metrics.csv").open() as f:
         rows = list(csv.DictReader(f))
+    if not rows:
+        sys.exit(f"{folder}/metrics.csv holds no rows.")
     end = max(float(r["wall_time"]) for r in rows)
     start = end - float(summary["wall_time_s"])
     evals: dict[int, float] = {}
     for r in rows:
         if r["key"] == "eval/score":
-            evals.setdefault(int(r["step"]), float(r["wall_time"]) - start)
+            step, t = int(r["step"]), float(r["wall_time"]) - start
+            if step in evals or t < -1.0:  # a resumed run appends to metrics.csv
+                sys.exit(f"{folder}: evaluation step {step} is logged twice or before the run's "
+                         "start (a resumed run?); give runs that ran from start to end in one go.")
+            evals[step] = t
     # The random steps' evaluations are written together when they end: keep the last.
     steps = sorted(evals)
     evals = {s: evals[s] for s, later in zip(steps, steps[1:] + [None], strict=True)
@@ -55,9 +61,11 @@ def report(runs: dict[str, dict], commands: list[str], argv: list[str]) -> str:
     names = list(runs)
     base = names[0]
     first_end = min(r["end"] for r in runs.values())
+    last_start = max(r["start"] for r in runs.values())
     common = sorted(set.intersection(*(set(r["evals"]) for r in runs.values())))
-    overlap = [s for s in common
-               if all(r["start"] + r["evals"][s] <= first_end + 1.0 for r in runs.values())]
+    overlap = [s for s in common  # every run had started and none had ended
+               if all(last_start - 1.0 <= r["start"] + r["evals"][s] <= first_end + 1.0
+                      for r in runs.values())]
     lines = ["# End-to-end wall time, runs side by side", "",
              f"Command: `python benchmarks/end_to_end.py {shlex.join(argv)}` "
              f"({time.strftime('%Y-%m-%d %H:%M')}). The runs:", ""]
@@ -101,12 +109,17 @@ def main(argv: list[str] | None = None) -> str:
     for spec in args.runs:
         name, sep, folder = spec.partition("=")
         path = Path(folder)
-        if not sep or not (path / "summary.json").exists():
+        if not sep or not all((path / f).is_file() for f in ("summary.json", "metrics.csv")):
             parser.error(f"{spec!r}: give NAME=FOLDER with a finished run's folder "
                          "(it needs summary.json and metrics.csv)")
+        if name in runs:
+            parser.error(f"{name!r} names two runs; give each run its own name")
         runs[name] = _run(path)
+        if not runs[name]["evals"]:
+            parser.error(f"{path}/metrics.csv holds no evaluation (eval/score) rows")
     text = report(runs, args.command, argv if argv is not None else sys.argv[1:])
     if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text)
     print(text)
     return text

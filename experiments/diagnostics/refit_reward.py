@@ -15,16 +15,21 @@ labels, in order (session k trains on every label of sessions 1..k), under each 
   the same labels, with and without the accuracy stop.
 
 No agent is trained: the labels are fixed, so only the reward model's start and training
-differ. ``--pair A.S B.T`` asks a counterfactual instead: query ``A`` of the run had shown
-its segment ``S`` against segment ``T`` of query ``B`` (both segments the teacher was shown
-in the run), labelled as the oracle labels (the larger true return wins); every variant
-then also runs on those labels, as ``<variant> +pairs``. For example
-``--pair 26.0 25.1`` puts seed 1's held pole of query 26 against the 20 rad/s spinning of
-query 25, both from session 4. For each variant it gives r̂ of the hand-made states of
+differ. ``--pair A.S B.T`` asks a counterfactual instead: label ``A`` of the run had shown
+its segment ``S`` against segment ``T`` of label ``B`` (both segments the teacher was shown
+in the run, ``B`` no later than ``A``'s session), labelled as the oracle labels (the larger
+true return wins); every variant then also runs on those labels, as ``<variant> +pairs``.
+Labels are indexed as in the store's training set. For example ``--pair 26.0 25.1`` puts
+seed 1's held pole of label 26 against the 20 rad/s spinning of label 25, both from
+session 4.
+
+For each variant it gives r̂ of the hand-made states of
 ``probe_cartpole_reward.py`` (ensemble mean), the reward's scale over the run's 50k
 random transitions (std of the ensemble-mean r̂), its Pearson correlation with the true
-reward there, and the epochs each session trained. Writes
-``results/effect_bisection/refit_<arm>_seed<k>.md`` with the command.
+reward there, the epochs each session trained, and r̂ of the pole held upright / spun at
+30 rad/s after each session. Writes
+``results/effect_bisection/refit_<arm>_seed<k>.md`` (``..._pairs.md`` with ``--pair``) with
+the command.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import re
 import shlex
 import sys
 import tempfile
@@ -75,24 +81,41 @@ def _config(run_dir: Path) -> tuple[dict, FeedbackConfig, SACConfig]:
 
 def _labels_by_session(run_dir: Path):
     """The run's labelled queries, and each one's session number."""
+    if not (run_dir / "feedback" / "answers.jsonl").exists():  # the store would create one
+        sys.exit(f"{run_dir} has no feedback store with answers (feedback/answers.jsonl).")
     store = FeedbackStore(run_dir / "feedback")
     labels = store.training_set("preference")
     session = {a["query_id"]: a["session"] for a in store.answers()}
     sessions = torch.tensor([session[int(q)] for q in labels["query_id"]])
     store.close()
+    if not len(labels):
+        sys.exit(f"{run_dir}/feedback holds no preference labels: nothing to refit.")
     return labels, sessions
 
 
+PAIR = re.compile(r"^\d+\.[01]$")
+
+
 def with_pairs(labels, sessions, pairs: list[tuple[str, str]]):
-    """The labels with query ``A`` of each ``(A.S, B.T)`` replaced by segment ``S`` of ``A``
-    against segment ``T`` of ``B``, labelled by the oracle (the larger true return wins)."""
+    """The labels with label ``A`` of each ``(A.S, B.T)`` replaced by segment ``S`` of ``A``
+    against segment ``T`` of ``B``, labelled by the oracle (the larger true return wins).
+
+    ``A`` and ``B`` index the store's training set (skipped queries left out). Segments are
+    always read from the run's labels, so each is one the teacher was shown; ``B`` must
+    come from ``A``'s session or an earlier one, which ``A``'s place in the replay keeps.
+    """
+    shown = labels
     labels = labels.clone()
     for first, second in pairs:
+        if not (PAIR.match(first) and PAIR.match(second)):
+            sys.exit(f"--pair {first} {second}: give LABEL.SEGMENT, e.g. 26.0 25.1.")
         (a, s), (b, t) = (map(int, spec.split(".")) for spec in (first, second))
-        if not (0 <= a < len(labels) and 0 <= b < len(labels) and {s, t} <= {0, 1}):
-            sys.exit(f"--pair {first} {second}: give QUERY.SEGMENT with a query index below "
-                     f"{len(labels)} and a segment 0 or 1.")
-        seg_0, seg_1 = labels[a][f"segment_{s}"].clone(), labels[b][f"segment_{t}"].clone()
+        if not (a < len(shown) and b < len(shown)):
+            sys.exit(f"--pair {first} {second}: the run has {len(shown)} labels (0-{len(shown) - 1}).")
+        if sessions[b] > sessions[a]:
+            sys.exit(f"--pair {first} {second}: label {b} comes from session {int(sessions[b])}, "
+                     f"after label {a}'s session {int(sessions[a])}; it could not have been asked then.")
+        seg_0, seg_1 = shown[a][f"segment_{s}"].clone(), shown[b][f"segment_{t}"].clone()
         labels["segment_0"][a], labels["segment_1"][a] = seg_0, seg_1  # in place, row a
         labels["label"][a] = float(seg_1["reward"].sum() > seg_0["reward"].sum())
     return labels, sessions
@@ -169,13 +192,17 @@ def main(argv: list[str] | None = None) -> str:
     parser.add_argument("run_dir", type=Path, help="a finished cartpole preference run")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
     parser.add_argument("--pair", nargs=2, action="append", default=[], metavar=("A.S", "B.T"),
-                        help="replace query A by its segment S against query B's segment T "
+                        help="replace label A by its segment S against label B's segment T "
                              "(oracle-labelled); repeatable")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     results = {}
     pairs = [tuple(p) for p in args.pair]
+    if not (args.run_dir / "config.yaml").exists():
+        parser.error(f"{args.run_dir} has no config.yaml: give a finished run's folder")
+    if pairs:  # checked before minutes of random steps and pre-training
+        with_pairs(*_labels_by_session(args.run_dir), pairs)
     with tempfile.TemporaryDirectory() as tmp:
         for variant in args.variants:
             results[variant] = refit(args.run_dir, variant, Path(tmp))
@@ -186,7 +213,8 @@ def main(argv: list[str] | None = None) -> str:
                 print(f"[refit] {name}: {results[name]}", flush=True)
     cfg = yaml.safe_load((args.run_dir / "config.yaml").read_text())
     arm = ("sdp+" if cfg.get("sdp") else "") + cfg.get("method", "pebble")
-    out = args.out or ROOT / "results" / "effect_bisection" / f"refit_{arm}_seed{cfg['seed']}.md"
+    suffix = "_pairs" if pairs else ""  # never overwrite a plain refit's report
+    out = args.out or ROOT / "results" / "effect_bisection" / f"refit_{arm}_seed{cfg['seed']}{suffix}.md"
     command = "python experiments/diagnostics/refit_reward.py " + shlex.join(argv if argv is not None else sys.argv[1:])
     text = report(args.run_dir, results, command)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -9,15 +9,16 @@ For each run (its last checkpoint: ``checkpoint/state.pt`` and ``checkpoint/buff
 its feedback store) it gives:
 
 - the angular speeds |ω| each source of the reward's training covers: the r_min-labelled
-  prior rows (SDP's random data, or the baseline's random rows) and each session's
-  labelled segments;
+  prior rows (SDP's sub-optimal data; a baseline has none) and each session's labelled
+  segments;
 - per window of the buffer's rows after the prior rows, oldest first (a baseline keeps no
   prior rows: its first rows are its random steps): mean |ω|, the share of rows with
   the pole held up (cos θ > 0.9 and |ω| < 2 rad/s, as ``queried_segments.py``), the true
   reward and the final model's reward (ensemble mean);
 - the final model's reward on a grid of pole angle × |ω| at the cart's typical offset;
-- the labels whose segments show a held pole: each segment's mean |ω|, which one won,
-  and each one's learned return under the final model.
+- the labels whose segments show a held pole (by index in the store's training set, with
+  the query id): each segment's mean |ω|, which one the teacher preferred, and each one's
+  learned return under the final model.
 
 The rows and rewards are the run's own; the final model labels every row (the buffer's
 stored labels are the last relabel's, the same model).
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import torch
@@ -37,6 +39,7 @@ from tensordict import TensorDict
 from sdp_torchrl.feedback import FeedbackStore
 
 WINDOW = 20_000
+PREFERS = {0.0: "σ0", 0.5: "equal", 1.0: "σ1"}  # a preference label: 1 = segment_1 preferred
 SPEEDS = (0.0, 5.0, 10.0, 20.0, 40.0)
 ANGLES = {"upright": (1.0, 0.0), "horizontal": (0.0, 1.0), "hanging": (-1.0, 0.0)}
 
@@ -60,9 +63,16 @@ def _reward(model, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         return model.member_rewards(obs, act).mean(-1)
 
 
+NEEDS = ("config.yaml", "checkpoint/state.pt", "checkpoint/buffer/storage", "feedback/answers.jsonl")
+
+
 def coverage(run_dir: str | Path) -> str:
     """The Markdown report of one run."""
     run_dir = Path(run_dir)
+    missing = [name for name in NEEDS if not (run_dir / name).exists()]
+    if missing:  # FeedbackStore would create an empty store inside a finished run's folder
+        sys.exit(f"{run_dir} is not a finished cartpole preference run with a checkpoint: "
+                 f"{', '.join(missing)} missing.")
     model = load_reward_model(run_dir)
     rows = _rows(run_dir)
     obs, act = rows["observation"], rows["action"]
@@ -76,6 +86,8 @@ def coverage(run_dir: str | Path) -> str:
     with FeedbackStore(run_dir / "feedback") as store:
         labels = store.training_set("preference")
         session_of = {a["query_id"]: a["session"] for a in store.answers()}
+    if not len(labels):
+        sys.exit(f"{run_dir}/feedback holds no preference labels.")
     sessions = torch.tensor([session_of[int(q)] for q in labels["query_id"]])
     seg_obs = torch.stack([labels[f"segment_{k}", "observation"] for k in (0, 1)])  # [2, N, T, 5]
     for s in sessions.unique().tolist():
@@ -96,7 +108,8 @@ def coverage(run_dir: str | Path) -> str:
                      f"{float(learned[i].mean()):.3f} |")
 
     cart = float(obs[online[-WINDOW:], 0].abs().mean())
-    lines += ["", f"Final model, ensemble mean, cart at x = {cart:.2f} (the last window's mean |x|), "
+    lines += ["", f"Final model, ensemble mean, cart at x = {cart:.2f} (the mean |x| of the last "
+              f"{WINDOW // 1000}k rows), "
               "still cart, action 0:", "",
               "| pole | " + " | ".join(f"abs ω = {w:g}" for w in SPEEDS) + " |",
               "|---|" + "---|" * len(SPEEDS)]
@@ -112,12 +125,14 @@ def coverage(run_dir: str | Path) -> str:
     returns = returns.reshape(seg_obs.shape[:3]).sum(-1)  # [2, N]
     true_returns = torch.stack([labels[f"segment_{k}", "reward"] for k in (0, 1)]).sum((-1, -2))
     mean_speed = seg_obs[..., 4].abs().mean(-1)  # [2, N]
-    lines += ["", "| label with a held pole | session | steps held (σ0, σ1) | mean abs ω (σ0, σ1) | "
-              "teacher prefers | true returns | learned returns |", "|---|---|---|---|---|---|---|"]
+    lines += ["", "| label index (query id) with a held pole | session | steps held (σ0, σ1) | "
+              "mean abs ω (σ0, σ1) | teacher prefers | true returns | learned returns |",
+              "|---|---|---|---|---|---|---|"]
     for n in shown.tolist():
-        lines.append(f"| {n} | {int(sessions[n])} | {int(held[0, n])}, {int(held[1, n])} | "
+        lines.append(f"| {n} ({int(labels['query_id'][n])}) | {int(sessions[n])} | "
+                     f"{int(held[0, n])}, {int(held[1, n])} | "
                      f"{float(mean_speed[0, n]):.1f}, {float(mean_speed[1, n]):.1f} | "
-                     f"σ{int(labels['label'][n])} | {float(true_returns[0, n]):.1f}, "
+                     f"{PREFERS[float(labels['label'][n])]} | {float(true_returns[0, n]):.1f}, "
                      f"{float(true_returns[1, n]):.1f} | {float(returns[0, n]):.1f}, "
                      f"{float(returns[1, n]):.1f} |")
     if not len(shown):

@@ -38,6 +38,33 @@ def test_times_ratios_and_the_overlap_step(tmp_path):
     assert "    python recipes/pebble.py seed=0" in text
 
 
-def test_a_folder_without_a_finished_run_is_refused_by_name(tmp_path):
+def test_a_step_reached_before_every_run_had_started_is_not_compared(tmp_path):
+    # "late" starts 15 s after "early": early's step 10 (at 10 s) ran before late began.
+    _write_run(tmp_path / "early", 1000.0, {10: 10.0, 20: 30.0, 30: 50.0})
+    _write_run(tmp_path / "late", 1015.0, {10: 10.0, 20: 25.0, 30: 40.0})
+    text = end_to_end.main([f"early={tmp_path / 'early'}", f"late={tmp_path / 'late'}"])
+    assert "| 10 | 0.2 | 0.2 | 1.00 | no |" in text
+    assert "| 20 | 0.5 | 0.4 | 0.83 | yes |" in text and "**At the overlap step 20**" in text
+
+
+def test_bad_folders_are_refused_by_name(tmp_path, capsys):
     with pytest.raises(SystemExit):
         end_to_end.main([f"a={tmp_path}"])
+    assert "needs summary.json and metrics.csv" in capsys.readouterr().err
+    _write_run(tmp_path / "run", 1000.0, {10: 10.0})
+    (tmp_path / "run" / "metrics.csv").unlink()
+    with pytest.raises(SystemExit):
+        end_to_end.main([f"a={tmp_path / 'run'}"])
+    assert "needs summary.json and metrics.csv" in capsys.readouterr().err
+    _write_run(tmp_path / "ok", 1000.0, {10: 10.0})
+    with pytest.raises(SystemExit):
+        end_to_end.main([f"a={tmp_path / 'ok'}", f"a={tmp_path / 'ok'}"])
+    assert "names two runs" in capsys.readouterr().err
+
+
+def test_a_resumed_run_is_refused(tmp_path):
+    _write_run(tmp_path / "resumed", 1000.0, {10: 10.0, 20: 20.0})
+    with (tmp_path / "resumed" / "metrics.csv").open("a") as f:
+        f.write("20,eval/score,1.0,1030.0\n")  # the same step again after a resume
+    with pytest.raises(SystemExit, match="logged twice"):
+        end_to_end.main([f"a={tmp_path / 'resumed'}"])

@@ -64,5 +64,10 @@ def test_a_pair_replaces_a_query_by_two_shown_segments_with_the_oracles_label():
     assert got["label"].tolist() == [1.0, 1.0, 0.0]  # σ0 wins: the oracle's label
     assert torch.equal(got[:2]["segment_0", "reward"], labels[:2]["segment_0", "reward"])
     assert torch.equal(got_sessions, sessions) and labels["label"][2] == 1.0  # input untouched
-    with pytest.raises(SystemExit, match="QUERY.SEGMENT"):
-        refit_reward.with_pairs(labels, sessions, [("3.0", "0.0")])
+    for bad, message in ((("3.0", "0.0"), "has 3 labels"), (("26", "0.0"), "LABEL.SEGMENT"),
+                         (("0.2", "1.0"), "LABEL.SEGMENT"), (("0.0", "2.1"), "session 2, after")):
+        with pytest.raises(SystemExit, match=message):
+            refit_reward.with_pairs(labels, sessions, [bad])
+    # A second pair reads the run's segments, not the first pair's replacement.
+    twice, _ = refit_reward.with_pairs(labels, sessions, [("1.0", "0.1"), ("2.0", "1.1")])
+    assert twice["segment_1", "reward"][2].sum() == 5.0  # label 1's own segment 1, not 4

@@ -27,8 +27,8 @@ def _segment(cos: float, speed: float, steps: int = 4) -> TensorDict:
                        "reward": torch.full((1, steps, 1), float(cos > 0.9))}, batch_size=[1, steps])
 
 
-@pytest.fixture
-def run(tmp_path):
+@pytest.fixture(params=["storage_metadata", "writer_metadata"])
+def run(tmp_path, request):
     torch.manual_seed(0)
     model = RewardEnsemble(5, 1, num_members=2, hidden_sizes=(8,), output_activation="tanh")
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(
@@ -47,7 +47,11 @@ def run(tmp_path):
     buffer = tmp_path / "checkpoint" / "buffer"
     rows.memmap(buffer / "storage")
     (buffer / "writer").mkdir()
-    (buffer / "writer" / "metadata.json").write_text(json.dumps({"cursor": 16, "write_count": 16}))
+    if request.param == "storage_metadata":  # a checkpoint's: the row count, the writer's ignored
+        (buffer / "storage" / "storage_metadata.json").write_text(json.dumps({"len": 16}))
+        (buffer / "writer" / "metadata.json").write_text(json.dumps({"cursor": 0, "write_count": 20}))
+    else:  # no storage metadata: the writer's count
+        (buffer / "writer" / "metadata.json").write_text(json.dumps({"cursor": 16, "write_count": 16}))
     with FeedbackStore(tmp_path / "feedback") as store:
         # The held segment (slow and upright) loses to a spinning one in the label.
         query = TensorDict({"segment_0": _segment(1.0, 0.0), "segment_1": _segment(-1.0, 40.0)},
@@ -72,5 +76,21 @@ def test_the_report_recomputes_coverage_rewards_and_the_held_labels(run):
     true = float(online["next", "reward"].mean())
     # Two of the six online rows are held (upright, |ω| < 2); the unwritten rows are not read.
     assert f"| 0k-0k | {speed:.1f} | 0.333 | {true:.3f} | {float(learned.mean()):.3f} |" in text
-    assert (f"| 0 | 1 | 4, 0 | 0.0, 40.0 | σ1 | 4.0, 0.0 | {4 * float(held):.1f}, {4 * float(spun):.1f} |"
+    assert (f"| 0 (0) | 1 | 4, 0 | 0.0, 40.0 | σ1 | 4.0, 0.0 | {4 * float(held):.1f}, {4 * float(spun):.1f} |"
             in text)
+
+
+def test_an_equal_label_is_shown_as_equal(run):
+    run_dir, _, _ = run
+    with FeedbackStore(run_dir / "feedback") as store:
+        query = TensorDict({"segment_0": _segment(1.0, 0.0), "segment_1": _segment(1.0, 0.0)},
+                           batch_size=[1])
+        ids = store.add_queries(query, env_step=20, session=2, kind="preference")
+        store.record(ids[0], {"label": 0.5}, teacher="equal", time_taken_s=0.0)
+    assert "| 1 (1) | 2 | 4, 4 | 0.0, 0.0 | equal |" in reward_coverage.coverage(run_dir)
+
+
+def test_a_folder_without_a_checkpoint_is_refused_by_name(tmp_path):
+    with pytest.raises(SystemExit, match="checkpoint/state.pt"):
+        reward_coverage.coverage(tmp_path)
+    assert not (tmp_path / "feedback").exists()  # nothing written into the folder
