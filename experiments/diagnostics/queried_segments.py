@@ -22,18 +22,28 @@ from sdp_torchrl.feedback import FeedbackStore
 UP_COS, HELD_SPEED = 0.9, 2.0
 
 
-def session_stats(run_dir: str | Path) -> list[dict[str, float]]:
-    """One row per session: its labels, the segments' mean and best true return (of 50
-    steps), and the most up and held steps in one segment."""
+def labels_by_session(run_dir: str | Path):
+    """A run's preference labels (the store's training set) and each one's session."""
     with FeedbackStore(Path(run_dir) / "feedback") as store:
         data = store.training_set("preference")
         session_of = {a["query_id"]: a["session"] for a in store.answers()}
-    sessions = torch.tensor([session_of[int(i)] for i in data.get("query_id")])
+    return data, torch.tensor([session_of[int(i)] for i in data.get("query_id")], dtype=torch.long)
+
+
+def is_held(obs: torch.Tensor) -> torch.Tensor:
+    """Whether each observation shows the pole held up: up and slow."""
+    return (obs[..., 1] > UP_COS) & (obs[..., 4].abs() < HELD_SPEED)
+
+
+def session_stats(run_dir: str | Path) -> list[dict[str, float]]:
+    """One row per session: its labels, the segments' mean and best true return (of 50
+    steps), and the most up and held steps in one segment."""
+    data, sessions = labels_by_session(run_dir)
     segments = [data.get(f"segment_{k}") for k in (0, 1)]
     returns = torch.cat([s.get("reward").squeeze(-1).sum(-1) for s in segments])
     obs = torch.cat([s.get("observation") for s in segments])
     up = obs[..., 1] > UP_COS
-    held = up & (obs[..., 4].abs() < HELD_SPEED)
+    held = is_held(obs)
     rows = []
     for session in sessions.unique().tolist():
         pick = torch.cat([sessions, sessions]) == session

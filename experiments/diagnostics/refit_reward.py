@@ -48,9 +48,9 @@ import torch
 import yaml
 from omegaconf import OmegaConf
 from probe_cartpole_reward import STATES
+from queried_segments import labels_by_session
 
 from sdp_torchrl.agents import SACConfig, sac_preset
-from sdp_torchrl.feedback import FeedbackStore
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset, fit_reward_model
 from sdp_torchrl.methods import make_trainer
 from sdp_torchrl.recipes import set_fields
@@ -83,11 +83,7 @@ def _labels_by_session(run_dir: Path):
     """The run's labelled queries, and each one's session number."""
     if not (run_dir / "feedback" / "answers.jsonl").exists():  # the store would create one
         sys.exit(f"{run_dir} has no feedback store with answers (feedback/answers.jsonl).")
-    store = FeedbackStore(run_dir / "feedback")
-    labels = store.training_set("preference")
-    session = {a["query_id"]: a["session"] for a in store.answers()}
-    sessions = torch.tensor([session[int(q)] for q in labels["query_id"]])
-    store.close()
+    labels, sessions = labels_by_session(run_dir)
     if not len(labels):
         sys.exit(f"{run_dir}/feedback holds no preference labels: nothing to refit.")
     return labels, sessions

@@ -33,19 +33,13 @@ from pathlib import Path
 
 import torch
 from probe_cartpole_reward import load_reward_model
-from queried_segments import HELD_SPEED, UP_COS
+from queried_segments import is_held, labels_by_session
 from tensordict import TensorDict
-
-from sdp_torchrl.feedback import FeedbackStore
 
 WINDOW = 20_000
 PREFERS = {0.0: "σ0", 0.5: "equal", 1.0: "σ1"}  # a preference label: 1 = segment_1 preferred
 SPEEDS = (0.0, 5.0, 10.0, 20.0, 40.0)
 ANGLES = {"upright": (1.0, 0.0), "horizontal": (0.0, 1.0), "hanging": (-1.0, 0.0)}
-
-
-def _held(obs: torch.Tensor) -> torch.Tensor:
-    return (obs[..., 1] > UP_COS) & (obs[..., 4].abs() < HELD_SPEED)
 
 
 def _rows(run_dir: Path) -> TensorDict:
@@ -83,12 +77,9 @@ def coverage(run_dir: str | Path) -> str:
     if prior.any():
         lines.append(f"| prior rows at r_min | {int(prior.sum())} | "
                      f"{float(torch.quantile(speed[prior], 0.99)):.1f} | {float(speed[prior].max()):.1f} |")
-    with FeedbackStore(run_dir / "feedback") as store:
-        labels = store.training_set("preference")
-        session_of = {a["query_id"]: a["session"] for a in store.answers()}
+    labels, sessions = labels_by_session(run_dir)
     if not len(labels):
         sys.exit(f"{run_dir}/feedback holds no preference labels.")
-    sessions = torch.tensor([session_of[int(q)] for q in labels["query_id"]])
     seg_obs = torch.stack([labels[f"segment_{k}", "observation"] for k in (0, 1)])  # [2, N, T, 5]
     for s in sessions.unique().tolist():
         w = seg_obs[:, sessions == s, :, 4].abs().reshape(-1)
@@ -104,7 +95,7 @@ def coverage(run_dir: str | Path) -> str:
     for start in range(0, len(online), WINDOW):
         i = online[start:start + WINDOW]
         lines.append(f"| {start // 1000}k-{(start + len(i)) // 1000}k | {float(speed[i].mean()):.1f} | "
-                     f"{float(_held(obs[i]).float().mean()):.3f} | {float(true[i].mean()):.3f} | "
+                     f"{float(is_held(obs[i]).float().mean()):.3f} | {float(true[i].mean()):.3f} | "
                      f"{float(learned[i].mean()):.3f} |")
 
     cart = float(obs[online[-WINDOW:], 0].abs().mean())
@@ -118,7 +109,7 @@ def coverage(run_dir: str | Path) -> str:
         values = _reward(model, grid, torch.zeros(len(SPEEDS), 1))
         lines.append(f"| {name} | " + " | ".join(f"{v:+.2f}" for v in values.tolist()) + " |")
 
-    held = _held(seg_obs).sum(-1)  # [2, N]
+    held = is_held(seg_obs).sum(-1)  # [2, N]
     shown = torch.nonzero(held.max(0).values > 0).reshape(-1)
     seg_act = torch.stack([labels[f"segment_{k}", "action"] for k in (0, 1)])
     returns = _reward(model, seg_obs.reshape(-1, 5), seg_act.reshape(-1, seg_act.shape[-1]))
