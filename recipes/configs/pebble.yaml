@@ -57,6 +57,7 @@ fb:
     batch_size: null
     max_epochs: null
     stop_accuracy: null
+    input_standardization: null  # none | random_steps: inputs standardised by the random steps
   # What is asked, how much, and who answers (sdp_torchrl.loop.QueryConfig; the kind is
   # the feedback key above).
   queries:

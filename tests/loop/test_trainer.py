@@ -301,3 +301,18 @@ def test_exploration_rewards_every_sampled_state_with_its_knn_distance(tmp_path,
         # (in float64: float32 cdist on a large reference set rounds to about 1e-4).
         expected = torch.cdist(states.double(), stored.double()).sort(dim=1).values[:, k] / std
         torch.testing.assert_close(bonus, expected.float(), rtol=1e-3, atol=1e-4)
+
+
+@pytest.mark.parametrize("sdp", [True, False])
+def test_the_reward_reads_inputs_standardised_by_the_random_steps_when_asked(tmp_path, sdp):
+    trainer = _trainer(tmp_path, "dmc:cartpole-swingup", None, sdp=sdp)
+    trainer.cfg = trainer.cfg.override(reward_model={"input_standardization": "random_steps"})
+    trainer.collect_random()
+    rows = trainer.buffer.rows()
+    x = torch.cat([rows["observation"], rows["action"]], -1)
+    assert len(rows) == 500  # both arms get the same statistics: the same 500 random steps
+    torch.testing.assert_close(trainer.reward_model.input_loc, x.mean(0))
+    torch.testing.assert_close(trainer.reward_model.input_scale, x.std(0))
+    plain = _trainer(tmp_path / "plain", "dmc:cartpole-swingup", None, sdp=sdp)
+    plain.collect_random()
+    assert torch.equal(plain.reward_model.input_scale, torch.ones(6))

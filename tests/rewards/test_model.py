@@ -225,3 +225,59 @@ def test_per_member_rewards_score_each_members_own_rows():
         torch.testing.assert_close(out[..., m], model.member_rewards(obs[m], act[m])[..., m])
     with pytest.raises(ValueError, match="members=3"):
         model.member_rewards(obs[:2], act[:2], per_member=True)
+
+
+def _standardised_pair():
+    torch.manual_seed(0)
+    model = RewardEnsemble(3, 2, num_members=2, hidden_sizes=(8, 8))
+    raw = RewardEnsemble(3, 2, num_members=2, hidden_sizes=(8, 8))
+    raw.load_state_dict(model.state_dict())  # same weights, inputs left raw
+    obs = torch.randn(40, 3) * torch.tensor([0.1, 1.0, 20.0]) + 5.0
+    act = torch.rand(40, 2) * 2 - 1
+    model.set_input_standardization(obs, act)
+    return model, raw, obs, act
+
+
+def test_standardised_inputs_equal_the_raw_model_on_hand_standardised_inputs():
+    model, raw, obs, act = _standardised_pair()
+    x = torch.cat([obs, act], -1)
+    z = (x - x.mean(0)) / x.std(0)
+    zo, za = z[:, :3], z[:, 3:]
+    with torch.no_grad():  # the CPU per-member inference path
+        torch.testing.assert_close(model.member_rewards(obs, act), raw.member_rewards(zo, za))
+    # The training paths: the batched kernels, shared and one batch per member.
+    torch.testing.assert_close(model.member_rewards(obs, act), raw.member_rewards(zo, za))
+    stacked = lambda t: torch.stack([t, t.flip(0)])  # noqa: E731
+    torch.testing.assert_close(model.member_rewards(stacked(obs), stacked(act), per_member=True),
+                               raw.member_rewards(stacked(zo), stacked(za), per_member=True))
+
+
+def test_the_standardisation_travels_in_the_state_dict_and_old_state_dicts_load_as_raw(tmp_path):
+    model, raw, obs, act = _standardised_pair()
+    model.save(tmp_path / "m.pt")
+    loaded = RewardEnsemble.load(tmp_path / "m.pt")
+    torch.testing.assert_close(loaded.member_rewards(obs, act), model.member_rewards(obs, act))
+    old = {k: v for k, v in raw.state_dict().items() if not k.startswith("input_")}
+    again = RewardEnsemble(3, 2, num_members=2, hidden_sizes=(8, 8))
+    again.set_input_standardization(obs, act)
+    again.load_state_dict(old)  # a checkpoint written before standardisation existed
+    torch.testing.assert_close(again.member_rewards(obs, act), raw.member_rewards(obs, act))
+
+
+@pytest.mark.parametrize("rows, match", [
+    ((torch.randn(1, 3), torch.randn(1, 2)), "at least 2 finite rows"),
+    ((torch.full((4, 3), float("nan")), torch.randn(4, 2)), "12 non-finite"),
+    ((torch.randn(4, 2), torch.randn(4, 2)), "expected observation"),
+    ((torch.randn(4, 1, 3), torch.randn(4, 1, 2)), "expected rows"),
+])
+def test_bad_standardisation_rows_are_refused_by_name(rows, match):
+    with pytest.raises(ValueError, match=match):
+        RewardEnsemble(3, 2).set_input_standardization(*rows)
+
+
+def test_a_constant_input_dimension_is_divided_by_the_floor_not_zero():
+    obs, act = torch.randn(10, 3), torch.zeros(10, 2)
+    model = RewardEnsemble(3, 2)
+    model.set_input_standardization(obs, act, min_scale=0.5)
+    assert torch.equal(model.input_scale[3:], torch.full((2,), 0.5))
+    assert torch.isfinite(model.member_rewards(obs, act)).all()

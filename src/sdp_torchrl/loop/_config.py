@@ -25,6 +25,7 @@ PretrainForm = Literal["per_transition", "segment_sum"]
 #: The reward model's output activations (``RewardEnsemble``'s).
 OutputActivation = Literal["tanh", "leaky_relu", "sigmoid", "identity"]
 Sampling = Literal["uniform", "disagreement", "entropy"]
+InputStandardization = Literal["none", "random_steps"]
 #: B-Pref's scripted teachers (``sdp_torchrl.feedback.TEACHER_PRESETS``), or a person in a
 #: browser (the recipes' ``human``).
 TeacherPreset = Literal["oracle", "mistake", "noisy", "skip", "myopic", "equal", "human"]
@@ -142,6 +143,10 @@ class RewardModelConfig:
         max_epochs: maximum passes over the labels per session.
         stop_accuracy: stop a session's training early above this accuracy (BPref: 0.97;
             preferences only, a rating loss has no accuracy).
+        input_standardization: ``"none"`` (the paper and PEBBLE: raw observations) or
+            ``"random_steps"``: the reward reads its inputs standardised by the mean and std
+            of the run's random steps (the sub-optimal data; a baseline's seed steps, the
+            same transitions), fixed from then on (not a paper setting).
     """
 
     group: ClassVar[str] = "reward_model"
@@ -153,6 +158,7 @@ class RewardModelConfig:
     batch_size: int = 128
     max_epochs: int = 50
     stop_accuracy: float = 0.97
+    input_standardization: InputStandardization = "none"
 
     def __post_init__(self) -> None:
         _check_choices(self)

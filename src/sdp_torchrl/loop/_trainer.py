@@ -395,6 +395,9 @@ class HumanInTheLoopTrainer:
                 collect_and_update(collector, store=lambda batch: self._store(batch, "random"),
                                    after_batch=self._count, bar=self._bar(steps, "random steps"))
             self._end_phase()
+        if self.cfg.reward_model.input_standardization == "random_steps":
+            rows = self.buffer.rows()  # this phase's rows only: it is the first
+            self.reward_model.set_input_standardization(rows["observation"], rows["action"])
         # The actor does not change during this phase: one evaluation stands for every
         # evaluation step the phase crossed.
         crossed = self.step // self.eval_every - prev // self.eval_every

@@ -127,7 +127,9 @@ class RewardEnsemble(TensorDictModuleBase):
     3. the per-member rewards, shape ``[*batch, M]``: members are the LAST dimension.
 
     Fewer than three ``out_keys`` may be given; the first ones are then written.
-    Any batch shape works (``[B]`` transitions, ``[B, T]`` segments, ...).
+    Inputs may be standardised per dimension before the first layer
+    (:meth:`set_input_standardization`; off by default, as in PEBBLE, whose nets read raw
+    observations). Any batch shape works (``[B]`` transitions, ``[B, T]`` segments, ...).
 
     The defaults follow the paper's reward-model table (``tab:reward_model_hyperparameters``):
     4 hidden layers of 128 units with LeakyReLU. The ensemble size is not in that table; 3 is
@@ -206,6 +208,11 @@ class RewardEnsemble(TensorDictModuleBase):
 
         sizes = (obs_dim + action_dim, *self.hidden_sizes, 1)
         device = resolve_device(device)
+        # (x - loc) / scale on the concatenated input; identity until set. Buffers, so
+        # checkpoints and state dicts carry them.
+        self.register_buffer("input_loc", torch.zeros(sizes[0], device=device))
+        self.register_buffer("input_scale", torch.ones(sizes[0], device=device))
+        self._standardize = False
         self.layers = nn.ModuleList(
             _EnsembleLinear(num_members, n_in, n_out, device)
             for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)
@@ -268,6 +275,54 @@ class RewardEnsemble(TensorDictModuleBase):
                 "output; rescale rewards or choose output_activation='identity'."
             )
 
+    # ------------------------------------------------------------------ inputs
+    def set_input_standardization(self, observation: torch.Tensor, action: torch.Tensor,
+                                  *, min_scale: float = 1e-3) -> None:
+        """Standardises every later input by these rows' per-dimension mean and std.
+
+        The reward then reads ``((s, a) - mean) / std``. Raw cartpole observations mix
+        ``cos θ`` (std 0.13 over random steps) with angular speed (std 1.5 rad/s), and a
+        net fitted to a few labels leans on the input of larger scale
+        (``results/effect_bisection.md``, step 19); standardising puts every dimension on
+        the scale of the data the statistics come from.
+
+        Args:
+            observation: ``[N, obs_dim]`` rows, e.g. the run's random steps.
+            action: ``[N, action_dim]``, the same rows' actions.
+            min_scale: the smallest std used; a dimension that is constant over the rows
+                (std 0) is divided by this instead.
+
+        Raises:
+            ValueError: on mismatched shapes, fewer than 2 rows or non-finite values.
+        """
+        if observation.dim() != 2 or action.dim() != 2:
+            raise ValueError(f"expected rows [N, obs_dim] and [N, action_dim], got "
+                             f"{tuple(observation.shape)} and {tuple(action.shape)}.")
+        self._check_inputs(observation, action)
+        x = torch.cat([observation, action], dim=-1).to(self.input_loc)
+        if x.shape[0] < 2 or not torch.isfinite(x).all():
+            raise ValueError(f"input standardisation needs at least 2 finite rows; got "
+                             f"{x.shape[0]} rows, {int((~torch.isfinite(x)).sum())} non-finite values.")
+        with torch.no_grad():
+            self.input_loc.copy_(x.mean(0))
+            self.input_scale.copy_(x.std(0).clamp_min(min_scale))
+        self._standardize = True
+        logger.info("RewardEnsemble inputs standardised over %d rows: mean %s, std %s",
+                    x.shape[0], [round(v, 3) for v in self.input_loc.tolist()],
+                    [round(v, 3) for v in self.input_scale.tolist()])
+
+    def _input(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([observation, action], dim=-1)
+        return (x - self.input_loc) / self.input_scale if self._standardize else x
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs) -> None:
+        # State dicts written before input standardisation existed have no such buffers:
+        # they were identity, which the defaults are.
+        state_dict.setdefault(prefix + "input_loc", torch.zeros_like(self.input_loc))
+        state_dict.setdefault(prefix + "input_scale", torch.ones_like(self.input_scale))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+        self._standardize = bool((self.input_loc != 0).any() or (self.input_scale != 1).any())
+
     # ------------------------------------------------------------------ compute
     def member_rewards(self, observation: torch.Tensor, action: torch.Tensor, *,
                        per_member: bool = False) -> torch.Tensor:
@@ -290,8 +345,8 @@ class RewardEnsemble(TensorDictModuleBase):
             raise ValueError(f"per_member=True reads inputs [members={self.num_members}, ...], "
                              f"got observation {tuple(observation.shape)}.")
         self._check_inputs(observation, action)
-        x = torch.cat([observation, action], dim=-1).reshape(self.num_members, -1,
-                                                             self.obs_dim + self.action_dim)
+        x = self._input(observation, action).reshape(self.num_members, -1,
+                                                     self.obs_dim + self.action_dim)
         out = self._batched_chain(x).squeeze(-1)  # [M, N]: layers take [M, N, in] as is
         return out.transpose(0, 1).reshape(*observation.shape[1:-1], self.num_members)
 
@@ -313,7 +368,7 @@ class RewardEnsemble(TensorDictModuleBase):
         :func:`ensemble_mean_std`).
         """
         self._check_inputs(observation, action)
-        x = torch.cat([observation, action], dim=-1).reshape(-1, self.obs_dim + self.action_dim)
+        x = self._input(observation, action).reshape(-1, self.obs_dim + self.action_dim)
         # One row (an env step's label, once per collected step) runs faster on the batched
         # kernels (results/env_step_label.md); the per-member GEMMs pay off over many rows.
         if (x.device.type == "cpu" and not torch.is_grad_enabled() and x.shape[0] > 1
@@ -426,4 +481,5 @@ class RewardEnsemble(TensorDictModuleBase):
 
     def extra_repr(self) -> str:
         return (f"members={self.num_members}, hidden={list(self.hidden_sizes)}, "
-                f"activation={self.activation}, output_activation={self._output_activation}")
+                f"activation={self.activation}, output_activation={self._output_activation}"
+                + (", inputs standardised" if self._standardize else ""))
