@@ -338,7 +338,8 @@ def summary(results: Path = RESULTS) -> str:
                 f"{row.p_auc['greater']:.3f} | {row.p_learning_auc['greater']:.3f} | "
                 f"{'-' if paper is None else f'{paper[0]:.1f}, {paper[2]:.1f}'} |")
             if len(row.baseline) == 3:  # an ablation's arms have no paper row to stand beside
-                bars.append({"label": f"{arm_title(row.baseline)}\n{task}",
+                # The study names the variant: two studies of one comparison differ in it.
+                bars.append({"label": f"{arm_title(row.baseline)}\n{task}\n{study}",
                              "ours": (*row.final["baseline"], row.n_baseline,
                                       *row.final["treatment"], row.n_treatment),
                              "paper": paper})

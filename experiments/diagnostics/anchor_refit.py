@@ -1,6 +1,7 @@
 """Would keeping SDP's r_min labels in the reward's training stop its speed extrapolation?
 
     python experiments/diagnostics/anchor_refit.py RUN [RUN ...] --weights 0 1 5 20
+    python experiments/diagnostics/anchor_refit.py RUN --weights 0 --standardize
 
 A diagnostic of issue "The paper's effect, shown" (``results/effect_bisection.md``). SDP
 regresses the reward onto ``r_min`` over the sub-optimal rows once, before the first label;
@@ -13,7 +14,10 @@ session, with an extra term in every Bradley-Terry step:
     loss = BT(labels batch) + weight * mean over members of r̂(s, a)² on 128 prior rows (r_min = 0)
 
 ``weight`` 0 is the run's own training (a check of the replay against the run's final model,
-whose grid is printed first). For each weight it prints the reward's mean over the prior
+whose grid is printed first). ``--standardize`` replays each weight a second time with the
+model's inputs standardised by the prior rows' mean and std
+(``fb.reward_model.input_standardization``; a run standardises by its random steps alone,
+which are its prior rows unless it counted the exploration as sub-optimal). For each weight it prints the reward's mean over the prior
 rows and the final reward on the angle x |ω| grid of ``reward_coverage.py``. No agent is
 trained: the labels are the run's, so what an anchored reward would have shown the teacher
 is not asked.
@@ -62,8 +66,9 @@ class AnchoredLoss:
         return out
 
 
-def replay(run_dir: Path, weight: float) -> RewardEnsemble:
-    """The run's reward training, replayed with the anchor at ``weight``: its final model."""
+def replay(run_dir: Path, weight: float, standardize: bool = False) -> RewardEnsemble:
+    """The run's reward training, replayed with the anchor at ``weight`` (and inputs
+    standardised by the prior rows with ``standardize``): its final model."""
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     fb = cfg["resolved_feedback"]
     rm, sdp = fb["reward_model"], fb["sdp"]
@@ -73,6 +78,8 @@ def replay(run_dir: Path, weight: float) -> RewardEnsemble:
     torch.manual_seed(seed)
     model = RewardEnsemble(prior["observation"].shape[-1], prior["action"].shape[-1],
                            num_members=rm["num_members"], hidden_sizes=tuple(rm["hidden_sizes"]))
+    if standardize:
+        model.set_input_standardization(prior["observation"], prior["action"])
     pretrain_reward_model(model, prior, 0.0, form=sdp["pretrain_form"],
                           activation=sdp["pretrain_activation"],
                           max_epochs=sdp["pretrain_max_epochs"],
@@ -99,7 +106,7 @@ def grid(model: RewardEnsemble, title: str, prior: TensorDictBase) -> list[str]:
     return lines
 
 
-def report(run_dir: Path, weights: list[float]) -> list[str]:
+def report(run_dir: Path, weights: list[float], standardize: bool = False) -> list[str]:
     if missing := [name for name in NEEDS if not (run_dir / name).exists()]:
         sys.exit(f"{run_dir} is not a finished cartpole preference run with a checkpoint: "
                  f"{', '.join(missing)} missing.")
@@ -115,9 +122,11 @@ def report(run_dir: Path, weights: list[float]) -> list[str]:
                  f"{name}: abs ω = " + " / ".join(f"{w:g}" for w in SPEEDS) for name in ANGLES) + " |",
              "|---|---|" + "---|" * len(ANGLES)]
     lines += grid(load_reward_model(run_dir), "the run's final model", prior)
-    for weight in weights:
-        lines += grid(replay(run_dir, weight), f"replayed, anchor weight {weight:g}", prior)
-        print(lines[-1], flush=True)
+    for std in (False, True) if standardize else (False,):
+        for weight in weights:
+            title = f"replayed, {'inputs standardised, ' if std else ''}anchor weight {weight:g}"
+            lines += grid(replay(run_dir, weight, std), title, prior)
+            print(lines[-1], flush=True)
     return lines + [""]
 
 
@@ -126,6 +135,8 @@ def main(argv: list[str] | None = None) -> str:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dirs", nargs="+", type=Path, help="finished SDP cartpole preference runs")
     parser.add_argument("--weights", nargs="+", type=float, default=[0.0, 1.0, 5.0, 20.0])
+    parser.add_argument("--standardize", action="store_true",
+                        help="also replay with inputs standardised by the prior rows")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "effect_bisection" / "anchor_refit.md")
     args = parser.parse_args(argv)
     if any(w < 0 for w in args.weights):
@@ -135,7 +146,7 @@ def main(argv: list[str] | None = None) -> str:
     lines = ["# A persistent r_min anchor in the reward's training, replayed offline", "",
              f"Command: `{command}` ({time.strftime('%Y-%m-%d %H:%M')}).", ""]
     for run_dir in args.run_dirs:
-        lines += report(run_dir, args.weights)
+        lines += report(run_dir, args.weights, args.standardize)
     text = "\n".join(lines)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)

@@ -78,3 +78,13 @@ def test_runs_it_cannot_replay_are_refused_by_name(sdp_run):
         anchor_refit.report(run_dir, [0.0])
     with pytest.raises(SystemExit):
         anchor_refit.main([str(run_dir), "--weights", "-1"])
+
+
+def test_the_standardised_replay_standardises_by_the_prior_rows(sdp_run):
+    run_dir, prior = sdp_run
+    model = anchor_refit.replay(run_dir, 0.0, standardize=True)
+    x = torch.cat([prior["observation"], prior["action"]], -1)
+    torch.testing.assert_close(model.input_loc, x.mean(0))
+    assert not anchor_refit.replay(run_dir, 0.0)._standardize
+    text = "\n".join(anchor_refit.report(run_dir, [0.0], standardize=True))
+    assert "| replayed, inputs standardised, anchor weight 0 |" in text
