@@ -1,7 +1,7 @@
 """The demo: SDP + PEBBLE and PEBBLE on the same seed, side by side, one plot for both.
 
     python recipes/demo.py                                  # what `make demo` runs
-    python recipes/demo.py --seed 1 --learning-steps 200000 --feedback-frequency 10000  # the cpu preset
+    python recipes/demo.py --seed 1 --learning-steps 100000  # the cpu preset's window
     python recipes/demo.py fb.queries.teacher=mistake        # extra overrides, both arms
 
 Each arm is ``recipes/pebble.py`` in its own process with one torch thread (two cores, two
@@ -46,11 +46,11 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--random-steps", type=int, default=50_000,
                         help="the sub-optimal data (SDP) and the seed steps (PEBBLE)")
     parser.add_argument("--learning-steps", type=int, default=40_000,
-                        help="env steps after the random steps (the cpu preset: 200000)")
-    # The preset's frequency follows its own 200k window (10000); the demo's short window
-    # keeps the 5000 it was timed with, so its 48 labels are spent by 30k learning steps.
+                        help="env steps after the random steps (the cpu preset: 100000)")
+    # The preset's frequency (5% of its 100k window); the demo's short window keeps it, so
+    # its 48 labels are spent by 30k learning steps.
     parser.add_argument("--feedback-frequency", type=int, default=5_000,
-                        help="env steps between feedback sessions (the cpu preset: 10000)")
+                        help="env steps between feedback sessions (the cpu preset: 5000)")
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "demo")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for both arms")
     args = parser.parse_args(argv)

@@ -36,7 +36,10 @@ COMMON = ["env_id=dmc:cartpole-swingup", "seed=0", "threads=1", "device=cpu", "t
           "fb.reward_model.num_members=2", "fb.schedule.reset_updates=5",
           "sac.hidden_sizes=[16,16]", "sac.batch_size=16", "sac.frames_per_batch=250",
           "eval_every=3000", "eval_episodes=1", "wandb.mode=disabled", "progress=false",
-          "plot=false"]
+          "plot=false",
+          # Recorded before the cartpole preference preset standardised the reward's inputs:
+          # raw inputs keep the recorded rows (the standardised path has its own tests).
+          "fb.reward_model.input_standardization=none"]
 RUNS = {
     "sdp_pebble": ["sdp=true", "feedback=preference"],
     "rpebble": ["sdp=false", "feedback=scalar"],

@@ -39,21 +39,28 @@ def test_nonpositive_learning_steps_are_refused():
         FeedbackConfig(schedule=ScheduleConfig(learning_steps=0))
 
 
-def test_the_cpu_cartpole_preset_learns_for_200k_steps_and_says_why():
+def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
     for sdp in (True, False):
         fb = feedback_preset("dmc:cartpole-swingup", "preference", sdp=sdp, scale="cpu")
-        # 200k, not the other tasks' 100k: results/effect_bisection.md, "The learning window".
-        assert fb.schedule.learning_steps == 200_000
+        assert fb.schedule.learning_steps == 100_000
         # Sessions every 5% of the window, as the paper's 20000 of about 450k.
-        assert fb.schedule.feedback_frequency == 10_000
+        assert fb.schedule.feedback_frequency == 5_000
         assert fb.schedule.unsup_steps == 0 and fb.reward_model.feedback_activation == "tanh"
-        assert fb.run_length(default=0) == 250_000
+        # Both arms: results/effect_bisection.md, steps 19-21.
+        assert fb.reward_model.input_standardization == "random_steps"
+        assert fb.run_length(default=0) == 150_000
         # The budget is spent in the first 40% of the window.
         sessions = math.ceil(fb.queries.budget / fb.queries.per_session)
         assert sessions * fb.schedule.feedback_frequency <= 0.4 * fb.schedule.learning_steps
-        assert "tanh" in fb.note and "exploration" in fb.note
-        assert "200k learning steps, not 100k" in fb.note and "5% of the learning window" in fb.note
-        assert "spent by 60k of the 200k" in fb.note
+        assert "tanh" in fb.note and "exploration" in fb.note and "standardised" in fb.note
+        assert "not 100k" not in fb.note and "5% of the learning window" in fb.note
+        assert "spent by 30k of the 100k" in fb.note
+    # The scalar preset keeps raw inputs and its 200k window (not rerun since).
+    scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
+    assert scalar.reward_model.input_standardization == "none"
+    assert "200k learning steps, not 100k" in scalar.note
+    human = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True, scale="cpu", human=True)
+    assert human.reward_model.input_standardization == "none"
     walker = feedback_preset("dmc:walker-walk", "preference", sdp=True, scale="cpu")
     assert walker.schedule.learning_steps == 100_000 and "not 100k" not in walker.note
     assert walker.schedule.feedback_frequency == 5_000
@@ -62,6 +69,7 @@ def test_the_cpu_cartpole_preset_learns_for_200k_steps_and_says_why():
     assert paper.schedule.learning_steps is None
     assert paper.reward_model.feedback_activation == "leaky_relu"
     assert paper.schedule.unsup_steps == 9_000
+    assert paper.reward_model.input_standardization == "none"
 
 
 def test_the_cpu_sac_preset_collects_in_blocks_and_the_paper_preset_per_step():

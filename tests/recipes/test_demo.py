@@ -17,9 +17,11 @@ def test_the_demo_runs_both_arms_and_reports_the_gap(tmp_path, capsys):
     assert (tmp_path / "comparison_seed0.png").stat().st_size > 0
     for arm in ("sdp_pebble_seed0", "pebble_seed0"):
         assert (tmp_path / arm / "summary.json").exists()
-    # The demo's short window keeps its own feedback frequency, not the preset's (10000 on
-    # cartpole's 200k window), so its 48 labels are spent by 30k learning steps.
+    # The demo's short window keeps the preset's feedback frequency (5% of the preset's
+    # 100k window), so its 48 labels are spent by 30k learning steps; and the preset's
+    # standardised reward inputs.
     import yaml
 
     config = yaml.safe_load((tmp_path / "sdp_pebble_seed0" / "config.yaml").read_text())
     assert config["resolved_feedback"]["schedule"]["feedback_frequency"] == 5000
+    assert config["resolved_feedback"]["reward_model"]["input_standardization"] == "random_steps"
