@@ -26,8 +26,9 @@ made the runs.
 
 The snapshots carry a study across machines: before a grid starts, they are put back under
 ``runs/studies/_snapshots/<name>/``, where ``reuse`` finds them. A run is taken from a
-snapshot only when its resolved config matches, ``code_version`` (the git commit) included,
-so resume a study on another machine from a checkout of the commit the README names.
+snapshot only when its resolved config matches, ``code_version`` (the content of ``src/`` and
+``recipes/``) included, so resume a study on another machine from a checkout of the commit
+the README names, or of any later commit that left those two folders as they were.
 """
 
 from __future__ import annotations
@@ -275,15 +276,17 @@ def write_readme(study: Study) -> Path:
               f"{' '.join(map(str, study.seeds))} --jobs 2{variant}`. The grids, in order "
               f"(`SDP_JOBS=2`, one thread per run):", ""]
     lines += [f"    {_shown(grid_command(study, g, list(study.seeds), []))}" for g in study.grids]
-    versions = sorted({str(yaml.safe_load(c.read_text()).get("code_version"))
-                       for c in (study.out / "runs").rglob("config.yaml")})
-    if versions:
-        lines += ["", f"The runs were made by code {', '.join(f'`{v}`' for v in versions)}. "
-                  "A run is taken from a snapshot only by the same code, so resume on another "
-                  "machine from a checkout of that commit (`git worktree add <dir> <commit>`, "
-                  "then copy this folder and the newest `experiments/study.py` into it; "
-                  "`experiments/`, `results/` and `benchmarks/` are not part of the code "
-                  "version)."]
+    configs = [yaml.safe_load(c.read_text()) for c in (study.out / "runs").rglob("config.yaml")]
+    # Runs made before code_commit existed name their commit in code_version.
+    commits = sorted({str(c.get("code_commit", c.get("code_version"))) for c in configs})
+    if commits:
+        lines += ["", f"The runs were made by the code of commit "
+                  f"{', '.join(f'`{v}`' for v in commits)}. A run is taken from a snapshot only "
+                  "by the same code (`code_version` in its config: the content of `src/` and "
+                  "`recipes/`), so resume on another machine from a checkout of that commit "
+                  "(`git worktree add <dir> <commit>`, then copy this folder and the newest "
+                  "`experiments/study.py` into it), or of a later one whose `src/` and "
+                  "`recipes/` are unchanged."]
     lines += ["", "Tables: `<grid>_<scale>.md` / `.tex`; curves `<grid>_<scale>_<task>.png`; "
               "bars `<grid>_<scale>_bars.png`, `_auc_bars.png`. `runs/` holds each finished "
               "run's config and metrics (commit it: it is what a fresh machine resumes from "

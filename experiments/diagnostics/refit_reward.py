@@ -75,7 +75,7 @@ def _config(run_dir: Path) -> tuple[dict, FeedbackConfig, SACConfig]:
     sac = sac.override(**set_fields(OmegaConf.create(cfg.get("sac") or {})))
     if _plain(fb) != cfg["resolved_feedback"] or _plain(sac) != cfg["resolved_sac"]:
         sys.exit(f"{run_dir} did not run the cpu presets of this code (with its overrides); refit it from a "
-                 f"checkout of its code_version ({cfg.get('code_version')}).")
+                 f"checkout of its code ({cfg.get('code_commit', cfg.get('code_version'))}).")
     return cfg, fb, sac
 
 

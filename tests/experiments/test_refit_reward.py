@@ -26,7 +26,11 @@ def test_a_run_of_other_settings_is_refused_with_the_fix(tmp_path):
     assert got_fb.sdp.enabled and cfg["seed"] == 0
     fb["queries"]["budget"] = 100
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
-    with pytest.raises(SystemExit, match="checkout of its code_version \\(abc\\)"):
+    with pytest.raises(SystemExit, match="checkout of its code \\(abc\\)"):
+        refit_reward._config(tmp_path)
+    config["code_commit"] = "0123abcd"  # runs since code_commit name the commit to check out
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
+    with pytest.raises(SystemExit, match="checkout of its code \\(0123abcd\\)"):
         refit_reward._config(tmp_path)
 
 

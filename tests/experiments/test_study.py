@@ -97,6 +97,10 @@ def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):
         assert (out / f"{grid}_cpu_dmc_cartpole-swingup.png").exists()
     readme = (out / "README.md").read_text()
     assert "task=cartpole_scalar" in readme and str(ROOT) not in readme
+    # It names the commit to check out (code_commit), not the code's tree hash.
+    from sdp_torchrl.training import code_commit
+
+    assert f"commit `{code_commit()}`" in readme and "tree-" not in readme
     # It lists the whole study at the study's seeds, not the smoke call's seeds or schedule.
     listed = [line for line in readme.splitlines() if "--config-name" in line]
     assert len(listed) == 2 and all("seed=0,1,2" in line and "total_steps=1600" not in line

@@ -42,6 +42,8 @@ def _key(**changes) -> str:
     # The raw override of a value the preset already had: resolved_feedback is the same.
     {"fb__queries__budget": 1000}, {"resolved_feedback__note": "another wording"},
     {"high_quality_policy": "/policy.pt"},
+    # The commit names where the code lies; code_version (below) is what it is.
+    {"code_commit": "4567cdef"},
 ])
 def test_the_key_ignores_what_does_not_change_the_run(change):
     assert _key(**change) == _key()
@@ -119,15 +121,69 @@ def test_a_copy_of_a_copy_names_the_run_that_trained_and_warns_of_leftovers(tmp_
     assert (second / "checkpoint").is_dir()  # kept, never deleted
 
 
-def test_code_version_is_this_checkouts_commit():
+def _git_checkout(path, files):
+    """A git repo at ``path`` with ``files`` ({relative path: text}) committed."""
+    import subprocess
+
+    for name, text in files.items():
+        (path / name).parent.mkdir(parents=True, exist_ok=True)
+        (path / name).write_text(text)
+    git = ["git", "-C", str(path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git[:3], "init", "-q"], check=True)
+    subprocess.run([*git, "add", "-A"], check=True)
+    subprocess.run([*git, "commit", "-qm", "c"], check=True)
+    return git
+
+
+def _versions_of(root, monkeypatch):
+    """(code_version, code_commit) as they would read in a checkout at ``root``."""
+    from sdp_torchrl.training import _reuse
+
+    monkeypatch.setattr(_reuse, "_checkout_root", lambda: root)
+    _reuse.code_version.cache_clear()
+    _reuse.code_commit.cache_clear()
+    try:
+        return _reuse.code_version(), _reuse.code_commit()
+    finally:
+        _reuse.code_version.cache_clear()
+        _reuse.code_commit.cache_clear()
+
+
+def test_code_version_follows_src_and_recipes_and_code_commit_the_commit(tmp_path, monkeypatch):
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None:
+        pytest.skip("git is not installed")
+    git = _git_checkout(tmp_path, {"src/a.py": "x = 1\n", "recipes/r.py": "", "README.md": "a"})
+    version, commit = _versions_of(tmp_path, monkeypatch)
+    head = subprocess.run([*git[:3], "rev-parse", "HEAD"], capture_output=True, text=True)
+    assert commit == head.stdout.strip()
+    assert version.startswith("tree-") and len(version) == len("tree-") + 12
+    # A commit outside src/ and recipes/ keeps the version and moves the commit.
+    (tmp_path / "README.md").write_text("b")
+    subprocess.run([*git, "commit", "-qam", "docs"], check=True)
+    assert _versions_of(tmp_path, monkeypatch)[0] == version
+    assert _versions_of(tmp_path, monkeypatch)[1] != commit
+    # Uncommitted code is marked, and a commit of it is new code.
+    (tmp_path / "recipes" / "r.py").write_text("y = 2\n")
+    dirty_version, dirty_commit = _versions_of(tmp_path, monkeypatch)
+    assert dirty_version == version + "+dirty" and dirty_commit.endswith("+dirty")
+    subprocess.run([*git, "commit", "-qam", "code"], check=True)
+    new_version = _versions_of(tmp_path, monkeypatch)[0]
+    assert new_version != version and not new_version.endswith("+dirty")
+
+
+def test_this_checkouts_code_commit_is_its_head():
     import subprocess
     from pathlib import Path
 
-    from sdp_torchrl.training import code_version
+    from sdp_torchrl.training import code_commit, code_version
 
     root = Path(__file__).resolve().parents[2]
     head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
                           text=True)
     if head.returncode != 0:
         pytest.skip("not a git checkout: code_version is the package version")
-    assert code_version().removesuffix("+dirty") == head.stdout.strip()
+    assert code_commit().removesuffix("+dirty") == head.stdout.strip()
+    assert code_version().startswith("tree-")

@@ -21,7 +21,7 @@ from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
 from sdp_torchrl.recipes._config import print_config_notes, set_fields
-from sdp_torchrl.training import RunFolder, RunLogger, code_version
+from sdp_torchrl.training import RunFolder, RunLogger, code_commit, code_version
 from sdp_torchrl.utils import resolve_device
 
 
@@ -87,6 +87,7 @@ def resolve_pebble_config(
     resolved["resolved_feedback"] = fb_cfg.to_dict()
     resolved["resolved_device"] = str(device)
     resolved["code_version"] = code_version()  # a finished run is reused only by the same code
+    resolved["code_commit"] = code_commit()  # where that code lies, to check out
     if method_cfg is not None:
         resolved["resolved_method"] = {k: getattr(method_cfg, k)
                                        for k in method_cfg.__dataclass_fields__}

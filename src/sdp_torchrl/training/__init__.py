@@ -11,6 +11,7 @@ from sdp_torchrl.training._collect import make_collector
 from sdp_torchrl.training._evaluation import evaluate
 from sdp_torchrl.training._logging import WANDB_MODES, RunLogger, read_metrics
 from sdp_torchrl.training._reuse import (
+    code_commit,
     code_version,
     config_key,
     copy_finished_run,
@@ -22,6 +23,7 @@ __all__ = [
     "WANDB_MODES",
     "RunFolder",
     "RunLogger",
+    "code_commit",
     "code_version",
     "config_key",
     "copy_finished_run",

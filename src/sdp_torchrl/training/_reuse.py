@@ -8,9 +8,12 @@ elsewhere copies that run's results instead of training again.
 Two runs match when their resolved configs (``config.yaml``) agree on everything that
 decides what is computed. The folder, the arm's display name, progress bars, plots,
 logging and the raw override sections do not count (the ``resolved_*`` sections hold the
-values that were used). The code does count: the recipe stores :func:`code_version` (the git
-commit) in ``config.yaml``, so a run made by other code is never copied. Files named by
-path (a ``prior_policy``, a ``teacher_checkpoint``) count by their path, not their content.
+values that were used). The code does count: the recipe stores :func:`code_version` (the
+content of ``src/`` and ``recipes/``) in ``config.yaml``, so a run made by other code is
+never copied, while a commit that changes only docs, results or experiment scripts keeps
+the runs before it reusable. :func:`code_commit` (the commit itself, to check out) is stored
+beside it and does not count. Files named by path (a ``prior_policy``, a
+``teacher_checkpoint``) count by their path, not their content.
 """
 
 from __future__ import annotations
@@ -31,10 +34,12 @@ from sdp_torchrl.utils import package_version, write_text_atomic
 # Keys of a recipe's config.yaml that do not change what a run computes. fb, sac and
 # method_args are the raw overrides: their effect is in resolved_feedback, resolved_sac
 # and resolved_method. device is the request; resolved_device is what was used.
+# code_commit names where the code lies; code_version is what the code is.
 # variant_name and high_quality_policy are the ablation grids' own keys: a label, and a
 # value that reaches the run only through prior_policy.
 _NOT_COMPUTED = frozenset({"run_dir", "progress", "plot", "wandb", "reuse", "device", "fb",
-                           "sac", "method_args", "variant_name", "high_quality_policy"})
+                           "sac", "method_args", "variant_name", "high_quality_policy",
+                           "code_commit"})
 # The resolved sections' free-text note only describes the values beside it.
 _NOTE = "note"
 # What the analysis reads from a finished run, besides its config. The checkpoint (the
@@ -43,28 +48,74 @@ _NOTE = "note"
 _COPIED = ("metrics.csv", "curve.png")
 
 
+# What a run's code is: the package and the recipes with their Hydra configs. experiments/,
+# benchmarks/, results/, docs and tests do not change what a run computes.
+_CODE_PATHS = ("src", "recipes")
+
+
+def _git(root: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                          timeout=10)
+
+
+def _checkout_root() -> Path | None:
+    """The git checkout whose ``src/`` holds this package, or ``None`` (an installed copy)."""
+    package = Path(__file__).resolve().parents[1]
+    root = package.parents[1]
+    return root if package == root / "src" / "sdp_torchrl" else None
+
+
+def _dirty(root: Path) -> bool:
+    """Whether tracked files under the code paths differ from HEAD."""
+    return _git(root, "diff", "--quiet", "HEAD", "--", *_CODE_PATHS).returncode != 0
+
+
 @functools.cache
 def code_version() -> str:
-    """The code this process runs, for a run's ``config.yaml``: the git commit of the
-    checkout the package lies in, with ``+dirty`` when tracked files under ``src/`` or
-    ``recipes/`` differ from it; the package version outside a git checkout.
+    """What code this process runs, for a run's ``config.yaml``: a hash of the git trees of
+    ``src/`` and ``recipes/`` at HEAD (``tree-`` and 12 hex digits), with ``+dirty`` when
+    tracked files there differ from HEAD; the package version outside a git checkout.
+
+    Two commits that differ only outside those folders (docs, results, experiment scripts,
+    tests) give the same version, so their runs stay reusable by each other.
 
     Examples:
         >>> code_version() != ""
         True
     """
-    package = Path(__file__).resolve().parents[1]
-    root = package.parents[1]
-    if package != root / "src" / "sdp_torchrl":
+    root = _checkout_root()
+    if root is None:
         return package_version()  # an installed copy: a git repo around it is not its source
     try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True,
-                                capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "src",
-                                "recipes"], capture_output=True, timeout=10).returncode != 0
+        trees = _git(root, "rev-parse", *(f"HEAD:{path}" for path in _CODE_PATHS))
+        if trees.returncode != 0:
+            return package_version()
+        digest = hashlib.sha256(trees.stdout.encode()).hexdigest()[:12]
+        return f"tree-{digest}" + ("+dirty" if _dirty(root) else "")
     except (OSError, subprocess.SubprocessError):
         return package_version()
-    return commit + ("+dirty" if dirty else "")
+
+
+@functools.cache
+def code_commit() -> str:
+    """The git commit this process runs from (``+dirty`` as in :func:`code_version`), for
+    a run's ``config.yaml``: the checkout to make to rerun or resume it; the package
+    version outside a git checkout.
+
+    Examples:
+        >>> code_commit() != ""
+        True
+    """
+    root = _checkout_root()
+    if root is None:
+        return package_version()
+    try:
+        head = _git(root, "rev-parse", "HEAD")
+        if head.returncode != 0:
+            return package_version()
+        return head.stdout.strip() + ("+dirty" if _dirty(root) else "")
+    except (OSError, subprocess.SubprocessError):
+        return package_version()
 
 
 def config_key(config_text: str) -> str:
