@@ -53,11 +53,6 @@ _COPIED = ("metrics.csv", "curve.png")
 _CODE_PATHS = ("src", "recipes")
 
 
-def _git(root: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
-                          timeout=10)
-
-
 def _checkout_root() -> Path | None:
     """The git checkout whose ``src/`` holds this package, or ``None`` (an installed copy)."""
     package = Path(__file__).resolve().parents[1]
@@ -65,9 +60,24 @@ def _checkout_root() -> Path | None:
     return root if package == root / "src" / "sdp_torchrl" else None
 
 
-def _dirty(root: Path) -> bool:
-    """Whether tracked files under the code paths differ from HEAD."""
-    return _git(root, "diff", "--quiet", "HEAD", "--", *_CODE_PATHS).returncode != 0
+def _from_git(revisions: tuple[str, ...]) -> str | None:
+    """``git rev-parse`` of ``revisions`` in this package's checkout, with ``+dirty`` when
+    tracked files under the code paths differ from HEAD; ``None`` outside a git checkout
+    (an installed copy: a git repo around it is not its source) or when git fails."""
+    root = _checkout_root()
+    if root is None:
+        return None
+    git = ["git", "-C", str(root)]
+    try:
+        parsed = subprocess.run([*git, "rev-parse", *revisions], capture_output=True,
+                                text=True, timeout=10)
+        if parsed.returncode != 0:
+            return None
+        dirty = subprocess.run([*git, "diff", "--quiet", "HEAD", "--", *_CODE_PATHS],
+                               capture_output=True, timeout=10).returncode != 0
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return parsed.stdout.strip() + ("+dirty" if dirty else "")
 
 
 @functools.cache
@@ -83,17 +93,12 @@ def code_version() -> str:
         >>> code_version() != ""
         True
     """
-    root = _checkout_root()
-    if root is None:
-        return package_version()  # an installed copy: a git repo around it is not its source
-    try:
-        trees = _git(root, "rev-parse", *(f"HEAD:{path}" for path in _CODE_PATHS))
-        if trees.returncode != 0:
-            return package_version()
-        digest = hashlib.sha256(trees.stdout.encode()).hexdigest()[:12]
-        return f"tree-{digest}" + ("+dirty" if _dirty(root) else "")
-    except (OSError, subprocess.SubprocessError):
+    trees = _from_git(tuple(f"HEAD:{path}" for path in _CODE_PATHS))
+    if trees is None:
         return package_version()
+    parsed, dirty = trees.removesuffix("+dirty"), trees.endswith("+dirty")
+    digest = hashlib.sha256(parsed.encode()).hexdigest()[:12]
+    return f"tree-{digest}" + ("+dirty" if dirty else "")
 
 
 @functools.cache
@@ -106,16 +111,7 @@ def code_commit() -> str:
         >>> code_commit() != ""
         True
     """
-    root = _checkout_root()
-    if root is None:
-        return package_version()
-    try:
-        head = _git(root, "rev-parse", "HEAD")
-        if head.returncode != 0:
-            return package_version()
-        return head.stdout.strip() + ("+dirty" if _dirty(root) else "")
-    except (OSError, subprocess.SubprocessError):
-        return package_version()
+    return _from_git(("HEAD",)) or package_version()
 
 
 def config_key(config_text: str) -> str:
