@@ -2,6 +2,7 @@
 
     python experiments/diagnostics/anchor_refit.py RUN [RUN ...] --weights 0 1 5 20
     python experiments/diagnostics/anchor_refit.py RUN --weights 0 --standardize
+    python experiments/diagnostics/anchor_refit.py RUN --weights 0 --input-bounds
 
 A diagnostic of issue "The paper's effect, shown" (``results/effect_bisection.md``). SDP
 regresses the reward onto ``r_min`` over the sub-optimal rows once, before the first label;
@@ -17,7 +18,10 @@ session, with an extra term in every Bradley-Terry step:
 whose grid is printed first). ``--standardize`` replays each weight a second time with the
 model's inputs standardised by the prior rows' mean and std
 (``fb.reward_model.input_standardization``; a run standardises by its random steps alone,
-which are its prior rows unless it counted the exploration as sub-optimal). For each weight it prints the reward's mean over the prior
+which are its prior rows unless it counted the exploration as sub-optimal). ``--input-bounds``
+replays weight 0 two more ways, each bounding what the reward reads beyond the prior rows'
+range: the standardised inputs clamped to ``±CLIP`` stds, and inputs standardised by every
+row of the final buffer (prior and online) instead of the prior rows. For each weight it prints the reward's mean over the prior
 rows and the final reward on the angle x |ω| grid of ``reward_coverage.py``. No agent is
 trained: the labels are the run's, so what an anchored reward would have shown the teacher
 is not asked.
@@ -44,6 +48,17 @@ from sdp_torchrl.sdp import pretrain_reward_model, start_feedback_phase
 
 ROOT = Path(__file__).resolve().parents[2]
 ANCHOR_BATCH = 128
+CLIP = 3.0  # stds: the random steps' abs ω p99 (4.6 rad/s) is about 3 of their stds
+
+
+class ClampedInputs(RewardEnsemble):
+    """A reward ensemble whose standardised inputs are clamped to ``±clip`` (the
+    ``--input-bounds`` replay; not a library option: ``results/effect_bisection.md``, step 23)."""
+
+    clip = CLIP
+
+    def _input(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return super()._input(observation, action).clamp(-self.clip, self.clip)
 
 
 class AnchoredLoss:
@@ -66,9 +81,14 @@ class AnchoredLoss:
         return out
 
 
-def replay(run_dir: Path, weight: float, standardize: bool = False) -> RewardEnsemble:
+def replay(run_dir: Path, weight: float, standardize: bool = False, *,
+           clamp: bool = False, stats_of_every_row: bool = False) -> RewardEnsemble:
     """The run's reward training, replayed with the anchor at ``weight`` (and inputs
-    standardised by the prior rows with ``standardize``): its final model."""
+    standardised by the prior rows with ``standardize``): its final model.
+
+    ``clamp`` clamps the standardised inputs to ``±CLIP`` (:class:`ClampedInputs`);
+    ``stats_of_every_row`` standardises by every row of the final buffer instead of the
+    prior rows. Either needs ``standardize``."""
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     fb = cfg["resolved_feedback"]
     rm, sdp = fb["reward_model"], fb["sdp"]
@@ -76,10 +96,14 @@ def replay(run_dir: Path, weight: float, standardize: bool = False) -> RewardEns
     prior = rows[rows["is_prior"].reshape(-1)].select("observation", "action")
     seed = int(cfg["seed"])
     torch.manual_seed(seed)
-    model = RewardEnsemble(prior["observation"].shape[-1], prior["action"].shape[-1],
-                           num_members=rm["num_members"], hidden_sizes=tuple(rm["hidden_sizes"]))
+    if (clamp or stats_of_every_row) and not standardize:
+        raise ValueError("clamp and stats_of_every_row bound standardised inputs: pass standardize.")
+    model = (ClampedInputs if clamp else RewardEnsemble)(
+        prior["observation"].shape[-1], prior["action"].shape[-1],
+        num_members=rm["num_members"], hidden_sizes=tuple(rm["hidden_sizes"]))
     if standardize:
-        model.set_input_standardization(prior["observation"], prior["action"])
+        stats = rows if stats_of_every_row else prior
+        model.set_input_standardization(stats["observation"], stats["action"])
     pretrain_reward_model(model, prior, 0.0, form=sdp["pretrain_form"],
                           activation=sdp["pretrain_activation"],
                           max_epochs=sdp["pretrain_max_epochs"],
@@ -106,7 +130,8 @@ def grid(model: RewardEnsemble, title: str, prior: TensorDictBase) -> list[str]:
     return lines
 
 
-def report(run_dir: Path, weights: list[float], standardize: bool = False) -> list[str]:
+def report(run_dir: Path, weights: list[float], standardize: bool = False,
+           input_bounds: bool = False) -> list[str]:
     if missing := [name for name in NEEDS if not (run_dir / name).exists()]:
         sys.exit(f"{run_dir} is not a finished cartpole preference run with a checkpoint: "
                  f"{', '.join(missing)} missing.")
@@ -127,6 +152,13 @@ def report(run_dir: Path, weights: list[float], standardize: bool = False) -> li
             title = f"replayed, {'inputs standardised, ' if std else ''}anchor weight {weight:g}"
             lines += grid(replay(run_dir, weight, std), title, prior)
             print(lines[-1], flush=True)
+    if input_bounds:
+        for title, how in ((f"replayed, standardised inputs clamped to ±{CLIP:g}, anchor weight 0",
+                            {"clamp": True}),
+                           ("replayed, standardised by every row of the final buffer, anchor weight 0",
+                            {"stats_of_every_row": True})):
+            lines += grid(replay(run_dir, 0.0, True, **how), title, prior)
+            print(lines[-1], flush=True)
     return lines + [""]
 
 
@@ -137,6 +169,9 @@ def main(argv: list[str] | None = None) -> str:
     parser.add_argument("--weights", nargs="+", type=float, default=[0.0, 1.0, 5.0, 20.0])
     parser.add_argument("--standardize", action="store_true",
                         help="also replay with inputs standardised by the prior rows")
+    parser.add_argument("--input-bounds", action="store_true",
+                        help=f"also replay weight 0 with standardised inputs clamped to ±{CLIP:g} "
+                             "and standardised by every row of the final buffer")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "effect_bisection" / "anchor_refit.md")
     args = parser.parse_args(argv)
     if any(w < 0 for w in args.weights):
@@ -146,7 +181,7 @@ def main(argv: list[str] | None = None) -> str:
     lines = ["# A persistent r_min anchor in the reward's training, replayed offline", "",
              f"Command: `{command}` ({time.strftime('%Y-%m-%d %H:%M')}).", ""]
     for run_dir in args.run_dirs:
-        lines += report(run_dir, args.weights, args.standardize)
+        lines += report(run_dir, args.weights, args.standardize, args.input_bounds)
     text = "\n".join(lines)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)

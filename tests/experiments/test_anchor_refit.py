@@ -16,6 +16,7 @@ from tests.experiments.test_reward_coverage import _segment, run  # noqa: F401 (
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "experiments" / "diagnostics"))
 import anchor_refit  # noqa: E402  (experiments/diagnostics/ is a folder of scripts)
+import reward_coverage  # noqa: E402
 
 
 def _labels() -> TensorDict:
@@ -88,3 +89,23 @@ def test_the_standardised_replay_standardises_by_the_prior_rows(sdp_run):
     assert not anchor_refit.replay(run_dir, 0.0)._standardize
     text = "\n".join(anchor_refit.report(run_dir, [0.0], standardize=True))
     assert "| replayed, inputs standardised, anchor weight 0 |" in text
+
+
+def test_the_bounded_replays_clamp_or_standardise_by_every_row(sdp_run):
+    run_dir, prior = sdp_run
+    rows = reward_coverage._rows(run_dir)
+    every = anchor_refit.replay(run_dir, 0.0, True, stats_of_every_row=True)
+    x = torch.cat([rows["observation"], rows["action"]], -1)
+    torch.testing.assert_close(every.input_loc, x.mean(0))
+    clamped = anchor_refit.replay(run_dir, 0.0, True, clamp=True)
+    z = clamped._input(prior["observation"] * 1e3, prior["action"])
+    assert z.abs().max() == anchor_refit.CLIP  # far rows read as ones at the bound
+    # Beyond the bound the reward is flat: a state 10x farther out reads the same.
+    far = prior["observation"].sign() * 1e3
+    torch.testing.assert_close(clamped.member_rewards(far, prior["action"]),
+                               clamped.member_rewards(far * 10, prior["action"]))
+    with pytest.raises(ValueError, match="pass standardize"):
+        anchor_refit.replay(run_dir, 0.0, clamp=True)
+    text = "\n".join(anchor_refit.report(run_dir, [0.0], input_bounds=True))
+    assert f"clamped to ±{anchor_refit.CLIP:g}, anchor weight 0 |" in text
+    assert "standardised by every row of the final buffer, anchor weight 0 |" in text
