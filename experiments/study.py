@@ -280,13 +280,17 @@ def write_readme(study: Study) -> Path:
     # Runs made before code_commit existed name their commit in code_version.
     commits = sorted({str(c.get("code_commit", c.get("code_version"))) for c in configs})
     if commits:
+        # A tree-hash code_version matches any commit with the same src/ and recipes/; an
+        # older run's (a commit) matches only that commit.
+        by_tree = all(str(c.get("code_version", "")).startswith("tree-") for c in configs)
+        later = (", or of a later one whose `src/` and `recipes/` are unchanged." if by_tree
+                 else "; only that commit matches, since these runs name their code by commit.")
         lines += ["", f"The runs were made by the code of commit "
                   f"{', '.join(f'`{v}`' for v in commits)}. A run is taken from a snapshot only "
                   "by the same code (`code_version` in its config: the content of `src/` and "
                   "`recipes/`), so resume on another machine from a checkout of that commit "
                   "(`git worktree add <dir> <commit>`, then copy this folder and the newest "
-                  "`experiments/study.py` into it), or of a later one whose `src/` and "
-                  "`recipes/` are unchanged."]
+                  f"`experiments/study.py` into it){later}"]
     lines += ["", "Tables: `<grid>_<scale>.md` / `.tex`; curves `<grid>_<scale>_<task>.png`; "
               "bars `<grid>_<scale>_bars.png`, `_auc_bars.png`. `runs/` holds each finished "
               "run's config and metrics (commit it: it is what a fresh machine resumes from "

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 
@@ -210,3 +211,19 @@ def test_a_variant_runs_and_reports_in_its_own_folders():
     # Without a label, other settings would land in the study's own folders: refused.
     with pytest.raises(SystemExit, match="--label"):
         study_module.main(["metaworld_preference", "--extra", "total_steps=100000"])
+
+
+@pytest.mark.parametrize("version, later", [("tree-0123456789ab", True), ("0a75c36", False)])
+def test_the_readme_says_a_later_commit_resumes_only_runs_versioned_by_tree(tmp_path, version,
+                                                                            later):
+    (tmp_path / "s.yaml").write_text(
+        "title: s\ngrids:\n  - {grid: preference_dmcontrol, overrides: [scale=cpu]}\n")
+    study = study_module.load_study("s", tmp_path, tmp_path / "results")
+    run = study.out / "runs" / "preference_dmcontrol" / "seed0"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text(yaml.safe_dump({"code_version": version,
+                                                     "code_commit": "0a75c36"}))
+    readme = study_module.write_readme(study).read_text()
+    assert "commit `0a75c36`" in readme
+    assert ("a later one whose `src/` and `recipes/` are unchanged" in readme) is later
+    assert ("only that commit matches" in readme) is not later
