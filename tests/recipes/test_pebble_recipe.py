@@ -171,3 +171,17 @@ def test_reuse_must_name_a_folder(pebble, tmp_path):
     cfg = compose_config("pebble", [*TINY, "reuse=true", f"run_dir={tmp_path}"])
     with pytest.raises(ValueError, match="reuse must be a folder"):
         pebble.run(cfg)
+
+
+def test_a_run_dir_holding_a_run_with_other_settings_is_refused_before_anything_runs(
+        pebble, tmp_path):
+    first = compose_config("pebble", [*TINY, "sdp=true", f"run_dir={tmp_path}"])
+    pebble.run(first)
+    summary = (tmp_path / "summary.json").read_bytes()
+    other = compose_config("pebble", [*TINY, "sdp=true", "sac.batch_size=32", f"run_dir={tmp_path}"])
+    with pytest.raises(SystemExit, match=r"resolved_sac.batch_size: 16 -> 32"):
+        pebble.run(other)
+    assert (tmp_path / "summary.json").read_bytes() == summary  # the old run is untouched
+    # A longer run of the same settings is allowed (finished: skipped, as before).
+    longer = compose_config("pebble", [*TINY, "sdp=true", "total_steps=2000", f"run_dir={tmp_path}"])
+    assert pebble.run(longer)["final_score"] == json.loads(summary)["final_score"]

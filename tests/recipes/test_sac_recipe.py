@@ -61,6 +61,12 @@ def test_resume_continues_where_it_stopped(sac, tmp_path):
     assert list(steps) == [200, 400]
     # A finished run is skipped when run again.
     assert sac.run(second)["steps"] == 400
+    # The same folder with other settings is refused, naming them, and left as it was.
+    other = compose_config("sac", [*TINY, "total_steps=400", "sac.batch_size=16",
+                                   f"run_dir={tmp_path}", "wandb.mode=disabled"])
+    with pytest.raises(SystemExit, match=r"resolved_sac.batch_size: 32 -> 16"):
+        sac.run(other)
+    assert sac.run(second)["steps"] == 400
 
 
 def test_refuses_to_overwrite_without_resume(sac, tmp_path):

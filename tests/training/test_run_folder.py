@@ -81,3 +81,25 @@ def test_reuse_must_name_a_folder(tmp_path):
     folder = RunFolder(tmp_path, "pebble")
     with pytest.raises(ValueError, match="reuse must be a folder"):
         folder.reuse(True, folder.write_config(CONFIG))
+
+
+def test_a_folder_holding_a_run_with_other_settings_is_refused_naming_them(tmp_path, capsys):
+    folder = RunFolder(tmp_path / "run", "pebble")
+    folder.check_same_settings(CONFIG)  # nothing there yet: nothing to compare
+    _finished_run(folder, 1.0)
+    folder.check_same_settings({**CONFIG, "run_dir": "elsewhere"})  # not a setting
+    changed = {**CONFIG, "resolved_sac": {"tau": 0.02}, "seed": 3}
+    with pytest.raises(SystemExit) as err:
+        folder.check_same_settings(changed)
+    message = str(err.value)
+    assert "holds a run with other settings" in message and str(folder.path) in message
+    assert "resolved_sac.tau: 0.01 -> 0.02" in message and "seed: 0 -> 3" in message
+    assert f"delete {folder.path}" in message
+    folder.check_same_settings(changed, may_change=("resolved_sac.tau", "seed"))
+    # Other code resumes, with a warning that names both versions.
+    (folder.path / "config.yaml").write_text(yaml.safe_dump({**CONFIG, "code_version": "tree-a"}))
+    folder.check_same_settings({**CONFIG, "code_version": "tree-b"})
+    assert "made by other code (tree-a; now tree-b)" in capsys.readouterr().out
+    (folder.path / "config.yaml").write_text("[not, a, mapping")
+    with pytest.raises(SystemExit, match="cannot be read"):
+        folder.check_same_settings(CONFIG)

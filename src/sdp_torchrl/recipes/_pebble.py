@@ -94,11 +94,21 @@ def resolve_pebble_config(
     return sac_cfg, fb_cfg, method_cfg, resolved
 
 
+#: What may differ when a run folder's run resumes: its length (a finished run runs longer
+#: with a larger learning_steps), the threads and device it runs on, and how the human
+#: teacher's page is served. Any other change is refused (RunFolder.check_same_settings).
+RESUMABLE_CHANGES = ("total_steps", "resolved_feedback.schedule.learning_steps", "threads",
+                     "resolved_device", "human.host", "human.port", "human.open_browser",
+                     "human.token", "human.timeout_s")
+
+
 def run_pebble(cfg: DictConfig) -> dict[str, Any]:
     """Trains SAC from a scripted (or human) teacher's feedback; returns the run's summary.
 
     Re-running the same config resumes from ``run_dir/checkpoint``, and skips a finished
-    run; with ``reuse`` set, a finished run with the same settings is copied instead.
+    run; with ``reuse`` set, a finished run with the same settings is copied instead. A
+    ``run_dir`` holding a run with other settings (but those of ``RESUMABLE_CHANGES``) is
+    refused, naming them.
 
     Args:
         cfg: a ``recipes/configs/pebble.yaml`` config (or one of the method configs built
@@ -108,9 +118,10 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
         torch.set_num_threads(int(cfg.threads))
     device = resolve_device(cfg.device)  # device=cuda without a GPU fails here, first
     folder = RunFolder(cfg.run_dir, "pebble")
+    sac_cfg, fb_cfg, method_cfg, resolved = resolve_pebble_config(cfg, device)
+    folder.check_same_settings(resolved, may_change=RESUMABLE_CHANGES)
     if (summary := folder.finished()) is not None:
         return summary
-    sac_cfg, fb_cfg, method_cfg, resolved = resolve_pebble_config(cfg, device)
     # Re-running the same command resumes from run_dir/checkpoint (trainer.train).
     config_text = folder.write_config(resolved)
     title = f"{method_title(cfg.method, cfg.feedback, cfg.sdp)}, {cfg.env_id}"

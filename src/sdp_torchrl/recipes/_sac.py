@@ -52,6 +52,14 @@ def run_sac(cfg: DictConfig) -> dict[str, Any]:
     folder = RunFolder(cfg.run_dir, "sac")
     run_dir = folder.path
     ckpt_dir = run_dir / "checkpoint"
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
+    resolved["resolved_device"] = str(device)
+    # A larger total_steps trains a run further, and how it is run, logged and recorded may
+    # change; any other change needs its own run_dir.
+    folder.check_same_settings(resolved, may_change=(
+        "total_steps", "threads", "resolved_device", "resume", "log_every", "checkpoint_every",
+        "video", "video_size", "video_frames"))
 
     state = None
     if (ckpt_dir / "state.pt").exists():
@@ -61,10 +69,6 @@ def run_sac(cfg: DictConfig) -> dict[str, Any]:
         if state["done_steps"] >= total_steps and (summary := folder.finished()) is not None:
             return summary
     torch.manual_seed(cfg.seed)
-
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
-    resolved["resolved_device"] = str(device)
     folder.write_config(resolved)
     if sac_cfg.note:
         print(f"[sac] {sac_cfg.note}")

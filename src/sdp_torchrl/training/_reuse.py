@@ -114,6 +114,37 @@ def code_commit() -> str:
     return _from_git(("HEAD",)) or package_version()
 
 
+def _computed(config: Any) -> dict[str, Any]:
+    """The part of a parsed ``config.yaml`` that decides what a run computes."""
+    if not isinstance(config, dict):
+        raise ValueError("config.yaml does not hold a mapping; is the file corrupt?")
+    return {k: ({kk: vv for kk, vv in v.items() if kk != _NOTE} if isinstance(v, dict) else v)
+            for k, v in config.items() if k not in _NOT_COMPUTED}
+
+
+def _flat(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in config.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def changed_settings(old_text: str, new_text: str, *,
+                     may_change: tuple[str, ...] = ()) -> list[str]:
+    """The settings two ``config.yaml`` texts disagree on, as ``key: old -> new`` lines.
+
+    Only what :func:`config_key` counts is compared, less ``code_version`` and the dotted
+    keys in ``may_change`` (e.g. a run's length, which resuming may extend).
+    """
+    old, new = (_flat(_computed(yaml.safe_load(t))) for t in (old_text, new_text))
+    skip = {"code_version", *may_change}
+    return [f"{key}: {old.get(key)!r} -> {new.get(key)!r}" for key in sorted(old.keys() | new.keys())
+            if key not in skip and old.get(key) != new.get(key)]
+
+
 def config_key(config_text: str) -> str:
     """A short hash of what a run computes, from its ``config.yaml`` text.
 
@@ -124,12 +155,7 @@ def config_key(config_text: str) -> str:
         16 hex digits; equal for two configs that differ only in the keys that do not
         change the computation (folder, display name, logging, raw overrides).
     """
-    config = yaml.safe_load(config_text)
-    if not isinstance(config, dict):
-        raise ValueError("config.yaml does not hold a mapping; is the file corrupt?")
-    kept = {k: ({kk: vv for kk, vv in v.items() if kk != _NOTE} if isinstance(v, dict) else v)
-            for k, v in config.items() if k not in _NOT_COMPUTED}
-    blob = json.dumps(kept, sort_keys=True, default=str)
+    blob = json.dumps(_computed(yaml.safe_load(config_text)), sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -8,9 +8,15 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import yaml
 from omegaconf import OmegaConf
 
-from sdp_torchrl.training._reuse import config_key, copy_finished_run, find_finished_run
+from sdp_torchrl.training._reuse import (
+    changed_settings,
+    config_key,
+    copy_finished_run,
+    find_finished_run,
+)
 from sdp_torchrl.utils import write_text_atomic
 
 # Draws a run's figure into its folder and returns the file (analysis.plot_curve, bound to a
@@ -58,6 +64,43 @@ class RunFolder:
             return None
         print(f"Run in {self.path} already finished; nothing to do.")
         return json.loads(self.summary_path.read_text())
+
+    def check_same_settings(self, resolved: Mapping[str, Any], *,
+                            may_change: tuple[str, ...] = ()) -> None:
+        """Refuses a folder that holds a run (finished or checkpointed) with other settings.
+
+        Without this, re-running with changed settings would silently return the old run's
+        summary, or resume its checkpoint under the new settings. A run made by other code
+        (``code_version``) resumes with a printed warning.
+
+        Args:
+            resolved: the new run's resolved config, as :meth:`write_config` takes it.
+            may_change: dotted keys allowed to differ (the run's length, which resuming
+                may extend).
+
+        Raises:
+            SystemExit: naming the folder, each changed setting (old -> new) and the fix.
+        """
+        path = self.path / "config.yaml"
+        if not path.exists():
+            return
+        old_text, new_text = path.read_text(), OmegaConf.to_yaml(resolved)
+        try:
+            changed = changed_settings(old_text, new_text, may_change=may_change)
+        except (ValueError, yaml.YAMLError) as err:
+            raise SystemExit(f"[{self.tag}] {path} cannot be read ({err}); delete {self.path} "
+                             "or choose another run_dir.") from None
+        if changed:
+            shown = "\n  ".join(changed[:12]) + ("\n  ..." if len(changed) > 12 else "")
+            raise SystemExit(
+                f"[{self.tag}] {self.path} holds a run with other settings:\n  {shown}\n"
+                f"Choose another run_dir for these settings, or delete {self.path} to start "
+                "this one over.")
+        old_code = (yaml.safe_load(old_text) or {}).get("code_version")
+        new_code = resolved.get("code_version")
+        if old_code and new_code and old_code != new_code:
+            print(f"[{self.tag}] warning: {self.path} was made by other code ({old_code}; "
+                  f"now {new_code}); it continues with this code.")
 
     def write_config(self, resolved: Mapping[str, Any]) -> str:
         """Creates the folder and writes ``config.yaml``; returns its text.
