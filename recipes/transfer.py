@@ -150,12 +150,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     folder = RunFolder(cfg.run_dir, "transfer")
     run_dir = folder.path
     prior_dir = Path(cfg.prior_dir) if cfg.prior_dir else run_dir
-    if (summary := folder.finished()) is not None:
-        return summary
 
-    # The target run's configs, written first so that the folder is a run folder from its
-    # start (readers then take prior_sac/ for a stage of it). D_sub holds num_transitions
-    # rows either way (with prior data, the random steps are not taken).
+    # The target run's configs, checked against a run already in the folder and written
+    # first so that the folder is a run folder from its start (readers then take prior_sac/
+    # for a stage of it). D_sub holds num_transitions rows either way (with prior data, the
+    # random steps are not taken).
     sac_cfg = sac_preset(pair.target_env_id, "preference", cfg.scale).override(**set_fields(cfg.sac))
     fb_cfg = feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale, transfer=True)
     fb_cfg = fb_cfg.override(schedule={"random_steps": cfg.num_transitions})
@@ -167,6 +166,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     resolved["prior_data"] = None if cfg.data == "target" else {
         "path": str(prior_dir / "prior_data"), "env_id": pair.prior_env_id,
         "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}
+    # Its length, threads and device may change on a resume; any other setting is refused.
+    folder.check_same_settings(resolved, may_change=(
+        "total_steps", "resolved_feedback.schedule.learning_steps", "threads", "resolved_device"))
+    if (summary := folder.finished()) is not None:
+        return summary
     folder.write_config(resolved)
     print_config_notes("transfer", (sac_cfg.note, fb_cfg.note),
                        {"sac": set_fields(cfg.sac), "fb": set_fields(cfg.fb)})

@@ -48,6 +48,10 @@ def test_smoke_run_trains_the_prior_policy_collects_and_transfers(tmp_path):
     shutil.rmtree(tmp_path / "target")
     assert transfer.run(cfg)["steps"] == 900
     assert (tmp_path / "prior_data" / "metadata.json").stat().st_mtime_ns == created
+    # The folder with other settings is refused, naming them.
+    other = compose_config("transfer", [*TINY, "sac.batch_size=8", f"run_dir={tmp_path}"])
+    with pytest.raises(SystemExit, match=r"resolved_sac.batch_size: 16 -> 8"):
+        transfer.run(other)
 
 
 def test_smoke_run_of_the_meta_world_pair_reports_success_rates(tmp_path):
