@@ -11,7 +11,7 @@ import pytest
 import torch
 
 import sdp_torchrl
-from sdp_torchrl.utils import package_version, resolve_device
+from sdp_torchrl.utils import dotted, package_version, resolve_device
 
 from .conftest import requires_cuda
 
@@ -66,3 +66,8 @@ def test_the_version_is_written_only_in_pyproject():
         == written.group(1)
     for path in (root / "src").rglob("*.py"):
         assert f'"{written.group(1)}"' not in path.read_text(), f"{path} writes the version"
+
+
+def test_dotted_names_every_leaf_and_drops_empty_groups():
+    assert dotted({"queries": {"budget": 10, "sampling": None}, "sac": {}, "seed": 0}) == \
+        {"queries.budget": 10, "queries.sampling": None, "seed": 0}

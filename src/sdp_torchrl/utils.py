@@ -122,3 +122,15 @@ def module_device(module: object) -> torch.device | None:
     parameters = getattr(module, "parameters", None)
     first = next(iter(parameters()), None) if callable(parameters) else None
     return None if first is None else first.device
+
+
+def dotted(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping's leaves by dotted key: ``{"queries": {"budget": 10}, "sac": {}}``
+    as ``{"queries.budget": 10}``."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(dotted(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out

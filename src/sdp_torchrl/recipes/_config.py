@@ -11,6 +11,8 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
+from sdp_torchrl.utils import dotted
+
 
 def slug(text: str) -> str:
     """A file-name-safe form of ``text``: ``"dmc:walker-walk"`` -> ``"dmc_walker-walk"``.
@@ -103,17 +105,6 @@ def _set_entries(mapping: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _dotted(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"queries": {"budget": 10}, "sac": {}}`` as ``{"queries.budget": 10}``."""
-    out: dict[str, Any] = {}
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            out.update(_dotted(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, Any]) -> None:
     """Prints a recipe's preset notes, then which preset values the command line replaced
     (a note describes its preset, so it names the preset's values, not the run's).
@@ -133,6 +124,6 @@ def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, A
     for note in notes:
         if note:
             print(f"[{tag}] {note}")
-    if changed := _dotted(overridden):
+    if changed := dotted(overridden):
         print(f"[{tag}] overridden on the command line: "
               + ", ".join(f"{k}={v}" for k, v in changed.items()))

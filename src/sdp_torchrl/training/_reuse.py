@@ -29,7 +29,7 @@ from typing import Any
 
 import yaml
 
-from sdp_torchrl.utils import package_version, write_text_atomic
+from sdp_torchrl.utils import dotted, package_version, write_text_atomic
 
 # Keys of a recipe's config.yaml that do not change what a run computes. fb, sac and
 # method_args are the raw overrides: their effect is in resolved_feedback, resolved_sac
@@ -122,16 +122,6 @@ def _computed(config: Any) -> dict[str, Any]:
             for k, v in config.items() if k not in _NOT_COMPUTED}
 
 
-def _flat(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in config.items():
-        if isinstance(value, dict):
-            out.update(_flat(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 def changed_settings(old_text: str, new_text: str, *,
                      may_change: tuple[str, ...] = ()) -> list[str]:
     """The settings two ``config.yaml`` texts disagree on, as ``key: old -> new`` lines.
@@ -139,7 +129,7 @@ def changed_settings(old_text: str, new_text: str, *,
     Only what :func:`config_key` counts is compared, less ``code_version`` and the dotted
     keys in ``may_change`` (e.g. a run's length, which resuming may extend).
     """
-    old, new = (_flat(_computed(yaml.safe_load(t))) for t in (old_text, new_text))
+    old, new = (dotted(_computed(yaml.safe_load(t))) for t in (old_text, new_text))
     skip = {"code_version", *may_change}
     return [f"{key}: {old.get(key)!r} -> {new.get(key)!r}" for key in sorted(old.keys() | new.keys())
             if key not in skip and old.get(key) != new.get(key)]
