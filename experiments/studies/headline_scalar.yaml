@@ -2,8 +2,10 @@
 # budget), cpu preset, 5 seeds. Issue "The paper's effect, shown", point 5.
 title: R-PEBBLE vs SDP + R-PEBBLE, cartpole-swingup, 100 ratings, cpu preset
 note: >
-  tab:scalar_feedback_dmc_final_performance's cartpole row at the cpu preset. The paper
-  gives no scalar budget per task; 100 is the preset's choice (its note says so).
+  Not a row of the paper: tab:scalar_feedback_dmc_final_performance has walker-walk,
+  cheetah-run and quadruped-walk only. Cartpole is the task the cpu preset learns on in
+  the time a 2-core machine has. The paper gives no scalar budget per task; 100 is the
+  preset's choice (its note says so).
 seeds: [0, 1, 2, 3, 4]
 grids:
   - grid: scalar_dmcontrol
