@@ -166,9 +166,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     resolved["prior_data"] = None if cfg.data == "target" else {
         "path": str(prior_dir / "prior_data"), "env_id": pair.prior_env_id,
         "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}
-    # Its length, threads and device may change on a resume; any other setting is refused.
-    folder.check_same_settings(resolved, may_change=(
-        "total_steps", "resolved_feedback.schedule.learning_steps", "threads", "resolved_device"))
+    # Only its length, threads and device may change on a resume (RunFolder.ALWAYS_RESUMABLE).
+    folder.check_same_settings(resolved)
     if (summary := folder.finished()) is not None:
         return summary
     folder.write_config(resolved)

@@ -96,6 +96,10 @@ def test_a_folder_holding_a_run_with_other_settings_is_refused_naming_them(tmp_p
     assert "resolved_sac.tau: 0.01 -> 0.02" in message and "seed: 0 -> 3" in message
     assert f"delete {folder.path}" in message
     folder.check_same_settings(changed, may_change=("resolved_sac.tau", "seed"))
+    # A run's length, threads and device may change in every recipe, unasked.
+    folder.check_same_settings({**CONFIG, "total_steps": 9, "threads": 2,
+                                "resolved_device": "cuda",
+                                "resolved_feedback": {"schedule": {"learning_steps": 5}}})
     # Other code resumes, with a warning that names both versions.
     (folder.path / "config.yaml").write_text(yaml.safe_dump({**CONFIG, "code_version": "tree-a"}))
     folder.check_same_settings({**CONFIG, "code_version": "tree-b"})

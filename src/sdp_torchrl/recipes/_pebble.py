@@ -94,12 +94,11 @@ def resolve_pebble_config(
     return sac_cfg, fb_cfg, method_cfg, resolved
 
 
-#: What may differ when a run folder's run resumes: its length (a finished run runs longer
-#: with a larger learning_steps), the threads and device it runs on, and how the human
-#: teacher's page is served. Any other change is refused (RunFolder.check_same_settings).
-RESUMABLE_CHANGES = ("total_steps", "resolved_feedback.schedule.learning_steps", "threads",
-                     "resolved_device", "human.host", "human.port", "human.open_browser",
-                     "human.token", "human.timeout_s")
+#: What may differ when a run folder's run resumes, besides its length, threads and device
+#: (RunFolder.ALWAYS_RESUMABLE): how the human teacher's page is served. Any other change
+#: is refused (RunFolder.check_same_settings).
+RESUMABLE_CHANGES = ("human.host", "human.port", "human.open_browser", "human.token",
+                     "human.timeout_s")
 
 
 def run_pebble(cfg: DictConfig) -> dict[str, Any]:
@@ -107,8 +106,8 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
 
     Re-running the same config resumes from ``run_dir/checkpoint``, and skips a finished
     run; with ``reuse`` set, a finished run with the same settings is copied instead. A
-    ``run_dir`` holding a run with other settings (but those of ``RESUMABLE_CHANGES``) is
-    refused, naming them.
+    ``run_dir`` holding a run with other settings (but its length, threads, device and those
+    of ``RESUMABLE_CHANGES``) is refused, naming them.
 
     Args:
         cfg: a ``recipes/configs/pebble.yaml`` config (or one of the method configs built

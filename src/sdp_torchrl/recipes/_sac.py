@@ -55,11 +55,10 @@ def run_sac(cfg: DictConfig) -> dict[str, Any]:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
     resolved["resolved_device"] = str(device)
-    # A larger total_steps trains a run further, and how it is run, logged and recorded may
-    # change; any other change needs its own run_dir.
+    # Besides its length, threads and device (RunFolder.ALWAYS_RESUMABLE), how a run is
+    # logged and recorded may change; any other change needs its own run_dir.
     folder.check_same_settings(resolved, may_change=(
-        "total_steps", "threads", "resolved_device", "resume", "log_every", "checkpoint_every",
-        "video", "video_size", "video_frames"))
+        "resume", "log_every", "checkpoint_every", "video", "video_size", "video_frames"))
 
     state = None
     if (ckpt_dir / "state.pt").exists():

@@ -122,14 +122,17 @@ def _computed(config: Any) -> dict[str, Any]:
             for k, v in config.items() if k not in _NOT_COMPUTED}
 
 
-def changed_settings(old_text: str, new_text: str, *,
+def changed_settings(old_config: Any, new_config: Any, *,
                      may_change: tuple[str, ...] = ()) -> list[str]:
-    """The settings two ``config.yaml`` texts disagree on, as ``key: old -> new`` lines.
+    """The settings two parsed ``config.yaml`` mappings disagree on, as ``key: old -> new``.
 
     Only what :func:`config_key` counts is compared, less ``code_version`` and the dotted
     keys in ``may_change`` (e.g. a run's length, which resuming may extend).
+
+    Raises:
+        ValueError: if either config is not a mapping (a corrupt file).
     """
-    old, new = (dotted(_computed(yaml.safe_load(t))) for t in (old_text, new_text))
+    old, new = (dotted(_computed(c)) for c in (old_config, new_config))
     skip = {"code_version", *may_change}
     return [f"{key}: {old.get(key)!r} -> {new.get(key)!r}" for key in sorted(old.keys() | new.keys())
             if key not in skip and old.get(key) != new.get(key)]

@@ -50,6 +50,11 @@ class RunFolder:
         100
     """
 
+    #: What every recipe's resume may change: the run's length (a larger ``total_steps``
+    #: or ``learning_steps`` trains it further), and the threads and device it runs on.
+    ALWAYS_RESUMABLE = ("total_steps", "resolved_feedback.schedule.learning_steps", "threads",
+                        "resolved_device")
+
     def __init__(self, path: str | Path, tag: str) -> None:
         self.path = Path(path)
         self.tag = tag
@@ -71,12 +76,13 @@ class RunFolder:
 
         Without this, re-running with changed settings would silently return the old run's
         summary, or resume its checkpoint under the new settings. A run made by other code
-        (``code_version``) resumes with a printed warning.
+        (``code_version``) resumes with a printed warning. The keys of
+        :attr:`ALWAYS_RESUMABLE` may always differ.
 
         Args:
             resolved: the new run's resolved config, as :meth:`write_config` takes it.
-            may_change: dotted keys allowed to differ (the run's length, which resuming
-                may extend).
+            may_change: further dotted keys this recipe lets a resume change (e.g. how it
+                logs, or how a human teacher's page is served).
 
         Raises:
             SystemExit: naming the folder, each changed setting (old -> new) and the fix.
@@ -84,9 +90,10 @@ class RunFolder:
         path = self.path / "config.yaml"
         if not path.exists():
             return
-        old_text, new_text = path.read_text(), OmegaConf.to_yaml(resolved)
+        new = yaml.safe_load(OmegaConf.to_yaml(resolved))
         try:
-            changed = changed_settings(old_text, new_text, may_change=may_change)
+            old = yaml.safe_load(path.read_text())
+            changed = changed_settings(old, new, may_change=(*self.ALWAYS_RESUMABLE, *may_change))
         except (ValueError, yaml.YAMLError) as err:
             raise SystemExit(f"[{self.tag}] {path} cannot be read ({err}); delete {self.path} "
                              "or choose another run_dir.") from None
@@ -96,8 +103,7 @@ class RunFolder:
                 f"[{self.tag}] {self.path} holds a run with other settings:\n  {shown}\n"
                 f"Choose another run_dir for these settings, or delete {self.path} to start "
                 "this one over.")
-        old_code = (yaml.safe_load(old_text) or {}).get("code_version")
-        new_code = resolved.get("code_version")
+        old_code, new_code = old.get("code_version"), new.get("code_version")
         if old_code and new_code and old_code != new_code:
             print(f"[{self.tag}] warning: {self.path} was made by other code ({old_code}; "
                   f"now {new_code}); it continues with this code.")
