@@ -55,12 +55,19 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
         assert "tanh" in fb.note and "exploration" in fb.note and "standardised" in fb.note
         assert "not 100k" not in fb.note and "5% of the learning window" in fb.note
         assert "spent by 30k of the 100k" in fb.note
-    # The scalar preset keeps raw inputs and its 200k window (not rerun since).
+    # Ratings and a human teacher read standardised inputs too, over the same window, but
+    # keep the unbounded output and the exploration phase.
     scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
-    assert scalar.reward_model.input_standardization == "none"
-    assert "200k learning steps, not 100k" in scalar.note
     human = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True, scale="cpu", human=True)
-    assert human.reward_model.input_standardization == "none"
+    for fb in (scalar, human):
+        assert fb.reward_model.input_standardization == "random_steps" and "standardised" in fb.note
+        assert fb.schedule.learning_steps == 100_000 and fb.schedule.feedback_frequency == 5_000
+        assert fb.reward_model.feedback_activation == "leaky_relu"
+        assert fb.schedule.unsup_steps == 2_000 and "tanh" not in fb.note
+    assert "spent by 25k of the 100k" in scalar.note and "not yet with a human" in human.note
+    pendulum = feedback_preset("dmc:pendulum-swingup", "preference", scale="cpu", human=True)
+    assert pendulum.reward_model.input_standardization == "none"
+    assert "standardised" not in pendulum.note
     walker = feedback_preset("dmc:walker-walk", "preference", sdp=True, scale="cpu")
     assert walker.schedule.learning_steps == 100_000 and "not 100k" not in walker.note
     assert walker.schedule.feedback_frequency == 5_000
@@ -160,7 +167,7 @@ def test_scalar_cartpole_keeps_an_unbounded_output_and_deep_tamer_too():
 
     scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
     assert scalar.reward_model.feedback_activation == "leaky_relu"
-    assert scalar.schedule.unsup_steps == 2_000 and scalar.schedule.learning_steps == 200_000
+    assert scalar.schedule.unsup_steps == 2_000 and scalar.schedule.learning_steps == 100_000
     tamer = method_feedback_config("deep_tamer", scalar,
                                    method_config("deep_tamer", "dmc:cartpole-swingup", "cpu", {}))
     assert tamer.reward_model.feedback_activation == "leaky_relu"

@@ -384,13 +384,9 @@ _TRANSFER_BUDGET_CHOSEN = {"walker-walk": 100, "quadruped-run": 500}
 _MW_CPU_FREQUENCY_DIVISOR = 5
 # cpu scale, DMControl: the learning window after the random steps and the exploration.
 _CPU_LEARNING_STEPS = 100_000
-# Cartpole's scalar preset's is longer: with raw reward inputs no preference arm had left the
-# swing-up plateau at 100k, while SDP + PEBBLE seed 3, run on to 200k, left it after 130k
-# learning steps (results/effect_bisection.md, "The learning window"); the scalar pair has
-# not been rerun since. The preference preset, whose reward reads standardised inputs, is
-# back at 100k (below). The SAC oracle leaves the plateau within 20k, so its curve alone
-# had not shown that the window was too short.
-_CPU_LEARNING_STEPS_TASK = {"cartpole-swingup": 200_000}
+# (Until the reward's inputs were standardised, cartpole's scalar and human presets ran
+# 200k: with raw inputs no preference arm had left the swing-up plateau at 100k;
+# results/effect_bisection.md, "The learning window".)
 _CPU_SESSIONS_PER_WINDOW = 20  # feedback frequency = 5% of the learning window
 
 
@@ -470,42 +466,43 @@ def feedback_preset(
         return cfg
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
-    cartpole_preference = name == "cartpole-swingup" and not human and feedback == "preference"
-    learning = (_CPU_LEARNING_STEPS if cartpole_preference
-                else _CPU_LEARNING_STEPS_TASK.get(name, _CPU_LEARNING_STEPS))
+    cartpole = name == "cartpole-swingup"
+    # results/effect_bisection.md: the loop reported to show SDP's effect on cartpole at this
+    # scale used a tanh output in every phase and no exploration phase. Scripted preferences
+    # only: scalar ratings (Deep TAMER's Q* ratings reach ~100) need an unbounded output.
+    cartpole_preference = cartpole and not human and feedback == "preference"
+    learning, unsup = _CPU_LEARNING_STEPS, 0 if cartpole_preference else 2_000
     # The paper's DMControl sessions come every 20000 of about 450k learning steps (4.4%);
-    # the cpu window keeps that share (5%), so a longer window spreads the budget as far.
+    # the cpu window keeps that share (5%).
     frequency = learning // _CPU_SESSIONS_PER_WINDOW
-    schedule: dict[str, Any] = {"feedback_frequency": frequency, "unsup_steps": 2_000,
+    schedule: dict[str, Any] = {"feedback_frequency": frequency, "unsup_steps": unsup,
                                 "learning_steps": learning}
     reward_model: dict[str, Any] = {}
     text = (f"cpu scale: {learning // 1000}k learning steps after the 50000 random steps (the "
             "sub-optimal data, as the paper) and the exploration (paper: 1M or 500k steps in "
             f"all); feedback every {frequency} env steps, {frequency / learning:.0%} of the "
-            "learning window (paper 20000 of about 450k); 2000 unsupervised exploration steps (paper "
-            "9000); reward model 3x(4x128) as the paper; the SAC side follows the cpu SAC "
-            "preset")
-    if learning != _CPU_LEARNING_STEPS:
-        text += (f"; {name}: {learning // 1000}k learning steps, not 100k: at 100k no feedback "
-                 "arm had left the swing-up plateau (results/effect_bisection.md)")
+            "learning window (paper 20000 of about 450k); the "
+            f"{budget} labels are spent by {-(-budget // per_session) * frequency // 1000}k of "
+            f"the {learning // 1000}k learning steps; {unsup or 'no'} unsupervised exploration "
+            "steps (paper 9000); reward model 3x(4x128) as the paper; the SAC side follows the "
+            "cpu SAC preset")
+    if cartpole:
+        # Steps 19-22 of results/effect_bisection.md: from raw observations the reward learns
+        # the pole's angular speed (std 1.5 rad/s over the random steps) rather than its angle
+        # (cos θ, std 0.13) and pays for spinning; standardised inputs teach it the angle.
+        # Every cartpole teacher: the cause lies in the reward's inputs, not in who labels.
+        reward_model.update(input_standardization="random_steps")
+        text += ("; cartpole: reward inputs standardised by the random steps' mean and std in "
+                 "both arms (paper: raw observations; from them the reward learns the pole's "
+                 "speed, not its angle, and no arm had left the swing-up plateau in 100k "
+                 "learning steps; results/effect_bisection.md, steps 19-22)")
+        if human:
+            text += ", measured with scripted preferences and ratings, not yet with a human"
     if cartpole_preference:
-        # results/effect_bisection.md: the loop reported to show SDP's effect on cartpole at
-        # this scale used a tanh output in every phase and no exploration phase. Preferences
-        # only: scalar ratings (Deep TAMER's Q* ratings reach ~100) need an unbounded output.
-        # Steps 19-21 there: from raw observations the reward learns the pole's angular
-        # speed (std 1.5 rad/s over the random steps) rather than its angle (cos θ, std 0.13)
-        # and pays for spinning; standardised inputs teach it the angle.
-        schedule.update(unsup_steps=0)
-        reward_model.update(feedback_activation="tanh", input_standardization="random_steps")
-        text += ("; cartpole: tanh reward output in every phase and both arms (paper: leaky "
-                 "ReLU after pre-training) and no unsupervised exploration (paper 9000 steps), "
-                 "as the loop reported to show SDP's effect at this scale; reward inputs "
-                 "standardised by the random steps' mean and std in both arms (paper: raw "
-                 "observations; from them the reward learns the pole's speed, not its angle, "
-                 "and no arm had left the swing-up plateau in 100k learning steps; "
-                 f"results/effect_bisection.md, steps 19-21); the {budget} labels are spent by "
-                 f"{-(-budget // per_session) * frequency // 1000}k of the {learning // 1000}k "
-                 "learning steps")
+        reward_model.update(feedback_activation="tanh")
+        text += ("; tanh reward output in every phase and both arms (paper: leaky ReLU after "
+                 "pre-training); it and the missing exploration phase follow the loop reported "
+                 "to show SDP's effect at this scale")
     notes.append(text)
     return cfg.override(schedule=schedule, reward_model=reward_model, scale="cpu",
                         note="; ".join(notes))
