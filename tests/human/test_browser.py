@@ -64,7 +64,9 @@ def test_a_session_labelled_with_keys_lands_in_the_store(browser, store_with_que
     thread, result = answer_in_thread(teacher, queries)
     page = browser.new_page()
     page.goto(teacher.url)
-    assert "Pole is attached to a cart." in page.inner_text("#instructions")
+    # The page fetches its instructions after load: wait for them (a loaded machine is slow).
+    page.wait_for_function("t => document.getElementById('instructions').innerText.includes(t)",
+                           arg="Pole is attached to a cart.", timeout=15_000)
     page.keyboard.press("Enter")
     # Practice round first: its answer is never journalled.
     progress(page, "Practice round")
