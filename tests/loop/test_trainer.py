@@ -237,7 +237,7 @@ def test_collaborators_handed_in_are_the_ones_trained(tmp_path):
     trainer.train()
     assert trainer.reward_model is model and trainer.buffer is buffer
     assert len(buffer) == 400 and len(pool) == 400 and store.num_labels() == 4
-    # The run closes the answers file it appended to; recording again reopens it.
+    # The run closes the answers file it appended to.
     assert store._handle is None
     assert any(not torch.equal(a, b) for a, b in zip(before, model.parameters(), strict=True))
 

@@ -384,9 +384,6 @@ _TRANSFER_BUDGET_CHOSEN = {"walker-walk": 100, "quadruped-run": 500}
 _MW_CPU_FREQUENCY_DIVISOR = 5
 # cpu scale, DMControl: the learning window after the random steps and the exploration.
 _CPU_LEARNING_STEPS = 100_000
-# (Until the reward's inputs were standardised, cartpole's scalar and human presets ran
-# 200k: with raw inputs no preference arm had left the swing-up plateau at 100k;
-# results/effect_bisection.md, "The learning window".)
 _CPU_SESSIONS_PER_WINDOW = 20  # feedback frequency = 5% of the learning window
 
 

@@ -663,32 +663,36 @@ class HumanInTheLoopTrainer:
         it), or in its feedback phase. One that stopped before its first checkpoint (before
         the first feedback session) restarts.
         """
-        start = time.time()
         try:
-            if self.resume():
-                if self._first_session_due:
-                    self._first_session(asked=self._first_session_answered)
-                    self.save()
-            else:
-                self._refuse_orphan_feedback()
-                self.collect_random()  # the sub-optimal data (SDP), the seed steps (baseline)
-                self.explore_unsupervised()  # PEBBLE's state-entropy exploration
-                if self.cfg.sdp.enabled:
-                    self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
-                    self.agent_update()  # SDP phase 2: the agent learns on them
-                with self._timed("first_session"):
-                    self.first_feedback_session()
-            self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
-            if self.step % self.eval_every:
-                self.evaluate()
-            self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
-            return {"steps": self.step, "final_score": self.last_eval.get("eval/score"),
-                    "labels": self.store.num_labels(), "sessions": self.sessions,
-                    "wall_time_s": time.time() - start}
+            return self._run_phases()
         finally:
             # Every answer is already fsync'ed; this frees the answers file's handle (the
             # store reopens it if the trainer records again).
             self.store.close()
+
+    def _run_phases(self) -> dict[str, Any]:
+        """The body of :meth:`train`: resume or start, then the feedback phase."""
+        start = time.time()
+        if self.resume():
+            if self._first_session_due:
+                self._first_session(asked=self._first_session_answered)
+                self.save()
+        else:
+            self._refuse_orphan_feedback()
+            self.collect_random()  # the sub-optimal data (SDP), the seed steps (baseline)
+            self.explore_unsupervised()  # PEBBLE's state-entropy exploration
+            if self.cfg.sdp.enabled:
+                self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
+                self.agent_update()  # SDP phase 2: the agent learns on them
+            with self._timed("first_session"):
+                self.first_feedback_session()
+        self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
+        if self.step % self.eval_every:
+            self.evaluate()
+        self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
+        return {"steps": self.step, "final_score": self.last_eval.get("eval/score"),
+                "labels": self.store.num_labels(), "sessions": self.sessions,
+                "wall_time_s": time.time() - start}
 
     def _refuse_orphan_feedback(self) -> None:
         if self.store.num_queries:

@@ -90,6 +90,7 @@ class RunFolder:
         path = self.path / "config.yaml"
         if not path.exists():
             return
+        # Through YAML, as write_config stores it, so both sides hold the same types.
         new = yaml.safe_load(OmegaConf.to_yaml(resolved))
         try:
             old = yaml.safe_load(path.read_text())
