@@ -36,6 +36,22 @@ def test_pretraining_brings_predictions_to_r_min(dataset, form):
     assert all(p.abs().sum() > 0 for p in model.parameters())
 
 
+def test_pretraining_stops_at_its_target_mse_and_steps_a_given_optimizer(dataset):
+    torch.manual_seed(0)
+    model = RewardEnsemble(5, 1)
+    loose = pretrain_reward_model(model, dataset, 0.0, max_epochs=30, target_mse=10.0,
+                                  progress=False)
+    assert loose["reward_model/pretrain_epochs"] == 1  # any MSE of a tanh output is < 10
+    optim = torch.optim.Adam(model.parameters(), lr=3e-4)
+    strict = pretrain_reward_model(model, dataset, 0.0, max_epochs=3, target_mse=1e-12,
+                                   optimizer=optim, progress=False)
+    assert strict["reward_model/pretrain_epochs"] == 3
+    assert strict["reward_model/pretrain_converged"] == 0.0
+    steps_per_epoch = -(-dataset.data.batch_size[0] // 128)
+    first = next(iter(model.parameters()))
+    assert int(optim.state[first]["step"]) == 3 * steps_per_epoch  # the given one stepped
+
+
 def test_pretraining_with_a_nonzero_r_min(dataset):
     model = RewardEnsemble(5, 1)
     pretrain_reward_model(model, dataset, -0.5, max_epochs=60, progress=False)

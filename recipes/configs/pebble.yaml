@@ -48,6 +48,7 @@ fb:
     pretrain_form: null        # per_transition | segment_sum
     pretrain_activation: null  # tanh | leaky_relu | sigmoid | identity
     pretrain_max_epochs: null
+    pretrain_target_mse: null  # phase 1 stops below this full-data MSE (1e-3)
   # The reward model and its training per session (sdp_torchrl.loop.RewardModelConfig).
   reward_model:
     num_members: null
@@ -58,6 +59,7 @@ fb:
     max_epochs: null
     stop_accuracy: null
     input_standardization: null  # none | random_steps: inputs standardised by the random steps
+    one_optimizer: null        # true: one Adam from SDP's pre-training through every session
   # What is asked, how much, and who answers (sdp_torchrl.loop.QueryConfig; the kind is
   # the feedback key above).
   queries:
@@ -68,6 +70,7 @@ fb:
     segment_length: null
     pool_episodes: null
     teacher: null   # a scripted preset (oracle, mistake, ...) or human: a person in a browser
+    baseline_pool: null        # paper: a baseline's random steps enter its query pool | online: not
   # Env steps of each phase (sdp_torchrl.loop.ScheduleConfig).
   schedule:
     random_steps: null
@@ -104,6 +107,7 @@ sac:
   target_update_freq: null
   actor_scale: null        # bounded_tanh (paper) | biased_softplus (cpu preset)
   critic_loss: null        # l2 (paper) | smooth_l1 (TorchRL SACLoss's default)
+  activation: null         # relu (paper) | tanh (TorchRL MLP's default): actor and critics
   frames_per_batch: null   # env steps collected before their updates (paper 1, cpu 1000)
 eval_every: 10000
 eval_episodes: 10

@@ -86,6 +86,7 @@ def pretrain_reward_model(
     segment_length: int = 50,
     seed: int = 0,
     progress: bool = True,
+    optimizer: torch.optim.Optimizer | None = None,
 ) -> dict[str, Any]:
     """SDP phase 1: regression of r̂ on the pseudo-labelled sub-optimal data.
 
@@ -122,6 +123,9 @@ def pretrain_reward_model(
         segment_length: segment length of the ``segment_sum`` form.
         seed: seeds the shuffling.
         progress: show a progress bar.
+        optimizer: an optimiser over the model's parameters to step (one kept from here
+            through the feedback sessions, ``reward_model.one_optimizer``); None: a fresh
+            Adam with ``lr``.
 
     Returns:
         Metrics: ``reward_model/pretrain_loss`` (last epoch's training loss),
@@ -149,7 +153,8 @@ def pretrain_reward_model(
             raise ValueError(f"The sub-optimal data's {name} holds NaN or inf; "
                              "clean the dataset before pre-training.")
     loss_fn = PretrainMSELoss(reward_model, r_min, form=form)
-    optim = torch.optim.Adam(reward_model.parameters(), lr=lr)
+    optim = optimizer if optimizer is not None else torch.optim.Adam(reward_model.parameters(),
+                                                                      lr=lr)
     gen = torch.Generator().manual_seed(seed)
 
     if form == "segment_sum":

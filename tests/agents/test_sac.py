@@ -173,15 +173,22 @@ def test_a_cuda_checkpoint_resumes_on_the_cpu_and_back(tmp_path):
     back.update(batch)
 
 
-@pytest.mark.parametrize("actor_scale", ["biased_softplus", "bounded_tanh"])
+@pytest.mark.parametrize(("actor_scale", "activation"), [("biased_softplus", "relu"),
+                                                         ("bounded_tanh", "relu"),
+                                                         ("biased_softplus", "tanh")])
 @pytest.mark.parametrize("critic_loss", ["l2", "smooth_l1"])
-def test_the_plain_tensor_losses_are_sacloss_s_losses_and_gradients(actor_scale, critic_loss):
+def test_the_plain_tensor_losses_are_sacloss_s_losses_and_gradients(actor_scale, critic_loss,
+                                                                     activation):
     from sdp_torchrl.agents._plain_sac import sac_losses
 
     env = make_env("dmc:cartpole-swingup", seed=0)
     cfg = sac_preset("dmc:cartpole-swingup", "preference", "cpu").override(
-        hidden_sizes=(32, 32), actor_scale=actor_scale, critic_loss=critic_loss)
+        hidden_sizes=(32, 32), actor_scale=actor_scale, critic_loss=critic_loss,
+        activation=activation)
     agent = SACAgent(cfg, 5, env.action_spec)
+    hidden = {type(m) for m in agent.qvalue.modules()} | {type(m) for m in agent.actor.modules()}
+    assert (torch.nn.Tanh in hidden) == (activation == "tanh")
+    assert (torch.nn.ReLU in hidden) == (activation == "relu")
     with torch.no_grad():
         batch = env.rollout(64, agent.actor, break_when_any_done=False).reshape(-1)
     batch["next", "reward"] = 3 * torch.randn_like(batch["next", "reward"])
@@ -192,7 +199,8 @@ def test_the_plain_tensor_losses_are_sacloss_s_losses_and_gradients(actor_scale,
     new = sac_losses(agent._actor_net, agent.loss.qvalue_network_params,
                      agent.loss.target_qvalue_network_params, agent.loss.log_alpha, batch,
                      reward_key="reward", gamma=cfg.gamma, target_entropy=agent.loss.target_entropy,
-                     low=agent._low, high=agent._high, loss_function=critic_loss)
+                     low=agent._low, high=agent._high, loss_function=critic_loss,
+                     activation=activation)
     params = [*agent.loss.actor_network_params.values(True, True),
               *agent.loss.qvalue_network_params.values(True, True), agent.loss.log_alpha]
     for key in ("loss_qvalue", "loss_actor", "loss_alpha", "entropy", "alpha"):

@@ -8,6 +8,7 @@ import pytest
 from sdp_torchrl.agents import SACConfig
 from sdp_torchrl.data import PRIOR_KEY, TRAJ_KEY
 from sdp_torchrl.loop import (
+    ARMS,
     FAIRNESS,
     PHASES,
     Destination,
@@ -24,13 +25,26 @@ from sdp_torchrl.training import RunLogger
 RANDOM, EXPLORATION, AGENT_UPDATE, LEARNING = 200, 100, 200, 400
 
 
-def test_the_table_covers_every_phase_of_both_arms_but_the_baselines_agent_update():
-    assert {(p, a) for p in PHASES for a in ("sdp", "baseline")} - set(FAIRNESS) == {
-        ("agent_update", "baseline")}
+def test_the_table_covers_every_phase_of_every_arm_but_the_baselines_agent_update():
+    assert {(p, a) for p in PHASES for a in ARMS} ^ set(FAIRNESS) == {
+        ("agent_update", "baseline"), ("agent_update", "baseline_online")}
     with pytest.raises(ValueError, match="only SDP runs it"):
         destination("agent_update", sdp=False)
     with pytest.raises(ValueError, match="Unknown phase"):
         destination("warmup", sdp=True)
+    with pytest.raises(ValueError, match="Unknown baseline_pool"):
+        destination("random", sdp=False, baseline_pool="none")
+
+
+def test_the_online_pool_variant_keeps_the_baselines_seed_steps_from_its_teacher_only():
+    for phase in ("random", "exploration"):
+        assert destination(phase, sdp=False, baseline_pool="online") == Destination(
+            query_pool=False, prior=False)  # still in the agent buffer, never r_min
+    assert destination("feedback", sdp=False, baseline_pool="online") == Destination(True, False)
+    # SDP's pool never held them: the variant leaves SDP as it is.
+    for phase in ("random", "exploration", "agent_update", "feedback"):
+        assert destination(phase, sdp=True, baseline_pool="online") == destination(
+            phase, sdp=True)
 
 
 def test_sdp_keeps_its_random_steps_from_the_teacher_and_the_baseline_does_not():
@@ -54,16 +68,18 @@ def _phases(cfg: FeedbackConfig) -> list[tuple[str, int]]:
     return [*phases, ("feedback", LEARNING)]
 
 
-@pytest.mark.parametrize("arm", [
-    {"enabled": True}, {"enabled": False}, {"enabled": True, "agent_update": False},
-    {"enabled": True, "unsup_as_suboptimal": False}],
-    ids=["sdp", "baseline", "sdp-no-agent-update", "sdp-exploration-online"])
-def test_each_phases_transitions_land_where_the_table_says(arm, tmp_path):
+@pytest.mark.parametrize(("arm", "baseline_pool"), [
+    ({"enabled": True}, "paper"), ({"enabled": False}, "paper"),
+    ({"enabled": True, "agent_update": False}, "paper"),
+    ({"enabled": True, "unsup_as_suboptimal": False}, "paper"), ({"enabled": False}, "online")],
+    ids=["sdp", "baseline", "sdp-no-agent-update", "sdp-exploration-online", "baseline-online"])
+def test_each_phases_transitions_land_where_the_table_says(arm, baseline_pool, tmp_path):
     sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=100)
     fb = FeedbackConfig(
         sdp=SDPConfig(pretrain_max_epochs=1, **arm),
         reward_model=RewardModelConfig(max_epochs=1, hidden_sizes=(16,), num_members=1),
-        queries=QueryConfig(budget=4, per_session=2, segment_length=10, pool_episodes=1),
+        queries=QueryConfig(budget=4, per_session=2, segment_length=10, pool_episodes=1,
+                            baseline_pool=baseline_pool),
         schedule=ScheduleConfig(random_steps=RANDOM, unsup_steps=EXPLORATION,
                                 learning_steps=LEARNING, feedback_frequency=AGENT_UPDATE,
                                 reset_updates=2))
@@ -79,7 +95,8 @@ def test_each_phases_transitions_land_where_the_table_says(arm, tmp_path):
         part = rows[start:start + n]
         start += n
         want = destination(phase, sdp=fb.sdp.enabled, agent_update_phase=fb.sdp.agent_update,
-                           exploration_as_suboptimal=fb.sdp.unsup_as_suboptimal)
+                           exploration_as_suboptimal=fb.sdp.unsup_as_suboptimal,
+                           baseline_pool=baseline_pool)
         prior = part.get(PRIOR_KEY).reshape(-1)
         assert bool(prior.all()) == want.prior and bool(prior.any()) == want.prior, phase
         ids = set(part.get(TRAJ_KEY).tolist())

@@ -318,3 +318,18 @@ def test_the_reward_reads_inputs_standardised_by_the_random_steps_when_asked(tmp
     plain = _trainer(tmp_path / "plain", "dmc:cartpole-swingup", None, sdp=sdp)
     plain.collect_random()
     assert torch.equal(plain.reward_model.input_scale, torch.ones(6))
+
+
+@pytest.mark.parametrize("one_optimizer", [True, False])
+def test_one_optimizer_carries_the_pretraining_adam_into_the_sessions(tmp_path, one_optimizer):
+    trainer = _trainer(tmp_path, "dmc:cartpole-swingup", None)
+    trainer.cfg = trainer.cfg.override(sdp={"pretrain_max_epochs": 2, "pretrain_target_mse": 1e-12},
+                                       reward_model={"one_optimizer": one_optimizer})
+    trainer.collect_random()
+    trainer.pretrain_reward()
+    state = trainer.reward_optim.state
+    first = next(iter(trainer.reward_model.parameters()))
+    if one_optimizer:  # 2 epochs of 500 rows in batches of 128: 8 steps, kept for the sessions
+        assert int(state[first]["step"]) == 8
+    else:
+        assert not state  # pre-training stepped an Adam of its own

@@ -11,6 +11,8 @@ ActorScale = Literal["bounded_tanh", "biased_softplus"]
 ACTOR_SCALES: tuple[str, ...] = ("bounded_tanh", "biased_softplus")
 CriticLoss = Literal["l2", "smooth_l1"]
 CRITIC_LOSSES: tuple[str, ...] = ("l2", "smooth_l1")
+Activation = Literal["relu", "tanh"]
+ACTIVATIONS: tuple[str, ...] = ("relu", "tanh")
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,8 @@ class SACConfig:
             initial std about 0.22) or ``"biased_softplus"`` (TorchRL's
             ``biased_softplus_1.0``: softplus shifted so the initial std is about 1,
             no upper bound).
+        activation: the hidden activation of the actor and the critics: ``"relu"`` (the
+            paper's, ``tab:SAC_hyperparams_same``) or ``"tanh"`` (TorchRL ``MLP``'s default).
         critic_loss: the critics' TD loss: ``"l2"`` (the paper's and BPref's MSE) or
             ``"smooth_l1"`` (Huber, TorchRL ``SACLoss``'s default).
         frames_per_batch: env steps collected with the current policy before the
@@ -70,6 +74,7 @@ class SACConfig:
     log_std_bounds: tuple[float, float] = (-5.0, 2.0)
     actor_scale: ActorScale = "bounded_tanh"
     critic_loss: CriticLoss = "l2"
+    activation: Activation = "relu"
     frames_per_batch: int = 1
     total_steps: int = 1_000_000
     scale: str = "paper"
@@ -82,6 +87,9 @@ class SACConfig:
         if self.critic_loss not in CRITIC_LOSSES:
             raise ValueError(f"critic_loss must be one of {CRITIC_LOSSES}, not "
                              f"{self.critic_loss!r}.")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {ACTIVATIONS}, not "
+                             f"{self.activation!r}.")
         if int(self.frames_per_batch) < 1:
             raise ValueError(f"frames_per_batch must be a positive number of env steps, not "
                              f"{self.frames_per_batch!r}.")

@@ -29,9 +29,14 @@ def stacked_layers(params: TensorDictBase) -> list[tuple[torch.Tensor, torch.Ten
             for k in sorted(module.keys(), key=int)]
 
 
+_ACTIVATIONS = {"relu": torch.relu, "tanh": torch.tanh}
+
+
 def critics(layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor,
-            detach: bool = False) -> torch.Tensor:
-    """``N`` ReLU MLP critics on a shared input ``[B, in]``: returns ``[N, B]``."""
+            detach: bool = False, activation: str = "relu") -> torch.Tensor:
+    """``N`` MLP critics with ``activation`` (``"relu"`` or ``"tanh"``) between layers, on
+    a shared input ``[B, in]``: returns ``[N, B]``."""
+    act = _ACTIVATIONS[activation]
     last = len(layers) - 1
     h = x
     for i, (w, b) in enumerate(layers):
@@ -46,7 +51,7 @@ def critics(layers: list[tuple[torch.Tensor, torch.Tensor]], x: torch.Tensor,
         else:
             h = torch.baddbmm(b.unsqueeze(1), h, w.transpose(1, 2))
         if i < last:
-            h = torch.relu(h)
+            h = act(h)
     return h.squeeze(-1)
 
 
@@ -83,10 +88,12 @@ def sac_losses(
     low: torch.Tensor | None = None,
     high: torch.Tensor | None = None,
     loss_function: str = "l2",
+    activation: str = "relu",
 ) -> dict[str, torch.Tensor]:
     """SAC v2's critic, actor and temperature losses for one batch, as ``SACLoss`` computes
     them (TD(0) target on ``("next", reward_key)`` and ``("next", "terminated")``; the
-    critic loss summed over critics, averaged over the batch).
+    critic loss summed over critics, averaged over the batch). ``activation`` is the
+    critics' hidden activation (the actor network carries its own).
 
     Returns:
         ``loss_qvalue``, ``loss_actor``, ``loss_alpha`` (with gradients), ``alpha`` and
@@ -102,15 +109,17 @@ def sac_losses(
         loc, scale = actor_net(nxt.get("observation"))
         next_action, next_log_prob = tanh_normal_rsample(loc, scale, low, high)
         next_q = critics(stacked_layers(target_params), torch.cat([nxt.get("observation"),
-                                                                   next_action], -1))
+                                                                   next_action], -1),
+                         activation=activation)
         value = (next_q - alpha * next_log_prob).min(0).values
         target = reward + gamma * live * value
-    q = critics(layers, torch.cat([obs, action], -1))
+    q = critics(layers, torch.cat([obs, action], -1), activation=activation)
     distance = F.mse_loss if loss_function == "l2" else F.smooth_l1_loss
     loss_qvalue = distance(q, target.expand_as(q), reduction="none").sum(0).mean()
     loc, scale = actor_net(obs)
     new_action, log_prob = tanh_normal_rsample(loc, scale, low, high)
-    q_pi = critics(layers, torch.cat([obs, new_action], -1), detach=True).min(0).values
+    q_pi = critics(layers, torch.cat([obs, new_action], -1), detach=True,
+                   activation=activation).min(0).values
     loss_actor = (alpha * log_prob - q_pi).mean()
     loss_alpha = (-log_alpha * (log_prob.detach() + target_entropy)).mean()
     return {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,

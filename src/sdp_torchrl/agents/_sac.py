@@ -16,6 +16,9 @@ from sdp_torchrl.agents._config import SACConfig
 from sdp_torchrl.agents._plain_sac import sac_losses
 from sdp_torchrl.utils import resolve_device
 
+#: ``SACConfig.activation`` -> the hidden layers' module class.
+ACTIVATION_CLASSES: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh}
+
 
 def adam(params, lr: float, betas: tuple[float, float]) -> torch.optim.Adam:
     """Adam with the fused kernel: one kernel for all parameters instead of a Python loop
@@ -45,14 +48,14 @@ def make_actor(cfg: SACConfig, obs_dim: int, action_spec: TensorSpec,
                device: str | torch.device | None = None) -> ProbabilisticActor:
     """A tanh-Gaussian actor reading ``"observation"`` and writing ``"action"``, on
     ``device`` (None: torch's default device, the CPU unless set); ``cfg.actor_scale``
-    picks the std parametrisation."""
+    picks the std parametrisation and ``cfg.activation`` the hidden activation."""
     device = resolve_device(device)
     act_dim = action_spec.shape[-1]
     params = (BoundedNormalParams(*cfg.log_std_bounds) if cfg.actor_scale == "bounded_tanh"
               else NormalParamExtractor(scale_mapping="biased_softplus_1.0"))
     net = nn.Sequential(
         MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(cfg.hidden_sizes),
-            activation_class=nn.ReLU, device=device),
+            activation_class=ACTIVATION_CLASSES[cfg.activation], device=device),
         params,
     )
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
@@ -75,7 +78,7 @@ def make_qvalue(cfg: SACConfig, obs_dim: int, act_dim: int,
                 device: str | torch.device | None = None) -> ValueOperator:
     """A Q(s, a) critic reading ``("observation", "action")``, on ``device`` (None: torch's default device, the CPU unless set)."""
     net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(cfg.hidden_sizes),
-              activation_class=nn.ReLU, device=resolve_device(device))
+              activation_class=ACTIVATION_CLASSES[cfg.activation], device=resolve_device(device))
     return ValueOperator(net, in_keys=["observation", "action"])
 
 
@@ -179,7 +182,8 @@ class SACAgent:
                              self.loss.target_qvalue_network_params, self.loss.log_alpha,
                              batch, reward_key=self.reward_key, gamma=self.cfg.gamma,
                              target_entropy=self.loss.target_entropy, low=self._low,
-                             high=self._high, loss_function=self.cfg.critic_loss)
+                             high=self._high, loss_function=self.cfg.critic_loss,
+                             activation=self.cfg.activation)
         step_actor = self.num_updates % self.cfg.actor_update_freq == 0
         loss = out["loss_qvalue"]
         if step_actor:

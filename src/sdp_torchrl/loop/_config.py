@@ -26,6 +26,8 @@ PretrainForm = Literal["per_transition", "segment_sum"]
 OutputActivation = Literal["tanh", "leaky_relu", "sigmoid", "identity"]
 Sampling = Literal["uniform", "disagreement", "entropy"]
 InputStandardization = Literal["none", "random_steps"]
+#: Which of a baseline's transitions its teacher may be asked about (``loop/_fairness.py``).
+BaselinePool = Literal["paper", "online"]
 #: B-Pref's scripted teachers (``sdp_torchrl.feedback.TEACHER_PRESETS``), or a person in a
 #: browser (the recipes' ``human``).
 TeacherPreset = Literal["oracle", "mistake", "noisy", "skip", "myopic", "equal", "human"]
@@ -84,6 +86,8 @@ class SDPConfig:
             segments of ``queries.segment_length`` steps).
         pretrain_activation: the reward model's output activation in phase 1 (tanh).
         pretrain_max_epochs: upper bound of phase 1's epochs.
+        pretrain_target_mse: phase 1 stops at the first epoch whose full-data MSE to
+            ``r_min`` is below this (see :func:`~sdp_torchrl.sdp.pretrain_reward_model`).
     """
 
     group: ClassVar[str] = "sdp"
@@ -98,9 +102,13 @@ class SDPConfig:
     pretrain_form: PretrainForm = "per_transition"
     pretrain_activation: OutputActivation = "tanh"
     pretrain_max_epochs: int = 50
+    pretrain_target_mse: float = 1e-3
 
     def __post_init__(self) -> None:
         _check_choices(self)
+        if not float(self.pretrain_target_mse) > 0:
+            raise ValueError(f"sdp.pretrain_target_mse must be a positive MSE, not "
+                             f"{self.pretrain_target_mse!r}.")
         ablated = [f"sdp.{name}" for name, full in (
             ("pretrain", self.pretrain), ("agent_update", self.agent_update),
             ("pretrain_init", self.pretrain_init == "pretrain"),
@@ -147,6 +155,9 @@ class RewardModelConfig:
             ``"random_steps"``: the reward reads its inputs standardised by the mean and std
             of the run's random steps (the sub-optimal data; a baseline's seed steps, the
             same transitions), fixed from then on (not a paper setting).
+        one_optimizer: one Adam from SDP's pre-training through every feedback session,
+            its moments carried over (False: pre-training has an Adam of its own, then the
+            sessions share one).
     """
 
     group: ClassVar[str] = "reward_model"
@@ -159,6 +170,7 @@ class RewardModelConfig:
     max_epochs: int = 50
     stop_accuracy: float = 0.97
     input_standardization: InputStandardization = "none"
+    one_optimizer: bool = False
 
     def __post_init__(self) -> None:
         _check_choices(self)
@@ -185,6 +197,11 @@ class QueryConfig:
         teacher: the scripted teacher preset (``oracle``, ``mistake``, ``noisy``,
             ``skip``, ``myopic``, ``equal``; preferences) or ``human`` (the recipes open
             a browser page); ignored when a teacher object is given.
+        baseline_pool: what a baseline's teacher may be asked about: ``"paper"`` (the
+            paper's fairness rule: its random steps and exploration enter the query pool)
+            or ``"online"`` (only its learning-phase transitions, as in SDP's pool; the
+            random steps stay in its agent buffer, and its first session waits for one
+            episode of the learning phase). SDP runs ignore it.
     """
 
     group: ClassVar[str] = "queries"
@@ -197,6 +214,7 @@ class QueryConfig:
     segment_length: int = 50
     pool_episodes: int = 100
     teacher: TeacherPreset = "oracle"
+    baseline_pool: BaselinePool = "paper"
 
     def __post_init__(self) -> None:
         _check_choices(self)

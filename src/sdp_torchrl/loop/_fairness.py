@@ -31,10 +31,14 @@ class Destination:
 
 _TO_POOL, _PRIOR_ONLY, _PRIOR_AND_POOL = (Destination(True, False), Destination(False, True),
                                           Destination(True, True))
+_AGENT_ONLY = Destination(False, False)
 
-#: (phase, arm) -> destination, as the paper's runs use them. ``prior_data`` is the transfer
-#: experiment's dataset of another task, taking the random steps' place: its true rewards are
-#: the source task's, so no teacher rates it in either arm.
+#: (phase, arm) -> destination. ``sdp`` and ``baseline`` are the paper's runs;
+#: ``baseline_online`` is the variant ``queries.baseline_pool="online"``: the baseline's
+#: random steps and exploration stay in its agent buffer but out of its query pool, as SDP's
+#: do (not a paper setting). ``prior_data`` is the transfer experiment's dataset of another
+#: task, taking the random steps' place: its true rewards are the source task's, so no
+#: teacher rates it in any arm.
 FAIRNESS: dict[tuple[str, str], Destination] = {
     ("random", "sdp"): _PRIOR_ONLY,
     ("random", "baseline"): _TO_POOL,
@@ -45,11 +49,17 @@ FAIRNESS: dict[tuple[str, str], Destination] = {
     ("agent_update", "sdp"): _TO_POOL,
     ("feedback", "sdp"): _TO_POOL,
     ("feedback", "baseline"): _TO_POOL,
+    ("random", "baseline_online"): _AGENT_ONLY,
+    ("prior_data", "baseline_online"): _PRIOR_ONLY,
+    ("exploration", "baseline_online"): _AGENT_ONLY,
+    ("feedback", "baseline_online"): _TO_POOL,
 }
+ARMS: tuple[str, ...] = ("sdp", "baseline", "baseline_online")
 
 
 def destination(phase: Phase, *, sdp: bool, agent_update_phase: bool = True,
-                exploration_as_suboptimal: bool = True) -> Destination:
+                exploration_as_suboptimal: bool = True,
+                baseline_pool: str = "paper") -> Destination:
     """The table's entry for one phase and arm, with the two ablations that move it.
 
     Args:
@@ -60,14 +70,18 @@ def destination(phase: Phase, *, sdp: bool, agent_update_phase: bool = True,
         exploration_as_suboptimal: SDP treats the exploration phase's transitions as
             sub-optimal data (marked prior, pre-trained on; the default, as the paper's
             runs); False makes them ordinary steps, in the pool as the baseline's are.
+        baseline_pool: ``"paper"`` or ``"online"`` (the ``baseline_online`` arm); SDP
+            ignores it.
 
     Raises:
-        ValueError: for an unknown phase, or the agent update phase of the baseline (it has
-            none).
+        ValueError: for an unknown phase or baseline pool, or the agent update phase of the
+            baseline (it has none).
     """
     if phase not in PHASES:
         raise ValueError(f"Unknown phase {phase!r}; choose one of {PHASES}.")
-    arm = "sdp" if sdp else "baseline"
+    if baseline_pool not in ("paper", "online"):
+        raise ValueError(f"Unknown baseline_pool {baseline_pool!r}; choose 'paper' or 'online'.")
+    arm = "sdp" if sdp else "baseline" if baseline_pool == "paper" else "baseline_online"
     if (phase, arm) not in FAIRNESS:
         raise ValueError(f"The baseline has no {phase!r} phase; only SDP runs it.")
     out = FAIRNESS[(phase, arm)]

@@ -327,7 +327,8 @@ class HumanInTheLoopTrainer:
         """Where ``phase``'s transitions go in this run (the fairness table)."""
         sdp = self.cfg.sdp
         return destination(phase, sdp=sdp.enabled, agent_update_phase=sdp.agent_update,
-                           exploration_as_suboptimal=sdp.unsup_as_suboptimal)
+                           exploration_as_suboptimal=sdp.unsup_as_suboptimal,
+                           baseline_pool=self.cfg.queries.baseline_pool)
 
     def _relabel(self) -> None:
         """Relabels the agent buffer with the current reward model; with
@@ -447,6 +448,20 @@ class HumanInTheLoopTrainer:
             self.agent.set_reward_key("learned_reward")
             self._end_phase()
 
+    def collect_first_episode(self) -> None:
+        """A baseline whose query pool holds only learning-phase transitions
+        (``queries.baseline_pool="online"``) has nothing to ask about after its seed steps:
+        it collects one episode with the untrained actor and no updates (the reference
+        loop's first block), then holds its first session on it."""
+        steps = min(self.task.episode_length, self.total_steps - self.step)
+        if steps <= 0:
+            return
+        with self._timed("first_episode"):
+            collect_and_update(self._collector(self.agent.actor, steps),
+                               store=lambda batch: self._store(batch, "feedback"),
+                               after_batch=self._advance, bar=self._bar(steps, "first episode"))
+            self._end_phase()
+
     def pretraining_inputs(self) -> TensorDictBase:
         """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
         ``sdp.suboptimal_source="fake"`` as many N(0, 1) observations and actions
@@ -478,7 +493,8 @@ class HumanInTheLoopTrainer:
                 metrics.update(pretrain_reward_model(
                     self.reward_model, self.pretraining_inputs(), self.r_min,
                     form=sdp.pretrain_form, activation=sdp.pretrain_activation,
-                    max_epochs=sdp.pretrain_max_epochs,
+                    max_epochs=sdp.pretrain_max_epochs, target_mse=sdp.pretrain_target_mse,
+                    optimizer=self.reward_optim if self.cfg.reward_model.one_optimizer else None,
                     segment_length=self.cfg.queries.segment_length, seed=self.seed,
                     progress=self.progress))
         start_feedback_phase(self.reward_model, self.cfg.reward_model.feedback_activation)
@@ -684,6 +700,8 @@ class HumanInTheLoopTrainer:
             if self.cfg.sdp.enabled:
                 self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
                 self.agent_update()  # SDP phase 2: the agent learns on them
+            elif self.cfg.queries.baseline_pool == "online":
+                self.collect_first_episode()  # the pool's first episode, for the first session
             with self._timed("first_session"):
                 self.first_feedback_session()
         self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
