@@ -128,11 +128,12 @@ def draw(args: argparse.Namespace, env_id: str, feedback: str, command: str) -> 
     total = fb.schedule.random_steps + fb.schedule.unsup_steps + fb.schedule.agent_update_steps
     logger = RunLogger(out / "run", {}, wandb_mode="disabled")
     # The evaluation schedule is pushed past the run: these figures need no curve.
-    trainer = HumanInTheLoopTrainer(env_id, sac, fb, out / "run", logger, seed=args.seed,
-                                    total_steps=total, eval_every=total + 1, progress=False)
+    trainer = HumanInTheLoopTrainer.build(env_id, sac, fb, out / "run", logger, seed=args.seed,
+                                          total_steps=total, eval_every=total + 1, progress=False)
 
     # -- random steps (and exploration): the sub-optimal data, with their true rewards
     trainer.collect_random()
+    trainer.standardize_reward_inputs()
     stored = trainer.buffer.rows()
     random_rewards = stored.get(("next", "reward"))[stored.get(PRIOR_KEY).reshape(-1)]
     trainer.explore_unsupervised()

@@ -43,7 +43,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sdp_torchrl.agents import sac_preset
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, export_policy
-from sdp_torchrl.loop import HumanInTheLoopTrainer, feedback_preset
+from sdp_torchrl.loop import HumanInTheLoopTrainer, build_parts, feedback_preset
 from sdp_torchrl.recipes import print_config_notes, register_resolvers, run_sac, set_fields
 from sdp_torchrl.training import RunFolder, RunLogger
 from sdp_torchrl.utils import resolve_device
@@ -184,10 +184,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     target_dir = run_dir / "target"
     target_dir.mkdir(parents=True, exist_ok=True)
     logger = RunLogger(target_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
-    trainer = HumanInTheLoopTrainer(
-        pair.target_env_id, sac_cfg, fb_cfg, target_dir, logger, seed=cfg.seed,
-        total_steps=cfg.total_steps, eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes,
-        progress=cfg.progress, prior_data=prior_data, device=device)
+    parts = build_parts(pair.target_env_id, sac_cfg, fb_cfg, target_dir, seed=cfg.seed,
+                        total_steps=cfg.total_steps, prior_data=prior_data, device=device)
+    trainer = HumanInTheLoopTrainer(parts, sac_cfg, fb_cfg, target_dir, logger,
+                                    eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes,
+                                    progress=cfg.progress)
     summary = trainer.train()
     logger.close()
     summary.update({"pair": cfg.pair, "prior_env_id": pair.prior_env_id,

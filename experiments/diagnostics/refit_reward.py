@@ -128,6 +128,7 @@ def refit(run_dir: Path, variant: str, tmp: Path, pairs: list[tuple[str, str]] =
                            logger, seed=int(cfg["seed"]), eval_every=10 ** 9, eval_episodes=1,
                            progress=False)
     trainer.collect_random()  # the run's random steps: same seed, same transitions
+    trainer.standardize_reward_inputs()
     if sdp:
         trainer.pretrain_reward()
     else:

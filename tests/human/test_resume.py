@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 
 import pytest
@@ -33,9 +34,9 @@ FB = FeedbackConfig(sdp=SDPConfig(pretrain_max_epochs=1),
 def trainer(run_dir, sdp: bool) -> tuple[HumanInTheLoopTrainer, HumanTeacher]:
     teacher = HumanTeacher(run_dir / "human", ENV_ID, TINY.override(practice_pairs=0))
     logger = RunLogger(run_dir, {}, wandb_mode="disabled")
-    return HumanInTheLoopTrainer(ENV_ID, SAC, FB.override(sdp={"enabled": sdp}), run_dir, logger,
-                                 teacher=teacher, total_steps=300, eval_every=10_000,
-                                 eval_episodes=1, progress=False), teacher
+    return HumanInTheLoopTrainer.build(ENV_ID, SAC, FB.override(sdp={"enabled": sdp}), run_dir, logger,
+                                       teacher=teacher, total_steps=300, eval_every=10_000,
+                                       eval_episodes=1, progress=False), teacher
 
 
 @pytest.mark.parametrize("sdp", [True, False])
@@ -65,3 +66,45 @@ def test_a_crash_in_the_first_session_resumes_and_loses_or_repeats_no_label(tmp_
         # The answer given before the crash is the one kept: "first" is label 0.
         assert {r["query_id"]: r["label"] for r in answers} == {0: 0.0, 1: 1.0, 2: 1.0, 3: 1.0}
         assert [s["session"] for s in store.sessions()] == [1, 2]
+
+
+def test_a_crash_in_the_second_session_counts_every_session_once(tmp_path):
+    """Killed one answer into session 2: the resumed run holds session 2 (asking only its
+    unanswered query), then session 3. The store, the teacher's ``sessions.jsonl`` and the
+    run's summary (what ``summary.json`` stores) all count three sessions of two queries."""
+    fb = FB.override(queries={"budget": 6})
+
+    def make(run_dir):
+        teacher = HumanTeacher(run_dir / "human", ENV_ID, TINY.override(practice_pairs=0))
+        logger = RunLogger(run_dir, {}, wandb_mode="disabled")
+        return HumanInTheLoopTrainer.build(
+            ENV_ID, SAC, fb.override(sdp={"enabled": True}), run_dir, logger, teacher=teacher,
+            total_steps=400, eval_every=10_000, eval_episodes=1, progress=False), teacher
+
+    first, teacher = make(tmp_path)
+    person = Participant(teacher, "first", stop_after=3)
+    with pytest.raises(SessionAborted, match="session 2 stopped with 1 of 2"):
+        first.train()
+    person.stop()
+    teacher.close()
+    assert person.shown == [[0, 1], [2, 3]]
+    again, teacher = make(tmp_path)
+    person = Participant(teacher, "second")
+    try:
+        summary = again.train()
+    finally:
+        person.stop()
+        teacher.close()
+    assert person.shown == [[3], [4, 5]]
+    assert summary["sessions"] == 3 and summary["labels"] == 6 and summary["steps"] == 400
+    with FeedbackStore(tmp_path / "feedback") as store:
+        assert [(s["session"], s["num_queries"], s["num_labels"]) for s in store.sessions()] == [
+            (1, 2, 2), (2, 2, 2), (3, 2, 2)]
+    lines = [json.loads(line) for line in
+             (tmp_path / "human" / "sessions.jsonl").read_text().splitlines()]
+    assert [(s["session"], s["queries"], s["asked"]) for s in lines] == [
+        (1, 2, 2), (2, 2, 1), (3, 2, 2)]
+    # The schedule kept its steps: session 3 came a feedback period after session 2 was
+    # asked (step 300), not a period after the checkpoint it resumed from (step 200).
+    assert [s["env_step"] for s in FeedbackStore(tmp_path / "feedback").sessions()] == [
+        200, 300, 400]

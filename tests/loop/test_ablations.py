@@ -32,8 +32,8 @@ def _trainer(tmp_path, **switches) -> HumanInTheLoopTrainer:
         schedule=ScheduleConfig(random_steps=RANDOM, unsup_steps=0, agent_update_steps=UPDATE,
                                 reset_updates=2))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    return HumanInTheLoopTrainer("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
-                                 total_steps=2_000, eval_every=100_000, progress=False)
+    return HumanInTheLoopTrainer.build("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
+                                       total_steps=2_000, eval_every=100_000, progress=False)
 
 
 def _rows(trainer):

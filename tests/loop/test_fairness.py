@@ -84,8 +84,8 @@ def test_each_phases_transitions_land_where_the_table_says(arm, baseline_pool, t
                                 learning_steps=LEARNING, feedback_frequency=AGENT_UPDATE,
                                 reset_updates=2))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
-                                    eval_every=10_000, eval_episodes=1, progress=False)
+    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
+                                          eval_every=10_000, eval_episodes=1, progress=False)
     trainer.train()
     rows = trainer.buffer.rows()
     pool_ids = set(trainer.pool._buffer.storage[:len(trainer.pool)].get(TRAJ_KEY).tolist())

@@ -131,8 +131,8 @@ def test_policy_phases_collect_in_blocks_and_sessions_stay_on_schedule(tmp_path)
                         schedule=ScheduleConfig(random_steps=200, unsup_steps=0, learning_steps=600,
                                                 feedback_frequency=200, reset_updates=2))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = _CountingTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
-                               eval_every=10_000, eval_episodes=1, progress=False)
+    trainer = _CountingTrainer.build("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
+                                     eval_every=10_000, eval_episodes=1, progress=False)
     assert trainer.total_steps == 800  # 200 random + 0 exploration + 600 learning
     summary = trainer.train()
     assert summary["steps"] == 800
@@ -153,8 +153,8 @@ def test_a_block_longer_than_the_feedback_frequency_is_cut_to_it(tmp_path):
                         schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=300,
                                                 feedback_frequency=150))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
-                                    progress=False)
+    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
+                                          progress=False)
     # 1000 is cut to the largest block that divides both the 300 steps and the 150-step
     # feedback frequency.
     assert trainer._block(300) == 50
@@ -179,8 +179,8 @@ def test_a_block_cut_far_below_the_preset_warns(tmp_path):
                         queries=QueryConfig(budget=4),
                         schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=300,
                                                 feedback_frequency=4096))
-    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", sac, fb, tmp_path,
-                                    RunLogger(tmp_path, {}, wandb_mode="disabled"), progress=False)
+    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", sac, fb, tmp_path,
+                                          RunLogger(tmp_path, {}, wandb_mode="disabled"), progress=False)
     with pytest.warns(UserWarning, match="cut the 1000-step collection block to 8"):
         assert trainer._block(123_000) == 8
 

@@ -31,8 +31,8 @@ def _trainer(tmp_path, env_id, prior_data, sdp=True):
                         queries=QueryConfig(budget=4),
                         schedule=ScheduleConfig(random_steps=500, unsup_steps=0))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    return HumanInTheLoopTrainer(env_id, SAC, fb, tmp_path, logger, total_steps=1_000,
-                                 eval_every=10_000, progress=False, prior_data=prior_data)
+    return HumanInTheLoopTrainer.build(env_id, SAC, fb, tmp_path, logger, total_steps=1_000,
+                                       eval_every=10_000, progress=False, prior_data=prior_data)
 
 
 @pytest.fixture(scope="module")
@@ -153,10 +153,10 @@ def test_the_trainer_builds_every_learner_on_its_device(tmp_path, device):
 
 def test_an_explicit_cuda_device_without_a_gpu_fails_before_any_env_is_built(tmp_path,
                                                                               monkeypatch):
-    import sdp_torchrl.loop._trainer as trainer_module
+    import sdp_torchrl.loop._parts as parts_module
 
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
-    monkeypatch.setattr(trainer_module, "make_env", lambda *a, **k: pytest.fail("env built"))
+    monkeypatch.setattr(parts_module, "make_env", lambda *a, **k: pytest.fail("env built"))
     with pytest.raises(ValueError, match=r"device=cpu.*device=auto"):
         _tiny(tmp_path, "cuda")
 
@@ -167,8 +167,8 @@ def _run_on(tmp_path, device, method, resume_on=None):
     trainer = _tiny(tmp_path, device, method)
     if resume_on is None:
         return trainer, trainer.train()
-    trainer._start()
-    trainer.save()
+    trainer.start()
+    trainer.first_feedback_session()  # ends with a checkpoint
     assert not _off_device(trainer, resolve_device(device))
     resumed = _tiny(tmp_path, resume_on, method)
     summary = resumed.train()
@@ -210,8 +210,8 @@ def test_a_teacher_without_state_dict_is_refused_before_training(tmp_path):
                         schedule=ScheduleConfig(random_steps=100, unsup_steps=0))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     with pytest.raises(TypeError, match=r"lacks \['state_dict', 'load_state_dict'\]"):
-        HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
-                              total_steps=300, progress=False, teacher=_AnswerOnlyTeacher())
+        HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                                    total_steps=300, progress=False, teacher=_AnswerOnlyTeacher())
 
 
 def test_collaborators_handed_in_are_the_ones_trained(tmp_path):
@@ -231,9 +231,10 @@ def test_collaborators_handed_in_are_the_ones_trained(tmp_path):
     store = FeedbackStore(tmp_path / "my_store")
     before = [p.clone() for p in model.parameters()]
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
-                                    eval_every=10_000, eval_episodes=1, progress=False,
-                                    reward_model=model, buffer=buffer, pool=pool, store=store)
+    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                                          eval_every=10_000, eval_episodes=1, progress=False,
+                                          parts={"reward_model": model, "buffer": buffer, "pool": pool,
+                                           "store": store})
     trainer.train()
     assert trainer.reward_model is model and trainer.buffer is buffer
     assert len(buffer) == 400 and len(pool) == 400 and store.num_labels() == 4
@@ -252,8 +253,8 @@ def test_every_phase_of_a_run_is_timed_and_the_feedback_work_lies_inside_its_pha
                                                 learning_steps=300, feedback_frequency=100,
                                                 reset_updates=1))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = HumanInTheLoopTrainer("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
-                                    eval_every=10_000, eval_episodes=1, progress=False)
+    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                                          eval_every=10_000, eval_episodes=1, progress=False)
     trainer.train()
     t = trainer.timings
     for phase in ("random", "unsup", "pretrain", "agent_update", "feedback_phase",
@@ -275,9 +276,9 @@ def test_exploration_rewards_every_sampled_state_with_its_knn_distance(tmp_path,
                         schedule=ScheduleConfig(random_steps=200, unsup_steps=100))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     buffer = None if capacity is None else make_agent_buffer(capacity, SAC.batch_size)
-    trainer = HumanInTheLoopTrainer("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
-                                    total_steps=300, eval_every=10_000, progress=False,
-                                    buffer=buffer)
+    trainer = HumanInTheLoopTrainer.build("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
+                                          total_steps=300, eval_every=10_000, progress=False,
+                                          parts={"buffer": buffer})
     trainer.collect_random()
     seen, searches = [], []
     update, search = trainer.agent.update, trainer.bonus.knn_distance
@@ -310,6 +311,7 @@ def test_the_reward_reads_inputs_standardised_by_the_random_steps_when_asked(tmp
     trainer = _trainer(tmp_path, "dmc:cartpole-swingup", None, sdp=sdp)
     trainer.cfg = trainer.cfg.override(reward_model={"input_standardization": "random_steps"})
     trainer.collect_random()
+    trainer.standardize_reward_inputs()
     rows = trainer.buffer.rows()
     x = torch.cat([rows["observation"], rows["action"]], -1)
     assert len(rows) == 500  # both arms get the same statistics: the same 500 random steps
@@ -317,6 +319,7 @@ def test_the_reward_reads_inputs_standardised_by_the_random_steps_when_asked(tmp
     torch.testing.assert_close(trainer.reward_model.input_scale, x.std(0))
     plain = _trainer(tmp_path / "plain", "dmc:cartpole-swingup", None, sdp=sdp)
     plain.collect_random()
+    plain.standardize_reward_inputs()
     assert torch.equal(plain.reward_model.input_scale, torch.ones(6))
 
 

@@ -170,9 +170,9 @@ TINY_FB = FeedbackConfig(reward_model=RewardModelConfig(max_epochs=3, hidden_siz
 
 
 def _trainer(tmp_path, fb=TINY_FB, **kwargs):
-    return DeepTAMERTrainer(ENV, SAC, fb, tmp_path, RunLogger(tmp_path, {}, wandb_mode="disabled"),
-                            total_steps=1600, eval_every=800, eval_episodes=1, progress=False,
-                            **kwargs)
+    return DeepTAMERTrainer.build(ENV, SAC, fb, tmp_path, RunLogger(tmp_path, {}, wandb_mode="disabled"),
+                                  total_steps=1600, eval_every=800, eval_episodes=1, progress=False,
+                                  **kwargs)
 
 
 def test_smoke_run_from_the_oracle_checkpoint(oracle_dir, tmp_path):

@@ -207,9 +207,9 @@ def test_smoke_run_does_meta_updates_and_relabels(tmp_path):
         schedule={"random_steps": 600, "unsup_steps": 200, "feedback_frequency": 200,
                   "reset_updates": 5})
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = MRNTrainer(ENV_ID, sac_cfg, fb_cfg, tmp_path, logger, total_steps=1600,
-                         eval_every=800, eval_episodes=1, progress=False,
-                         method_cfg=MRNConfig(meta_steps=200))
+    trainer = MRNTrainer.build(ENV_ID, sac_cfg, fb_cfg, tmp_path, logger, total_steps=1600,
+                               eval_every=800, eval_episodes=1, progress=False,
+                               method_cfg=MRNConfig(meta_steps=200))
     summary = trainer.train()
     assert summary["steps"] == 1600 and summary["labels"] == 10
     # The first labels arrive at step 800, after that step's meta check: 1000 ... 1600.

@@ -223,9 +223,9 @@ def configs(segment_length: int = 60):
 
 def make_trainer(run_dir, segment_length: int = 60) -> SURFTrainer:
     sac, fb = configs(segment_length)
-    return SURFTrainer(ENV, sac, fb, run_dir, RunLogger(run_dir, {}, wandb_mode="disabled"),
-                       total_steps=1600, eval_every=800, eval_episodes=1, progress=False,
-                       method_cfg=SURFConfig())
+    return SURFTrainer.build(ENV, sac, fb, run_dir, RunLogger(run_dir, {}, wandb_mode="disabled"),
+                             total_steps=1600, eval_every=800, eval_episodes=1, progress=False,
+                             method_cfg=SURFConfig())
 
 
 def test_trainer_rejects_segments_shorter_than_the_crop(tmp_path):

@@ -2,7 +2,7 @@
 
 from sdp_torchrl.agents._config import SACConfig
 from sdp_torchrl.agents._presets import EXPERIMENTS, SCALES, sac_preset
-from sdp_torchrl.agents._sac import BoundedNormalParams, SACAgent, make_actor, make_qvalue
+from sdp_torchrl.agents._sac import BoundedNormalParams, SACAgent, adam, make_actor, make_qvalue
 
 __all__ = [
     "EXPERIMENTS",
@@ -10,6 +10,7 @@ __all__ = [
     "BoundedNormalParams",
     "SACAgent",
     "SACConfig",
+    "adam",
     "make_actor",
     "make_qvalue",
     "sac_preset",

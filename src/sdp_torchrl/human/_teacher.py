@@ -183,10 +183,20 @@ class HumanTeacher:
             webbrowser.open(url)
         return url
 
-    def _session_number(self) -> int:
+    def _logged_sessions(self) -> list[int]:
+        """The session numbers of ``sessions.jsonl``'s lines, in order."""
         path = self.folder / SESSIONS_FILE
-        return 1 + (sum(1 for line in path.read_text().splitlines() if line.strip())
-                    if path.exists() else 0)
+        if not path.exists():
+            return []
+        return [int(json.loads(line)["session"]) for line in path.read_text().splitlines()
+                if line.strip()]
+
+    def _session_number(self, queries: TensorDictBase) -> int:
+        """The trainer's number for this session (its ``session`` field, the store's
+        numbering, also after a resume); without one, one past the sessions logged."""
+        if "session" in queries.keys():
+            return int(queries.get("session").reshape(-1)[0])
+        return 1 + len(self._logged_sessions())
 
     def _bind_run(self) -> str:
         """The run's fingerprint; checks that the journal and the clips are this run's.
@@ -233,8 +243,9 @@ class HumanTeacher:
         """Asks the participant about every query that has no answer yet; blocks until done.
 
         Args:
-            queries: a preference batch ``[B]`` with ``segment_0``, ``segment_1`` and an
-                int64 ``query_id``.
+            queries: a preference batch ``[B]`` with ``segment_0``, ``segment_1``, an int64
+                ``query_id`` and, from the trainer, an int64 ``session`` (the store's session
+                number, shown on the page and logged in ``sessions.jsonl``).
 
         Returns:
             A ``[B]`` TensorDict with float32 ``label``, bool ``mask`` and float32
@@ -249,7 +260,7 @@ class HumanTeacher:
             raise KeyError("HumanTeacher needs the store's 'query_id' with each query, so that "
                            "an answer survives a crash; pass FeedbackStore ids.")
         ids = [int(i) for i in queries.get("query_id").reshape(-1).tolist()]
-        number = self._session_number()
+        number = self._session_number(queries)
         started = time.time()
         self.start()
         items = self._render(queries, ids)
@@ -278,7 +289,9 @@ class HumanTeacher:
             "mean_query_time_s": (sum(r["time_taken_s"] for r in asked) / len(asked)
                                   if asked else 0.0),
         }
-        if items:
+        # A session resumed with every answer already journalled asks nothing, but it was
+        # held: it gets its line too (once).
+        if items or number not in self._logged_sessions():
             with open_private(self.folder / SESSIONS_FILE, "a", encoding="utf-8") as handle:
                 handle.write(json.dumps({**self.last_session, "participant":
                                          self.config.participant, "wall_time": now_iso()}) + "\n")

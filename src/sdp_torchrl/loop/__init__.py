@@ -10,11 +10,13 @@ from sdp_torchrl.loop._config import (
 )
 from sdp_torchrl.loop._fairness import ARMS, FAIRNESS, PHASES, Destination, destination
 from sdp_torchrl.loop._kinds import FEEDBACK_KINDS, FeedbackKind, feedback_kind
+from sdp_torchrl.loop._parts import TrainerParts, build_parts, check_teacher
 from sdp_torchrl.loop._reward_training import fit_reward_model
 from sdp_torchrl.loop._trainer import HumanInTheLoopTrainer
 
 __all__ = [
     "ARMS", "FAIRNESS", "FEEDBACK_KINDS", "PHASES", "Destination", "FeedbackConfig", "FeedbackKind",
     "HumanInTheLoopTrainer", "QueryConfig", "RewardModelConfig", "SDPConfig", "ScheduleConfig",
-    "destination", "feedback_kind", "feedback_preset", "fit_reward_model",
+    "TrainerParts", "build_parts", "check_teacher", "destination", "feedback_kind",
+    "feedback_preset", "fit_reward_model",
 ]

@@ -1,7 +1,8 @@
-"""Preference or scalar feedback: the four places where the loop differs, in one object."""
+"""Preference or scalar feedback: the four places where the loop differs, as one entry each."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -21,63 +22,82 @@ from sdp_torchrl.rewards import BradleyTerryLoss, RatingMSELoss, RewardEnsemble
 
 @dataclass(frozen=True)
 class FeedbackKind:
-    """What a kind of feedback decides: the reward loss, the default teacher, how queries
-    are drawn, and whether reward training may stop early on accuracy.
+    """What a kind of feedback decides, as data: the trainer calls these and has no ``if``
+    on the kind.
 
     Attributes:
-        name: ``"preference"`` or ``"scalar"`` (``QueryConfig.kind``).
+        name: the ``QueryConfig.kind`` value.
+        reward_loss: ``(reward_model) -> loss``, the reward-model loss.
+        default_teacher: ``(preset, segment_length, seed) -> teacher``, the teacher when
+            none is handed in (``preset`` is ``QueryConfig.teacher``).
+        draw_queries: ``(pool, reward_model, n, *, candidates, sampling, generator) ->
+            queries``: ``n`` queries picked by ``sampling`` among ``candidates`` drawn from
+            the pool.
+        stops_on_accuracy: whether reward training may stop early once its accuracy passes
+            ``RewardModelConfig.stop_accuracy`` (a loss without an accuracy cannot).
     """
 
     name: str
-
-    @property
-    def is_preference(self) -> bool:
-        return self.name == "preference"
-
-    def reward_loss(self, reward_model: RewardEnsemble) -> LossModule:
-        """Bradley-Terry for preferences, MSE for ratings; each member on its own batches
-        (``member_batches``), as the PEBBLE reference trains."""
-        loss = BradleyTerryLoss if self.is_preference else RatingMSELoss
-        return loss(reward_model, member_batches=True)
-
-    def default_teacher(self, preset: str, segment_length: int, seed: int) -> Teacher:
-        """The scripted preference ``preset`` (B-Pref's teachers), or the scalar oracle."""
-        if self.is_preference:
-            return make_teacher(preset, segment_length=segment_length, seed=seed)
-        return ScriptedScalarTeacher()
-
-    def draw_queries(self, pool: QueryPool, reward_model: RewardEnsemble, n: int, *,
-                     candidates: int, sampling: str,
-                     generator: torch.Generator | None = None) -> TensorDictBase:
-        """``n`` queries picked by ``sampling`` among ``candidates`` drawn from the pool:
-        segment pairs (``segment_0``, ``segment_1``) or single segments (``segment``)."""
-        if self.is_preference:
-            drawn = pool.sample_pairs(candidates)
-            idx = select_preference_queries(drawn, reward_model, n, sampling, generator=generator)
-        else:
-            segments = pool.sample_segments(candidates)
-            drawn = TensorDict({"segment": segments}, batch_size=segments.batch_size[:1])
-            idx = select_scalar_queries(drawn, reward_model, n, sampling, generator=generator)
-        return drawn[idx]
+    reward_loss: Callable[[RewardEnsemble], LossModule]
+    default_teacher: Callable[[str, int, int], Teacher]
+    draw_queries: Callable[..., TensorDictBase]
+    stops_on_accuracy: bool
 
     def stop_accuracy(self, threshold: float | None) -> float | None:
-        """Early stopping on accuracy applies to preferences; a rating loss has none."""
-        return threshold if self.is_preference else None
+        """``threshold`` where this kind stops early on accuracy, else None."""
+        return threshold if self.stops_on_accuracy else None
 
 
-FEEDBACK_KINDS: dict[str, FeedbackKind] = {
-    name: FeedbackKind(name) for name in ("preference", "scalar")}
+def _preference_loss(reward_model: RewardEnsemble) -> LossModule:
+    # Each member on its own batches (member_batches), as the PEBBLE reference trains.
+    return BradleyTerryLoss(reward_model, member_batches=True)
+
+
+def _rating_loss(reward_model: RewardEnsemble) -> LossModule:
+    return RatingMSELoss(reward_model, member_batches=True)
+
+
+def _preference_teacher(preset: str, segment_length: int, seed: int) -> Teacher:
+    """The scripted preference ``preset`` (B-Pref's teachers)."""
+    return make_teacher(preset, segment_length=segment_length, seed=seed)
+
+
+def _scalar_teacher(preset: str, segment_length: int, seed: int) -> Teacher:
+    """The scalar oracle (the presets are preference teachers)."""
+    return ScriptedScalarTeacher()
+
+
+def _draw_pairs(pool: QueryPool, reward_model: RewardEnsemble, n: int, *, candidates: int,
+                sampling: str, generator: torch.Generator | None = None) -> TensorDictBase:
+    """Segment pairs (``segment_0``, ``segment_1``)."""
+    drawn = pool.sample_pairs(candidates)
+    return drawn[select_preference_queries(drawn, reward_model, n, sampling, generator=generator)]
+
+
+def _draw_segments(pool: QueryPool, reward_model: RewardEnsemble, n: int, *, candidates: int,
+                   sampling: str, generator: torch.Generator | None = None) -> TensorDictBase:
+    """Single segments (``segment``)."""
+    segments = pool.sample_segments(candidates)
+    drawn = TensorDict({"segment": segments}, batch_size=segments.batch_size[:1])
+    return drawn[select_scalar_queries(drawn, reward_model, n, sampling, generator=generator)]
+
+
+FEEDBACK_KINDS: dict[str, FeedbackKind] = {kind.name: kind for kind in (
+    FeedbackKind("preference", _preference_loss, _preference_teacher, _draw_pairs,
+                 stops_on_accuracy=True),
+    FeedbackKind("scalar", _rating_loss, _scalar_teacher, _draw_segments,
+                 stops_on_accuracy=False),
+)}
 
 
 def feedback_kind(name: str) -> FeedbackKind:
     """The :class:`FeedbackKind` called ``name``.
 
     Raises:
-        ValueError: for a name that is neither ``"preference"`` nor ``"scalar"``.
+        ValueError: for a name that is not in :data:`FEEDBACK_KINDS`.
     """
     try:
         return FEEDBACK_KINDS[name]
     except KeyError:
         raise ValueError(f"Unknown feedback {name!r}; choose one of "
                          f"{sorted(FEEDBACK_KINDS)}.") from None
-

@@ -19,12 +19,14 @@ method, so curves line up):
    Baselines have their first session right after exploration, then PEBBLE's critic reset
    and reset updates; SDP's agent update phase already reset the critic.
 
-Seams for the methods built on this loop (each a subclass that overrides only these):
+The trainer runs phases on parts built beforehand (:func:`~sdp_torchrl.loop.build_parts`:
+the policy learner and the reward loss are parts, so Deep TAMER hands in its greedy actor and
+SURF its semi-supervised loss). Seams for the methods built on this loop (each a subclass
+that overrides only these, all called from :meth:`HumanInTheLoopTrainer.train`, never from
+the constructor):
 
-- ``make_agent``: the policy learner (Deep TAMER's greedy actor instead of SAC);
 - ``agent_step``: one gradient step on a sampled batch (RUNE adds its bonus here);
 - ``after_env_steps``: called after each collected batch's updates (MRN's meta step);
-- ``make_reward_loss``: the reward-model loss (SURF's semi-supervised, cropped loss);
 - ``after_answers``: called after each session's answers are stored, before training
   (SURF draws its unlabeled pairs here);
 - ``extra_state`` / ``load_extra_state``: a method's own state in the checkpoint;
@@ -34,7 +36,6 @@ Seams for the methods built on this loop (each a subclass that overrides only th
 from __future__ import annotations
 
 import math
-import shutil
 import time
 import warnings
 from collections.abc import Iterator
@@ -48,27 +49,16 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.collectors import Collector
 from torchrl.envs.utils import RandomPolicy
 
-from sdp_torchrl.agents import SACAgent, SACConfig
-from sdp_torchrl.agents._sac import adam
+from sdp_torchrl.agents import SACConfig
 from sdp_torchrl.algos import StateEntropyBonus, StoredNeighbours
-from sdp_torchrl.data import PRIOR_KEY, AgentReplayBuffer, fake_transitions, make_agent_buffer
-from sdp_torchrl.data._suboptimal import TRAJ_KEY, SuboptimalDataset, check_compatible
-from sdp_torchrl.envs import make_env
-from sdp_torchrl.feedback import (
-    FeedbackStore,
-    QueryPool,
-    Teacher,
-)
+from sdp_torchrl.data import PRIOR_KEY, TRAJ_KEY, SuboptimalDataset, fake_transitions
+from sdp_torchrl.feedback import Teacher
 from sdp_torchrl.loop._checkpoint import read_checkpoint, write_checkpoint
 from sdp_torchrl.loop._config import FeedbackConfig
 from sdp_torchrl.loop._fairness import Destination, destination
-from sdp_torchrl.loop._kinds import feedback_kind
+from sdp_torchrl.loop._parts import TrainerParts, build_parts, check_teacher
 from sdp_torchrl.loop._reward_training import fit_reward_model
-from sdp_torchrl.rewards import (
-    LearnedReward,
-    RewardEnsemble,
-    relabel_buffer_,
-)
+from sdp_torchrl.rewards import relabel_buffer_
 from sdp_torchrl.sdp import (
     _progress,
     agent_update_phase,
@@ -83,47 +73,81 @@ from sdp_torchrl.training import (
     set_rng_state,
 )
 from sdp_torchrl.training._collect import collect_and_update
-from sdp_torchrl.utils import resolve_device
 
 
 class HumanInTheLoopTrainer:
     """PEBBLE / R-PEBBLE, with or without SDP, on one env and one teacher.
 
+    The constructor only stores its parts: it builds nothing, touches no disk and calls no
+    seam. :func:`~sdp_torchrl.loop.build_parts` builds them from the configs, and
+    :meth:`build` does both.
+
     Args:
-        env_id: the task.
-        sac_cfg: SAC hyperparameters (its ``total_steps`` is the run length unless
-            ``total_steps`` or ``fb_cfg.schedule.learning_steps`` is given; its ``frames_per_batch``
-            is the collection block of every phase that runs the policy).
+        parts: the envs, networks, buffers, store and teacher
+            (:func:`~sdp_torchrl.loop.build_parts`; its ``total_steps`` is the run length,
+            its ``seed`` seeds the trainer's generators).
+        sac_cfg: SAC hyperparameters (its ``frames_per_batch`` is the collection block of
+            every phase that runs the policy).
         fb_cfg: the reward-model schedule.
-        run_dir: where metrics, the feedback store and checkpoints go.
+        run_dir: where checkpoints go.
         logger: the run's logger.
-        seed: seeds envs, networks and the teacher.
-        teacher: a teacher object (e.g. a human teacher); by default the scripted preset
-            ``fb_cfg.queries.teacher`` (preference) or the scalar oracle.
-        total_steps: env steps of the run; None: ``fb_cfg.run_length`` (random +
-            exploration + ``learning_steps``, or the SAC preset's ``total_steps``).
         eval_every: env steps between evaluations (paper: 10 000).
         eval_episodes: episodes per evaluation (paper: 10).
         checkpoint_every: env steps between checkpoints in the feedback phase (one is also
             written after every feedback session).
         progress: show progress bars.
-        prior_data: an external sub-optimal dataset (the transfer experiment's
-            partially-trained-policy data of another task of the same robot). It takes the
-            place of the random steps: the paper's transfer runs use no random-policy data.
-            See :meth:`collect_random`.
-        device: where the agent, the reward model and the agent buffer live, and where
-            the collectors run the actor and store their batches
-            (:func:`~sdp_torchrl.utils.resolve_device`: ``"auto"``, ``"cpu"``, ``"cuda"``...;
-            None: torch's default device, the CPU unless set). The envs, the query pool and the feedback store stay on the CPU.
-        reward_model, agent, buffer, pool, store: collaborators to use instead of the ones
-            built from the configs (None: built, see :meth:`make_agent` for the agent).
-            Each must match the env and the configs: the reward model reads the env's
-            observation and action, the buffer holds ``total_steps`` rows, the pool
-            draws ``fb_cfg.queries.segment_length`` segments.
+
+    Raises:
+        ValueError, TypeError: the teacher answers another kind of query, or lacks the
+            Teacher protocol's ``state_dict`` / ``load_state_dict``.
     """
 
     def __init__(
         self,
+        parts: TrainerParts,
+        sac_cfg: SACConfig,
+        fb_cfg: FeedbackConfig,
+        run_dir: str | Path,
+        logger: RunLogger,
+        *,
+        eval_every: int = 10_000,
+        eval_episodes: int = 10,
+        checkpoint_every: int = 10_000,
+        progress: bool = True,
+    ) -> None:
+        check_teacher(parts.teacher, parts.kind)
+        self.parts = parts
+        self.cfg, self.sac_cfg = fb_cfg, sac_cfg
+        self.run_dir = Path(run_dir)
+        self.logger = logger
+        self.device, self.seed, self.total_steps = parts.device, parts.seed, parts.total_steps
+        self.env, self.eval_env, self.labeller = parts.env, parts.eval_env, parts.labeller
+        self.task = self.env.task
+        self.prior_data = parts.prior_data
+        self.reward_model, self.agent = parts.reward_model, parts.agent
+        self.buffer, self.pool, self.store = parts.buffer, parts.pool, parts.store
+        self.kind, self.teacher = parts.kind, parts.teacher
+        self.reward_loss, self.reward_optim = parts.reward_loss, parts.reward_optim
+        self.eval_every, self.eval_episodes = eval_every, eval_episodes
+        self.checkpoint_every = checkpoint_every
+        self.progress = progress
+        self.bonus = StateEntropyBonus()
+        self.generator = torch.Generator().manual_seed(self.seed)
+        self.step = 0
+        self.sessions = 0
+        #: Where the run stands: ``"start"`` (nothing saved yet), ``"first_session"`` (the
+        #: first feedback session is due: PEBBLE's start) or ``"feedback"`` (the feedback
+        #: phase). Saved in every checkpoint, so a resume knows which step comes next.
+        self.phase = "start"
+        self._traj_offset = 0
+        self._last_feedback_step = 0
+        self._last_save_step = 0
+        self.last_eval: dict[str, float] = {}
+        self.timings: dict[str, float] = {}
+
+    @classmethod
+    def build(
+        cls,
         env_id: str,
         sac_cfg: SACConfig,
         fb_cfg: FeedbackConfig,
@@ -133,95 +157,46 @@ class HumanInTheLoopTrainer:
         seed: int = 0,
         teacher: Teacher | None = None,
         total_steps: int | None = None,
+        prior_data: SuboptimalDataset | None = None,
+        device: str | torch.device | None = None,
         eval_every: int = 10_000,
         eval_episodes: int = 10,
         checkpoint_every: int = 10_000,
         progress: bool = True,
-        prior_data: SuboptimalDataset | None = None,
-        device: str | torch.device | None = None,
-        reward_model: RewardEnsemble | None = None,
-        agent: SACAgent | None = None,
-        buffer: AgentReplayBuffer | None = None,
-        pool: QueryPool | None = None,
-        store: FeedbackStore | None = None,
-    ) -> None:
-        # First: a CUDA device that is not there fails before any env or network is built.
-        self.device = resolve_device(device)
-        torch.manual_seed(seed)
-        self.seed = seed
-        self.cfg, self.sac_cfg = fb_cfg, sac_cfg
-        self.run_dir = Path(run_dir)
-        self.logger = logger
-        self.total_steps = int(total_steps or fb_cfg.run_length(sac_cfg.total_steps))
-        self.eval_every, self.eval_episodes = eval_every, eval_episodes
-        self.progress = progress
-        self.env = make_env(env_id, seed=seed)
-        self.eval_env = make_env(env_id, seed=seed + 10_000)
-        self.task = self.env.task
-        if prior_data is not None:
-            # Fail before any training: another robot's data is rejected here, another task
-            # of the same robot is accepted.
-            check_compatible(prior_data, self.env)
-        self.prior_data = prior_data
-        obs_dim = self.env.observation_spec["observation"].shape[-1]
-        act_dim = self.env.action_spec.shape[-1]
-        rm = fb_cfg.reward_model
-        start_activation = (fb_cfg.sdp.pretrain_activation if fb_cfg.sdp.enabled
-                            else rm.feedback_activation)
-        self.reward_model = reward_model if reward_model is not None else RewardEnsemble(
-            obs_dim, act_dim, num_members=rm.num_members, hidden_sizes=rm.hidden_sizes,
-            output_activation=start_activation, device=self.device)
-        # Every online transition carries r̂(s, a) of the model at the step it was taken,
-        # written to each collected batch at once (_postproc): the model changes only
-        # between batches (sessions and pre-training run at batch boundaries).
-        self.labeller = LearnedReward(self.reward_model, per_step=False)
-        self.env.append_transform(self.labeller)
-        self.agent = agent if agent is not None else self.make_agent(sac_cfg, obs_dim,
-                                                                     self.env.action_spec)
-        self.buffer = buffer if buffer is not None else self._make_buffer()
-        self.pool = pool if pool is not None else QueryPool(
-            fb_cfg.queries.pool_episodes * self.task.episode_length,
-            segment_length=fb_cfg.queries.segment_length, seed=seed)
-        self.store = store if store is not None else FeedbackStore(self.run_dir / "feedback")
-        self.kind = feedback_kind(fb_cfg.queries.kind)
-        if teacher is None:
-            teacher = self.kind.default_teacher(fb_cfg.queries.teacher,
-                                                fb_cfg.queries.segment_length, seed)
-        if teacher.kind != self.kind.name:
-            raise ValueError(f"A {teacher.kind} teacher cannot answer {self.kind.name} queries.")
-        missing = [m for m in ("state_dict", "load_state_dict")
-                   if not callable(getattr(teacher, m, None))]
-        if missing:
-            raise TypeError(f"{type(teacher).__name__} lacks {missing}, which checkpoints call "
-                            "(the Teacher protocol); return {} from state_dict if it keeps no "
-                            "state between sessions.")
-        self.teacher = teacher
-        self.reward_loss = self.make_reward_loss()
-        self.reward_optim = adam(self.reward_model.parameters(), rm.lr, (0.9, 0.999))
-        self.bonus = StateEntropyBonus()
-        self.generator = torch.Generator().manual_seed(seed)
-        self.step = 0
-        self.sessions = 0
-        self._traj_offset = 0
-        self._last_feedback_step = 0
-        self._last_save_step = 0
-        self.checkpoint_every = checkpoint_every
-        self.last_eval: dict[str, float] = {}
-        self.timings: dict[str, float] = {}
+        parts: dict[str, Any] | None = None,
+        **options: Any,
+    ) -> HumanInTheLoopTrainer:
+        """:func:`~sdp_torchrl.loop.build_parts`, then the trainer on those parts.
 
-    def _make_buffer(self) -> AgentReplayBuffer:
-        # The live buffer's memory-mapped files are scratch: a resumed run reloads the buffer
-        # from its checkpoint, so files left by a crashed process are removed first.
-        shutil.rmtree(self.run_dir / "buffer_storage", ignore_errors=True)
-        return make_agent_buffer(self.total_steps, self.sac_cfg.batch_size,
-                                 scratch_dir=self.run_dir / "buffer_storage", device=self.device)
+        Args:
+            env_id, sac_cfg, fb_cfg, run_dir, seed, teacher, total_steps, prior_data,
+                device: as :func:`~sdp_torchrl.loop.build_parts`.
+            logger, eval_every, eval_episodes, checkpoint_every, progress: as the class.
+            parts: further :func:`~sdp_torchrl.loop.build_parts` arguments (``agent=``,
+                ``store=``, ``make_reward_loss=``...).
+            **options: the subclass's own constructor arguments (a method's
+                ``method_cfg``).
+
+        Examples:
+            >>> import tempfile
+            >>> from sdp_torchrl.agents import SACConfig
+            >>> from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
+            >>> from sdp_torchrl.training import RunLogger
+            >>> run_dir = tempfile.mkdtemp()
+            >>> trainer = HumanInTheLoopTrainer.build(
+            ...     "dmc:pendulum-swingup", SACConfig(hidden_sizes=(8,)), FeedbackConfig(),
+            ...     run_dir, RunLogger(run_dir, {}, wandb_mode="disabled"), total_steps=1000)
+            >>> trainer.total_steps
+            1000
+        """
+        built = build_parts(env_id, sac_cfg, fb_cfg, run_dir, seed=seed, teacher=teacher,
+                            total_steps=total_steps, prior_data=prior_data, device=device,
+                            **(parts or {}))
+        return cls(built, sac_cfg, fb_cfg, run_dir, logger, eval_every=eval_every,
+                   eval_episodes=eval_episodes, checkpoint_every=checkpoint_every,
+                   progress=progress, **options)
 
     # ----------------------------------------------------------------- seams
-    def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> SACAgent:
-        """The policy learner, on :attr:`device`; its critic reads the learned reward."""
-        return SACAgent(sac_cfg, obs_dim, action_spec, reward_key="learned_reward",
-                        device=self.device)
-
     def agent_step(self, sample: TensorDictBase) -> TensorDictBase:
         """One agent gradient step on a batch sampled from the agent buffer."""
         return self.agent.update(sample)
@@ -239,11 +214,6 @@ class HumanInTheLoopTrainer:
 
     def load_extra_state(self, state: dict[str, Any]) -> None:
         """Restores what :meth:`extra_state` saved."""
-
-    def make_reward_loss(self):
-        """The reward-model loss: Bradley-Terry for preferences, MSE for ratings, each
-        member on its own batches (``member_batches``), as the PEBBLE reference trains."""
-        return self.kind.reward_loss(self.reward_model)
 
     # --------------------------------------------------------------- helpers
     @property
@@ -272,7 +242,7 @@ class HumanInTheLoopTrainer:
         self.after_env_steps(batch)
 
     def _count(self, batch: TensorDictBase) -> None:
-        """Counts env steps (the random phase: no evaluation in it, see collect_random)."""
+        """Counts env steps (the random phase: no evaluation in it, see backfill_evaluations)."""
         self.step += batch.numel()
 
     def _bar(self, steps: int, desc: str):
@@ -382,7 +352,6 @@ class HumanInTheLoopTrainer:
         steps, the fairness rule) and never enter the query pool: their true reward is the
         source task's, so a scripted teacher would rate them for the wrong task.
         """
-        prev = self.step
         with self._timed("random"):
             if self.prior_data is not None:
                 batch = self._prior_batch(self.prior_data)[: self.total_steps]
@@ -396,16 +365,24 @@ class HumanInTheLoopTrainer:
                 collect_and_update(collector, store=lambda batch: self._store(batch, "random"),
                                    after_batch=self._count, bar=self._bar(steps, "random steps"))
             self._end_phase()
+
+    def standardize_reward_inputs(self) -> None:
+        """With ``reward_model.input_standardization="random_steps"``, r̂ standardises its
+        inputs by the random steps' mean and std (called right after them: the buffer holds
+        only their rows)."""
         if self.cfg.reward_model.input_standardization == "random_steps":
-            rows = self.buffer.rows()  # this phase's rows only: it is the first
+            rows = self.buffer.rows()
             self.reward_model.set_input_standardization(rows["observation"], rows["action"])
-        # The actor does not change during this phase: one evaluation stands for every
-        # evaluation step the phase crossed.
-        crossed = self.step // self.eval_every - prev // self.eval_every
+
+    def backfill_evaluations(self, since: int = 0) -> None:
+        """Logs the evaluations due between env step ``since`` and now, after the random
+        steps: the actor did not change during them, so one evaluation stands for every
+        evaluation step they crossed."""
+        crossed = self.step // self.eval_every - since // self.eval_every
         if crossed:
             metrics, _ = evaluate(self.eval_env, self.agent.actor, self.eval_episodes)
             self.last_eval = metrics
-            for k in range(prev // self.eval_every + 1, self.step // self.eval_every + 1):
+            for k in range(since // self.eval_every + 1, self.step // self.eval_every + 1):
                 self.logger.log({**metrics, "feedback/labels": 0}, k * self.eval_every)
 
     def explore_unsupervised(self) -> None:
@@ -526,7 +503,7 @@ class HumanInTheLoopTrainer:
         return metrics
 
     def feedback_session(self) -> dict[str, float]:
-        """Phase 4, one session: select, ask, persist, train, relabel."""
+        """Phase 4, one session: select, persist, ask, train, relabel."""
         queries_cfg = self.cfg.queries
         remaining = queries_cfg.budget - self.store.num_labels()
         n = min(queries_cfg.per_session, remaining)
@@ -540,30 +517,55 @@ class HumanInTheLoopTrainer:
         queries = self.kind.draw_queries(self.pool, self.reward_model, n,
                                          candidates=n * queries_cfg.candidate_multiplier,
                                          sampling=queries_cfg.sampling, generator=self.generator)
-        self.sessions += 1
-        ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions,
+        ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions + 1,
                                      kind=self.kind.name)
-        asked = time.time()
         # The ids let a human teacher journal each answer under its store id (crash-safe).
-        answers = self.teacher.answer(
-            queries.clone(recurse=False).set("query_id", torch.tensor(ids, dtype=torch.int64)))
-        self.store.record_batch(ids, answers, teacher=self.teacher.name,
-                                time_taken_s=time.time() - asked)
-        self.after_answers(queries, answers)
+        queries = queries.clone(recurse=False).set("query_id", torch.tensor(ids, dtype=torch.int64))
+        return self._hold_session(queries, env_step=self.step, start=start)
+
+    def _hold_session(self, queries: TensorDictBase, *, env_step: int,
+                      start: float) -> dict[str, float]:
+        """The rest of a session whose queries are in the store: ask the teacher about
+        ``queries`` (those still unanswered), train, relabel, log. Counts the session.
+
+        Args:
+            queries: the session's unanswered queries, with their store ``query_id``.
+            env_step: the step at which the session's queries were stored (the next
+                session is due a feedback period after it).
+            start: when the session started (``time.time()``).
+        """
+        self.sessions += 1
+        skipped = 0
+        if len(queries):
+            answers = self._ask(queries)
+            skipped = int((~answers.get("mask")).sum())
         metrics = self.fit_reward()
         self._relabel()
         metrics.update({
             "feedback/labels": self.store.num_labels(),
             "feedback/sessions": self.sessions,
-            "feedback/skipped": int((~answers.get("mask")).sum()),
+            "feedback/skipped": skipped,
             "reward_model/true_corr": self.reward_correlation(),
             "time/feedback_session": time.time() - start,
         })
         self.timings["feedback_sessions"] = (self.timings.get("feedback_sessions", 0.0)
                                              + time.time() - start)
-        self._last_feedback_step = self.step
+        self._last_feedback_step = env_step
         self.logger.log(metrics, self.step)
         return metrics
+
+    def _ask(self, queries: TensorDictBase) -> TensorDictBase:
+        """Asks the teacher about stored queries (each with its ``query_id``; a ``session``
+        field gives their session's number), records the answers, then
+        :meth:`after_answers`. Returns the answers."""
+        queries = queries.clone(recurse=False).set(
+            "session", torch.full((len(queries),), self.sessions, dtype=torch.int64))
+        asked = time.time()
+        answers = self.teacher.answer(queries)
+        self.store.record_batch(queries.get("query_id").tolist(), answers,
+                                teacher=self.teacher.name, time_taken_s=time.time() - asked)
+        self.after_answers(queries, answers)
+        return answers
 
     def fit_reward(self) -> dict[str, float]:
         """Fits the reward model on every stored label (``cfg.reward_model``'s schedule)."""
@@ -590,18 +592,13 @@ class HumanInTheLoopTrainer:
         return float(torch.corrcoef(torch.stack([learned, true]))[0, 1])
 
     # ------------------------------------------------------------ checkpoints
-    # True in the checkpoint written right before the first feedback session: a resume from
-    # it finishes that session (and PEBBLE's critic reset) before the feedback phase.
-    _first_session_due: bool = False
-    _first_session_answered: bool = False  # resume() answered the first session's queries
-
     @property
     def checkpoint_dir(self) -> Path:
         return self.run_dir / "checkpoint"
 
     def save(self) -> None:
-        """Checkpoints everything the feedback phase needs to resume: networks, optimisers,
-        the agent buffer, the query pool, counters and RNG states. (The labels themselves
+        """Checkpoints everything the run needs to resume: networks, optimisers, the agent
+        buffer, the query pool, counters, the phase and RNG states. (The labels themselves
         are already on disk in the feedback store.)"""
         with self._timed("checkpoint"):
             self._write_checkpoint()
@@ -613,22 +610,23 @@ class HumanInTheLoopTrainer:
             "reward_model": self.reward_model.state_dict(),
             "reward_activation": self.reward_model.output_activation,
             "reward_optim": self.reward_optim.state_dict(),
-            "step": self.step, "sessions": self.sessions,
+            "step": self.step, "sessions": self.sessions, "phase": self.phase,
             "last_feedback_step": self._last_feedback_step, "traj_offset": self._traj_offset,
             "num_prior": self.buffer.num_prior, "labels": self.store.num_labels(),
             "teacher": self.teacher.state_dict(), "generator": self.generator.get_state(),
             "bonus": vars(self.bonus.stats), "rng": rng_state(), "last_eval": self.last_eval,
             "timings": self.timings, "extra": self.extra_state(),
-            "queries": self.store.num_queries, "first_session_due": self._first_session_due,
+            "queries": self.store.num_queries,
         }, self.buffer, self.pool)
 
     def resume(self) -> bool:
         """Restores the last checkpoint, if any; returns whether it did.
 
-        Labels given after the checkpoint are still in the store: unanswered queries are
-        served again first, and the reward model is refit on every stored label. From the
-        checkpoint written before the first session, queries stored after it are that
-        session's: answering them completes it (:meth:`train` then finishes the start).
+        Labels given after the checkpoint are still in the store. Queries stored after it
+        are those of the session the run stopped in: that session is held now (its
+        unanswered queries asked, the reward model refit on every stored label) and
+        counted, and the next one is due a feedback period after its queries were stored.
+        :attr:`phase` says what :meth:`train` runs next.
         """
         state = read_checkpoint(self.checkpoint_dir, self.buffer, self.pool)
         if state is None:
@@ -644,28 +642,20 @@ class HumanInTheLoopTrainer:
         vars(self.bonus.stats).update(state["bonus"])
         set_rng_state(state["rng"])
         self.step, self.sessions = state["step"], state["sessions"]
+        # Checkpoints written before the phase was saved had a first-session flag.
+        self.phase = state.get("phase", "first_session" if state.get("first_session_due")
+                               else "feedback")
         self._last_feedback_step = state["last_feedback_step"]
         self._traj_offset = state["traj_offset"]
         self.last_eval, self.timings = state["last_eval"], state["timings"]
         self.load_extra_state(state.get("extra", {}))
-        self._first_session_due = state.get("first_session_due", False)
-        pending = self.store.pending(self.kind.name)
-        if pending:
-            queries = self.store.pending_queries(self.kind.name)
-            asked = time.time()
-            answers = self.teacher.answer(queries)
-            self.store.record_batch(queries.get("query_id").tolist(), answers,
-                                    teacher=self.teacher.name, time_taken_s=time.time() - asked)
-            self.after_answers(queries, answers)
-        if self.store.num_labels() != state["labels"]:
+        if self.store.num_queries > state["queries"]:
+            # One batch of queries per session: the last batch is the interrupted session's.
+            self._hold_session(self.store.pending_queries(self.kind.name),
+                               env_step=self.store.sessions()[-1]["env_step"], start=time.time())
+        elif self.store.num_labels() != state["labels"]:
             self.fit_reward()
             self._relabel()
-        if self._first_session_due and self.store.num_queries > state.get("queries", 0):
-            # The first session had stored its queries when the run stopped: now answered,
-            # it counts as held here (it is never asked anew).
-            self.sessions += 1
-            self._last_feedback_step = self.step
-            self._first_session_answered = True
         self._end_phase()  # the next collector's trajectory ids start past the stored ones
         self._last_save_step = self.step
         print(f"[loop] resumed at env step {self.step} with {self.store.num_labels()} labels")
@@ -689,19 +679,9 @@ class HumanInTheLoopTrainer:
     def _run_phases(self) -> dict[str, Any]:
         """The body of :meth:`train`: resume or start, then the feedback phase."""
         start = time.time()
-        if self.resume():
-            if self._first_session_due:
-                self._first_session(asked=self._first_session_answered)
-                self.save()
-        else:
-            self._refuse_orphan_feedback()
-            self.collect_random()  # the sub-optimal data (SDP), the seed steps (baseline)
-            self.explore_unsupervised()  # PEBBLE's state-entropy exploration
-            if self.cfg.sdp.enabled:
-                self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
-                self.agent_update()  # SDP phase 2: the agent learns on them
-            elif self.cfg.queries.baseline_pool == "online":
-                self.collect_first_episode()  # the pool's first episode, for the first session
+        if not self.resume():
+            self.start()
+        if self.phase == "first_session":
             with self._timed("first_session"):
                 self.first_feedback_session()
         self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
@@ -712,6 +692,24 @@ class HumanInTheLoopTrainer:
                 "labels": self.store.num_labels(), "sessions": self.sessions,
                 "wall_time_s": time.time() - start}
 
+    def start(self) -> None:
+        """Algorithm 1's steps before the first feedback session, in order, then a
+        checkpoint that says the first session is due."""
+        self._refuse_orphan_feedback()
+        self.collect_random()  # the sub-optimal data (SDP), the seed steps (baseline)
+        self.standardize_reward_inputs()  # r̂'s inputs by the random steps, if set
+        self.backfill_evaluations()  # the evaluations due during the random steps
+        self.explore_unsupervised()  # PEBBLE's state-entropy exploration
+        if self.cfg.sdp.enabled:
+            self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
+            self.agent_update()  # SDP phase 2: the agent learns on them
+        elif self.cfg.queries.baseline_pool == "online":
+            self.collect_first_episode()  # the pool's first episode, for the first session
+        # A person may take long over the first session, or stop to label offline: with a
+        # checkpoint here a restart asks only the queries still unanswered.
+        self.phase = "first_session"
+        self.save()
+
     def _refuse_orphan_feedback(self) -> None:
         if self.store.num_queries:
             raise RuntimeError(
@@ -720,18 +718,9 @@ class HumanInTheLoopTrainer:
                 "if any) away to start afresh.")
 
     def first_feedback_session(self) -> None:
-        """A checkpoint, the first feedback session, then PEBBLE's critic reset."""
-        # A person may take long over the first session, or stop to label offline: with a
-        # checkpoint here a restart asks only the queries still unanswered.
-        self._first_session_due = True
-        self.save()
-        self._first_session()
-        self.save()
-
-    def _first_session(self, asked: bool = False) -> None:
-        """The first feedback session (unless ``asked``: answered while resuming), then
-        PEBBLE's critic reset."""
-        if not asked:
+        """PEBBLE's start: the first feedback session (unless a resume held it), PEBBLE's
+        critic reset, then a checkpoint of the feedback phase."""
+        if self.sessions == 0:
             self.feedback_session()
         if not (self.cfg.sdp.enabled and self.cfg.sdp.agent_update):
             # PEBBLE: first session at the end of exploration (or of SDP's pre-training, when
@@ -740,7 +729,8 @@ class HumanInTheLoopTrainer:
             self.agent.reset_critic()
             for _ in range(self.cfg.schedule.reset_updates):
                 self.agent_step(self.buffer.sample())
-        self._first_session_due = False
+        self.phase = "feedback"
+        self.save()
 
     def feedback_phase(self) -> None:
         """Phase 4: SAC on the learned reward, with feedback sessions on schedule."""

@@ -26,8 +26,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import TensorSpec
 from torchrl.modules.distributions.utils import rsample_and_log_prob
 
-from sdp_torchrl.agents import SACAgent, SACConfig
-from sdp_torchrl.agents._sac import adam, make_actor
+from sdp_torchrl.agents import SACAgent, SACConfig, adam, make_actor
 from sdp_torchrl.envs import make_env
 from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
 from sdp_torchrl.rewards import RewardEnsemble
@@ -424,6 +423,13 @@ class GreedyRewardAgent:
         self.num_updates = state["num_updates"]
 
 
+def greedy_agent(sac_cfg: SACConfig, obs_dim: int, action_spec: TensorSpec,
+                 reward_model: RewardEnsemble, device: torch.device) -> GreedyRewardAgent:
+    """The agent factory of a Deep TAMER run (``build_parts(make_agent=...)``): the greedy
+    actor on ``reward_model``."""
+    return GreedyRewardAgent(sac_cfg, obs_dim, action_spec, reward_model, device=device)
+
+
 # -------------------------------------------------------------------------- trainer
 @dataclass(frozen=True)
 class DeepTAMERConfig:
@@ -447,17 +453,17 @@ class DeepTAMERConfig:
 class DeepTAMERTrainer(HumanInTheLoopTrainer):
     """Deep TAMER on the shared loop: Q*-valued per-pair feedback and a greedy actor.
 
-    Overrides :meth:`make_agent` only: the agent is a :class:`GreedyRewardAgent` on the
-    trainer's reward model. The reward model is fit by the loop's rating regression; the
+    Its agent is a :class:`GreedyRewardAgent` on the trainer's reward model, handed in as
+    a part by :meth:`build`. The reward model is fit by the loop's rating regression; the
     feedback schedule is the caller's (the method registry applies
     :func:`deep_tamer_feedback`: segment length 1, ``segment_size`` x budget). PEBBLE's
     critic reset is a no-op and its reset updates are extra actor steps.
 
     Args:
         *args, **kwargs: as :class:`~sdp_torchrl.loop.HumanInTheLoopTrainer`; a ``teacher``
-            given there (e.g. a :class:`QValueTeacher`) is used as is.
-        method_cfg: Deep TAMER's options; without a ``teacher``, its ``teacher_checkpoint``
-            is loaded into a :class:`QValueTeacher` on the trainer env's specs and the
+            given to :meth:`build` (e.g. a :class:`QValueTeacher`) is used as is.
+        method_cfg: Deep TAMER's options; without a ``teacher``, :meth:`build` loads its
+            ``teacher_checkpoint`` into a :class:`QValueTeacher` on the trainer env's specs and the
             trainer's device (from whatever device the oracle trained on).
 
     Raises:
@@ -468,31 +474,49 @@ class DeepTAMERTrainer(HumanInTheLoopTrainer):
 
     def __init__(self, *args: Any, method_cfg: DeepTAMERConfig | None = None,
                  **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         self.method_cfg = method_cfg or DeepTAMERConfig()
-        checkpoint = self.method_cfg.teacher_checkpoint
-        if kwargs.get("teacher") is None:
+        check_deep_tamer_feedback(self.cfg)
+
+    @classmethod
+    def build(cls, env_id: str, sac_cfg: SACConfig, fb_cfg: FeedbackConfig, *args: Any,
+              method_cfg: DeepTAMERConfig | None = None, teacher: Any = None,
+              device: str | torch.device | None = None, parts: dict[str, Any] | None = None,
+              **kwargs: Any) -> DeepTAMERTrainer:
+        """PEBBLE's parts with a :class:`GreedyRewardAgent` as the agent (and, without a
+        ``teacher``, the :class:`QValueTeacher` of ``method_cfg.teacher_checkpoint``);
+        arguments as :meth:`~sdp_torchrl.loop.HumanInTheLoopTrainer.build`."""
+        method_cfg = method_cfg or DeepTAMERConfig()
+        check_deep_tamer_feedback(fb_cfg)
+        checkpoint = method_cfg.teacher_checkpoint
+        if teacher is None:
             if checkpoint is None:
                 raise ValueError(
                     "Deep TAMER's teacher is the Q-value of a trained SAC agent: pass "
                     "teacher=QValueTeacher(...) or DeepTAMERConfig(teacher_checkpoint=<run dir>); "
                     + _TRAIN_HINT.format(env_id="<task>"))
             _find_checkpoint(checkpoint)  # fail before any env is built
-            # Handed in like any teacher, so the base checks it once. Built before the base
-            # seeds torch: a run's random stream after construction is PEBBLE's.
-            env_id = args[0] if args else kwargs["env_id"]
-            kwargs["teacher"] = QValueTeacher(load_sac_agent(
-                checkpoint, env_id=env_id, device=resolve_device(kwargs.get("device"))))
-        super().__init__(*args, **kwargs)
+            # Built before build_parts seeds torch: a run's random stream after construction
+            # is PEBBLE's.
+            teacher = QValueTeacher(load_sac_agent(checkpoint, env_id=env_id,
+                                                   device=resolve_device(device)))
+        return super().build(env_id, sac_cfg, fb_cfg, *args, teacher=teacher, device=device,
+                             parts={"make_agent": greedy_agent,
+                                    **(parts or {})},
+                             method_cfg=method_cfg, **kwargs)
 
-    def make_agent(self, sac_cfg: SACConfig, obs_dim: int, action_spec) -> GreedyRewardAgent:
-        """The greedy actor on ``self.reward_model`` (no critic)."""
-        if self.cfg.queries.kind != "scalar":
-            raise ValueError(f"Deep TAMER takes scalar feedback, not {self.cfg.queries.kind!r}.")
-        if self.cfg.schedule.unsup_steps > 0:
-            raise ValueError(
-                f"Deep TAMER has no unsupervised exploration (got schedule.unsup_steps="
-                f"{self.cfg.schedule.unsup_steps}): its greedy actor cannot follow the "
-                "state-entropy reward. Set fb.schedule.unsup_steps=0 (deep_tamer_feedback "
-                "does).")
-        return GreedyRewardAgent(sac_cfg, obs_dim, action_spec, self.reward_model,
-                                 device=self.device)
+
+def check_deep_tamer_feedback(fb_cfg: FeedbackConfig) -> None:
+    """Deep TAMER takes scalar feedback and has no unsupervised exploration.
+
+    Raises:
+        ValueError: for preference feedback or ``schedule.unsup_steps > 0``.
+    """
+    if fb_cfg.queries.kind != "scalar":
+        raise ValueError(f"Deep TAMER takes scalar feedback, not {fb_cfg.queries.kind!r}.")
+    if fb_cfg.schedule.unsup_steps > 0:
+        raise ValueError(
+            f"Deep TAMER has no unsupervised exploration (got schedule.unsup_steps="
+            f"{fb_cfg.schedule.unsup_steps}): its greedy actor cannot follow the "
+            "state-entropy reward. Set fb.schedule.unsup_steps=0 (deep_tamer_feedback "
+            "does).")

@@ -315,9 +315,9 @@ class MRNTrainer(HumanInTheLoopTrainer):
     """
 
     def __init__(self, *args: Any, method_cfg: MRNConfig | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         self.method_cfg = method_cfg or MRNConfig()
         self.meta_updates = 0
-        super().__init__(*args, **kwargs)
         if self.cfg.queries.kind != "preference":
             raise ValueError(f"MRN learns from preferences, not {self.cfg.queries.kind!r} "
                              "feedback.")

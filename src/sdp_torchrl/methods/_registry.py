@@ -126,8 +126,9 @@ def method_config(name: str, env_id: str, scale: str, overrides: dict[str, Any] 
 
 def make_trainer(name: str, *args: Any, method_cfg: Any = None,
                  **kwargs: Any) -> HumanInTheLoopTrainer:
-    """Builds the method's trainer; arguments as :class:`HumanInTheLoopTrainer`."""
+    """Builds the method's parts and trainer; arguments as
+    :meth:`HumanInTheLoopTrainer.build`."""
     cls = _load(get_method(name).trainer)
     if method_cfg is None:
-        return cls(*args, **kwargs)
-    return cls(*args, method_cfg=method_cfg, **kwargs)
+        return cls.build(*args, **kwargs)
+    return cls.build(*args, method_cfg=method_cfg, **kwargs)

@@ -66,8 +66,8 @@ class RUNETrainer(HumanInTheLoopTrainer):
     """
 
     def __init__(self, *args: Any, method_cfg: RUNEConfig | None = None, **kwargs: Any) -> None:
-        self.method_cfg = method_cfg or RUNEConfig()
         super().__init__(*args, **kwargs)
+        self.method_cfg = method_cfg or RUNEConfig()
 
     def agent_step(self, sample: TensorDictBase) -> TensorDictBase:
         return self.agent.update(add_rune_bonus(sample, rune_beta(self.step, self.method_cfg)))

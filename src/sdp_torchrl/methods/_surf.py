@@ -11,7 +11,7 @@ Two additions to PEBBLE's reward loss, nothing else changes:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -279,6 +279,29 @@ class SURFLoss(BradleyTerryLoss):
         )
 
 
+def surf_loss(cfg: SURFConfig, kind: str, segment_length: int,
+              seed: int) -> Callable[[nn.Module], SURFLoss]:
+    """The reward-loss factory of a SURF run (for ``build_parts(make_reward_loss=...)``).
+
+    The loss gets its own generator, seeded ``seed + 1``: a separate stream keeps the query
+    shuffling identical to PEBBLE's for the same seed.
+
+    Args:
+        cfg: SURF's values.
+        kind: the run's feedback kind (SURF learns from preferences).
+        segment_length: the stored segments' length (at least ``cfg.crop_max``).
+        seed: the run's seed.
+
+    Raises:
+        ValueError: for scalar feedback, or segments shorter than ``crop_max``.
+    """
+    if kind != "preference":
+        raise ValueError(f"SURF learns from preferences; got feedback={kind!r}.")
+    check_segment_length(segment_length, cfg)
+    return lambda reward_model: SURFLoss(reward_model, cfg,
+                                         generator=torch.Generator().manual_seed(seed + 1))
+
+
 def _pairs_to_state(pairs: TensorDictBase) -> dict[str, dict[str, torch.Tensor]]:
     return {name: {leaf: pairs.get((name, leaf)) for leaf in ("observation", "action")}
             for name in ("segment_0", "segment_1")}
@@ -297,7 +320,7 @@ class SURFTrainer(HumanInTheLoopTrainer):
     drawn from the query pool (observation and action only) and kept on the trainer's
     device. They never enter the feedback store and never count toward the budget; they
     are saved with each checkpoint.
-    :meth:`make_reward_loss` returns a :class:`SURFLoss` reading them. The trainer's
+    :meth:`build` hands in a :class:`SURFLoss` reading them as the reward loss. The trainer's
     ``segment_length`` must be at least ``crop_max`` (the paper collects 60 steps).
     Unlike the loop's own losses, SURF's scores the same labelled batch with every member
     (no ``member_batches``: its crop and its unlabeled draw are per batch), where SURF's
@@ -309,20 +332,28 @@ class SURFTrainer(HumanInTheLoopTrainer):
     """
 
     def __init__(self, *args: Any, method_cfg: SURFConfig | None = None, **kwargs: Any) -> None:
-        # Read by make_reward_loss, which the base __init__ calls.
-        self.method_cfg = method_cfg or SURFConfig()
-        self.unlabeled: TensorDict | None = None
         super().__init__(*args, **kwargs)
+        self.method_cfg = method_cfg or SURFConfig()
+        if not isinstance(self.reward_loss, SURFLoss):
+            raise TypeError("SURFTrainer trains with SURFLoss: build it with SURFTrainer.build "
+                            "or hand in build_parts(..., make_reward_loss=surf_loss(...)).")
+        self.unlabeled: TensorDict | None = None
 
-    def make_reward_loss(self) -> SURFLoss:
-        if self.cfg.queries.kind != "preference":
-            raise ValueError("SURF learns from preferences; got feedback="
-                             f"{self.cfg.queries.kind!r}.")
-        check_segment_length(self.cfg.queries.segment_length, self.method_cfg)
-        # Its own generator: the base trainer's is created after this call, and a separate
-        # stream keeps the query shuffling identical to PEBBLE's for the same seed.
-        generator = torch.Generator().manual_seed(self.seed + 1)
-        return SURFLoss(self.reward_model, self.method_cfg, generator=generator)
+    @classmethod
+    def build(cls, env_id: str, sac_cfg: Any, fb_cfg: Any, *args: Any,
+              method_cfg: SURFConfig | None = None, seed: int = 0,
+              parts: dict[str, Any] | None = None, **kwargs: Any) -> SURFTrainer:
+        """PEBBLE's parts with :class:`SURFLoss` as the reward loss; arguments as
+        :meth:`~sdp_torchrl.loop.HumanInTheLoopTrainer.build`.
+
+        Raises:
+            ValueError: for scalar feedback, or segments shorter than ``crop_max``.
+        """
+        method_cfg = method_cfg or SURFConfig()
+        loss = surf_loss(method_cfg, fb_cfg.queries.kind, fb_cfg.queries.segment_length, seed)
+        return super().build(env_id, sac_cfg, fb_cfg, *args, seed=seed,
+                             parts={"make_reward_loss": loss, **(parts or {})},
+                             method_cfg=method_cfg, **kwargs)
 
     def after_answers(self, queries: TensorDictBase, answers: TensorDictBase) -> None:
         n = self.method_cfg.unlabeled_ratio * len(queries)
