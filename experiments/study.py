@@ -34,7 +34,9 @@ the README names, or of any later commit that left those two folders as they wer
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
+import json
 import os
 import shlex
 import shutil
@@ -47,6 +49,12 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+# The library next to this script (a worktree's own code), here as in the recipes it runs.
+sys.path.insert(0, str(ROOT / "src"))
+
+from sdp_torchrl.envs import get_task  # noqa: E402
+from sdp_torchrl.training import busy_warning, machine_load, phase_steps  # noqa: E402
+
 STUDIES = ROOT / "experiments" / "studies"
 RESULTS = ROOT / "results" / "studies"
 RUNS = Path("runs") / "studies"  # under --workdir, where the recipes run
@@ -291,6 +299,7 @@ def write_readme(study: Study) -> Path:
                   "`recipes/`), so resume on another machine from a checkout of that commit "
                   "(`git worktree add <dir> <commit>`, then copy this folder and the newest "
                   f"`experiments/study.py` into it){later}"]
+    lines += speed_lines(study)
     lines += ["", "Tables: `<grid>_<scale>.md` / `.tex`; curves `<grid>_<scale>_<task>.png`; "
               "bars `<grid>_<scale>_bars.png`, `_auc_bars.png`. `runs/` holds each finished "
               "run's config and metrics (commit it: it is what a fresh machine resumes from "
@@ -299,6 +308,57 @@ def write_readme(study: Study) -> Path:
     path = study.out / "README.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+SLOW = 0.7  # a run under this share of the study's fastest feedback phase is flagged
+
+
+def feedback_speed(run_dir: Path) -> tuple[float | None, dict]:
+    """A finished run's feedback-phase env steps/s and its ``speed`` record (empty for runs
+    made before summaries had one: their rate comes from ``metrics.csv``'s
+    ``time/feedback_phase``)."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    record = summary.get("speed") or {}
+    rate = record.get("env_steps_per_s", {}).get("feedback_phase")
+    if rate is None and (run_dir / "metrics.csv").exists():
+        times = [float(r["value"]) for r in csv.DictReader(open(run_dir / "metrics.csv"))
+                 if r["key"] == "time/feedback_phase"]
+        config = yaml.safe_load((run_dir / "config.yaml").read_text())
+        feedback = config.get("resolved_feedback")
+        if times and feedback and "env_id" in config:
+            steps = phase_steps(feedback, int(summary["steps"]),
+                                get_task(config["env_id"]).episode_length)
+            rate = steps.get("feedback_phase", 0) / times[-1] if times[-1] > 0 else None
+    return rate, record
+
+
+def speed_lines(study: Study) -> list[str]:
+    """The README's speed table: each finished run's feedback-phase env steps/s and the
+    machine's load at its start and end, flagging runs under 70% of the fastest."""
+    rows = []
+    for summary in sorted((study.out / "runs").rglob("summary.json")):
+        if (summary.parent / "REUSED_FROM").exists():
+            continue  # copied from another run: its speed is that run's
+        rate, record = feedback_speed(summary.parent)
+        rows.append((summary.parent.relative_to(study.out / "runs"), rate, record))
+    rates = [r for _, r, _ in rows if r]
+    if not rates:
+        return []
+    fastest = max(rates)
+    lines = ["", "## Speed", "",
+             f"Feedback-phase env steps/s of each run (its sessions, evaluations and checkpoints "
+             f"included) and the machine's 1-minute load at the run's start and end. Runs under "
+             f"{SLOW:.0%} of the fastest ({fastest:.1f}/s) are flagged: they shared their cores "
+             "with other work. For full speed, run a study on otherwise idle cores with "
+             "`--jobs` no more than the cores (one torch thread a run); the study warns at "
+             "start when the machine is already busy.", "",
+             "| run | env steps/s | load at start | load at end | |", "|---|---|---|---|---|"]
+    for path, rate, record in rows:
+        flag = "**slow**" if rate and rate < SLOW * fastest else ""
+        shown = f"{rate:.1f}" if rate else "-"
+        lines.append(f"| {path} | {shown} | {record.get('load_start', '-')} | "
+                     f"{record.get('load_end', '-')} | {flag} |")
+    return lines
 
 
 def _paper_label(arm) -> str:
@@ -416,6 +476,8 @@ def main(argv: list[str] | None = None) -> None:
     env = {**os.environ, "SDP_JOBS": str(args.jobs), "OMP_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
     if not args.report_only:
+        if (warning := busy_warning(machine_load(), args.jobs)) is not None:
+            print(f"[study] warning: {warning}", flush=True)
         export_policies(study, args.workdir)
     for grid in grids:
         if not args.report_only:

@@ -98,6 +98,13 @@ def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):
         assert (out / f"{grid}_cpu_dmc_cartpole-swingup.png").exists()
     readme = (out / "README.md").read_text()
     assert "task=cartpole_scalar" in readme and str(ROOT) not in readme
+    import json
+
+    for path in trained:  # each run knows its speed and how busy the machine was
+        speed = json.loads(path.read_text())["speed"]
+        assert speed["env_steps_per_s"]["feedback_phase"] > 0 and speed["cores"] >= 1
+        assert speed["load_start"] >= 0 and speed["load_end"] >= 0
+    assert "## Speed" in readme
     # It names the commit to check out (code_commit), not the code's tree hash.
     from sdp_torchrl.training import code_commit
 
@@ -227,3 +234,18 @@ def test_the_readme_says_a_later_commit_resumes_only_runs_versioned_by_tree(tmp_
     assert "commit `0a75c36`" in readme
     assert ("a later one whose `src/` and `recipes/` are unchanged" in readme) is later
     assert ("only that commit matches" in readme) is not later
+
+
+def test_the_speed_table_flags_runs_under_70_percent_of_the_fastest(tmp_path):
+    import json
+
+    study = study_module.Study(name="s", title="s", seeds=(0,), grids=(), out=tmp_path)
+    for seed, rate in enumerate((80.0, 57.0, 55.0)):
+        run = tmp_path / "runs" / "g" / f"seed{seed}"
+        run.mkdir(parents=True)
+        (run / "summary.json").write_text(json.dumps({"steps": 10, "speed": {
+            "env_steps_per_s": {"feedback_phase": rate}, "load_start": 0.1, "load_end": 3.2}}))
+    rows = {line.split("|")[1].strip(): line for line in study_module.speed_lines(study)
+            if line.startswith("| g/")}
+    assert "slow" not in rows["g/seed0"] and "slow" not in rows["g/seed1"]  # 71% of 80
+    assert "**slow**" in rows["g/seed2"] and "| 55.0 | 0.1 | 3.2 |" in rows["g/seed2"]

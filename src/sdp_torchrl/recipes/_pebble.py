@@ -21,7 +21,15 @@ from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
 from sdp_torchrl.recipes._config import print_config_notes, set_fields
-from sdp_torchrl.training import RunFolder, RunLogger, code_commit, code_version
+from sdp_torchrl.training import (
+    RunFolder,
+    RunLogger,
+    code_commit,
+    code_version,
+    machine_load,
+    phase_steps,
+    speed_record,
+)
 from sdp_torchrl.utils import resolve_device
 
 
@@ -133,6 +141,7 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
     run_dir = folder.path
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     teacher = make_human_teacher(cfg, run_dir) if fb_cfg.queries.teacher == "human" else None
+    load_start = machine_load()
     try:
         prior_data = make_prior_data(cfg, fb_cfg.schedule.random_steps, run_dir)
         trainer = make_trainer(
@@ -145,7 +154,11 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
         if teacher is not None:  # frees its port and folder, also when training fails
             teacher.close()
     summary.update({"env_id": cfg.env_id, "seed": cfg.seed, "method": cfg.method,
-                    "feedback": cfg.feedback, "sdp": cfg.sdp, "run_dir": str(run_dir)})
+                    "feedback": cfg.feedback, "sdp": cfg.sdp, "run_dir": str(run_dir),
+                    "speed": speed_record(
+                        trainer.timings,
+                        phase_steps(fb_cfg.to_dict(), trainer.total_steps, trainer.task.episode_length),
+                        load_start=load_start, load_end=machine_load())})
     logger.close()
     folder.finish(summary, plot=plot)  # marks the run finished
     print(f"[pebble] final eval score {summary['final_score']:.1f} after {summary['steps']} "

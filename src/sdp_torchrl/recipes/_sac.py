@@ -5,6 +5,7 @@ prior-task policy."""
 from __future__ import annotations
 
 import math
+import os
 import shutil
 import sys
 import time
@@ -24,6 +25,7 @@ from sdp_torchrl.training import (
     RunLogger,
     evaluate,
     load_checkpoint,
+    machine_load,
     make_collector,
     rng_state,
     save_checkpoint,
@@ -129,6 +131,7 @@ def run_sac(cfg: DictConfig) -> dict[str, Any]:
     start_steps = done_steps
     updates_per_batch = frames_per_batch * sac_cfg.updates_per_step
     start = time.time()
+    load_start = machine_load()
     bar = tqdm(total=total_steps, initial=done_steps, desc=f"sac {cfg.env_id}", unit="step",
                dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 30.0)
     train_metrics = None
@@ -176,6 +179,8 @@ def run_sac(cfg: DictConfig) -> dict[str, Any]:
                # Env steps/s of this session's loop (updates included), without the time
                # spent evaluating and checkpointing.
                "train_env_steps_per_s": (done_steps - start_steps) / max(loop_time - side_time, 1e-9),
+               "speed": {"load_start": round(load_start, 2), "load_end": round(machine_load(), 2),
+                         "cores": os.cpu_count()},
                "run_dir": str(run_dir)}
     folder.finish(summary)  # marks the run finished
     logger.close()

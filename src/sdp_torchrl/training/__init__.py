@@ -18,11 +18,13 @@ from sdp_torchrl.training._reuse import (
     find_finished_run,
 )
 from sdp_torchrl.training._run_folder import RunFolder
+from sdp_torchrl.training._speed import busy_warning, machine_load, phase_steps, speed_record
 
 __all__ = [
     "WANDB_MODES",
     "RunFolder",
     "RunLogger",
+    "busy_warning",
     "code_commit",
     "code_version",
     "config_key",
@@ -30,9 +32,12 @@ __all__ = [
     "evaluate",
     "find_finished_run",
     "load_checkpoint",
+    "machine_load",
     "make_collector",
+    "phase_steps",
     "read_metrics",
     "rng_state",
     "save_checkpoint",
     "set_rng_state",
+    "speed_record",
 ]
