@@ -20,6 +20,14 @@ same machine state:
    feedback phase counts its sessions (query selection, teacher, store, reward training,
    relabels) and checkpoints, the first session included; evaluation is switched off.
 
+5. **End to end** (with ``--reference PATH``, the reference loop's ``pbrl_loop.py``; the
+   project does not copy it): the main job (``recipes/pebble.py sdp=true``, cpu preset)
+   and the reference loop (``--method sdp --sac_act relu``: the same networks, batch,
+   blocks and schedule) started together, one thread each, ``--e2e-pairs`` times; each
+   pair's ratio is the library's env steps/s over learning steps 10k-20k (evaluations and
+   sessions included) over the reference loop's over the same steps. ``--only-end-to-end``
+   runs this part alone and keeps the other parts of the existing report.
+
 Writes ``results/throughput.{md,json}`` with the ratios and the command. Cartpole's
 preference preset runs no exploration; the benchmark gives every arm ``--unsup-steps`` of
 it so that the phase is measured.
@@ -189,6 +197,63 @@ def measure(threads: int, args: argparse.Namespace) -> dict:
             "arms": arms}
 
 
+def _library_rate(run_dir: Path, start: int, end: int) -> float:
+    """Env steps/s of a pebble-recipe run between two evaluation steps (from the wall-clock
+    column of its metrics.csv)."""
+    import csv
+
+    with (run_dir / "metrics.csv").open() as f:
+        times = {int(r["step"]): float(r["wall_time"]) for r in csv.DictReader(f)
+                 if r["key"] == "eval/score"}
+    return (end - start) / (times[end] - times[start])
+
+
+def _reference_rate(out: Path, start: int, end: int) -> float:
+    """The same from the reference loop's JSON line (its evaluations count learning steps)."""
+    log = json.loads(out.read_text().splitlines()[-1])["log"]
+    times = {r["step"]: r["t"] for r in log if "step" in r}
+    return (end - start) / (times[end] - times[start])
+
+
+def end_to_end(reference: Path, pairs: int, env_id: str) -> dict:
+    """The main job's learning phase beside the reference loop's, ``pairs`` times."""
+    import subprocess
+
+    domain, task = env_id.split(":", 1)[1].split("-", 1)
+    random_steps = 50_000  # both: the preset's random steps, before the learning window
+    rows = []
+    for pair in range(pairs):
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            env = {**__import__("os").environ, "OMP_NUM_THREADS": "1"}
+            ours = [sys.executable, str(ROOT / "recipes" / "pebble.py"), "sdp=true",
+                    f"env_id={env_id}", f"seed={pair}", "threads=1",
+                    "fb.schedule.learning_steps=20000", "eval_every=10000", "eval_episodes=5",
+                    "wandb.mode=disabled", "progress=false", "plot=false",
+                    f"run_dir={tmp / 'ours'}"]
+            ref = [sys.executable, str(reference), "--method", "sdp", "--sac_act", "relu",
+                   "--seed", str(pair), "--steps", "20000", "--domain", domain, "--task", task,
+                   "--out", str(tmp / "ref.jsonl")]
+            procs = [subprocess.Popen(c, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.PIPE, text=True) for c in (ours, ref)]
+            for proc, cmd in zip(procs, (ours, ref), strict=True):
+                _, err = proc.communicate()
+                if proc.returncode:
+                    sys.exit(f"{shlex.join(cmd)} failed:\n{err[-2000:]}")
+            lib = _library_rate(tmp / "ours", random_steps + 10_000, random_steps + 20_000)
+            refr = _reference_rate(tmp / "ref.jsonl", 10_000, 20_000)
+        rows.append({"pair": pair, "library": lib, "reference": refr, "ratio": lib / refr})
+        print(f"end to end, pair {pair}: library {lib:.1f}/s, reference {refr:.1f}/s, "
+              f"{lib / refr:.1%}", flush=True)
+    ratios = [r["ratio"] for r in rows]
+    return {"pairs": rows, "min": min(ratios), "median": statistics.median(ratios),
+            "max": max(ratios),
+            "commands": [shlex.join(["python", "recipes/pebble.py", *ours[2:-1],
+                                     "run_dir=<tmp>"]),
+                         shlex.join(["python", "<reference>/pbrl_loop.py", *ref[2:-2],
+                                     "--out", "<tmp>"])]}
+
+
 TIMERS = ("random", "unsup", "pretrain", "agent_update", "first_session", "feedback_phase",
           "feedback_sessions", "reward_training", "relabel", "checkpoint")
 
@@ -232,6 +297,20 @@ def report(result: dict) -> str:
             t = run["timings"]
             lines.append(f"| {r['threads']} | {arm} | "
                          + " | ".join(f"{t.get(k, 0.0):.1f}" for k in TIMERS) + " |")
+    e2e = result.get("end_to_end")
+    if e2e:
+        lines += ["", "End to end: the main job's learning phase (learning steps 10k-20k, its "
+                  "sessions and evaluations included) beside the reference loop's, the two "
+                  f"started together, one thread each, {len(e2e['pairs'])} pairs (target "
+                  "≥ 95%):", "", "| | min | median | max | library env steps/s | reference "
+                  "env steps/s |", "|---|---|---|---|---|---|",
+                  f"| library / reference | {e2e['min']:.1%} | {e2e['median']:.1%} | "
+                  f"{e2e['max']:.1%} | "
+                  + ", ".join(f"{r['library']:.1f}" for r in e2e["pairs"]) + " | "
+                  + ", ".join(f"{r['reference']:.1f}" for r in e2e["pairs"]) + " |", "",
+                  "The pair's commands:", "", *[f"    {c}" for c in e2e["commands"]]]
+        if "command" in e2e:
+            lines += ["", f"Measured by `{e2e['command']}`."]
     return "\n".join(lines) + "\n"
 
 
@@ -255,9 +334,28 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--arms", nargs="+", choices=ARMS, default=list(ARMS),
                         help="the runs whose phases are timed (default: all four)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "throughput")
+    parser.add_argument("--reference", type=Path, default=None,
+                        help="the reference loop's pbrl_loop.py: adds the end-to-end row")
+    parser.add_argument("--e2e-pairs", type=int, default=3)
+    parser.add_argument("--only-end-to-end", action="store_true",
+                        help="run only the end-to-end row; keep the rest of the existing report")
     args = parser.parse_args(argv)
     register_resolvers()
     command = "python benchmarks/throughput.py " + shlex.join(sys.argv[1:] if argv is None else argv)
+    if args.reference is not None and not args.reference.is_file():
+        sys.exit(f"--reference {args.reference}: no such file; give the reference loop's "
+                 "pbrl_loop.py.")
+    if args.only_end_to_end:
+        if args.reference is None:
+            sys.exit("--only-end-to-end needs --reference PATH (the reference loop).")
+        result = json.loads(args.out.with_suffix(".json").read_text())
+        result["end_to_end"] = end_to_end(args.reference, args.e2e_pairs, args.env_id)
+        result["end_to_end"]["command"] = command
+        args.out.with_suffix(".json").write_text(json.dumps(result, indent=2))
+        text = report(result)
+        args.out.with_suffix(".md").write_text(text)
+        print(text)
+        return result
     runs = [measure(t, args) for t in args.threads]
     sac_cfg, rm = sac_preset(args.env_id, "preference", "cpu"), RewardModelConfig()
     sizes = (f"SAC {len(sac_cfg.hidden_sizes)}x{sac_cfg.hidden_sizes[0]}, batch "
@@ -266,6 +364,8 @@ def main(argv: list[str] | None = None) -> dict:
     result = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M"), "sizes": sizes,
               "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
               "runs": runs}
+    if args.reference is not None:
+        result["end_to_end"] = end_to_end(args.reference, args.e2e_pairs, args.env_id)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps(result, indent=2))
     text = report(result)

@@ -34,3 +34,16 @@ def test_phase_ratios_divide_each_phase_by_its_reference(bench):
                                     "feedback_phase": 0.8, "feedback_machinery_share": 0.2})
     baseline = {**run, "steps": {**run["steps"], "agent_update": 0}}
     assert "agent_update" not in bench["phase_ratios"](baseline, raw=1000.0, sac_loop=50.0)
+
+
+def test_the_end_to_end_rates_read_the_same_learning_steps_from_both_loops(bench, tmp_path):
+    import json
+
+    (tmp_path / "metrics.csv").write_text(
+        "step,key,value,wall_time\n50000,eval/score,57,100.0\n60000,eval/score,80,225.0\n"
+        "60000,feedback/labels,8,225.0\n70000,eval/score,90,350.0\n")
+    assert bench["_library_rate"](tmp_path, 60_000, 70_000) == pytest.approx(80.0)  # 10k/125s
+    (tmp_path / "ref.jsonl").write_text(json.dumps({"log": [
+        {"pretrain_epochs": 1, "t": 5.0}, {"step": 10_000, "t": 200.0},
+        {"step": 20_000, "t": 360.0}]}) + "\n")
+    assert bench["_reference_rate"](tmp_path / "ref.jsonl", 10_000, 20_000) == pytest.approx(62.5)
