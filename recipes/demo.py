@@ -8,7 +8,8 @@ Each arm is ``recipes/pebble.py`` in its own process with one torch thread (two 
 runs), on ``dmc:cartpole-swingup`` with the scripted oracle teacher and the paper's 48
 preferences. A progress bar per arm follows its ``metrics.csv``. At the end it prints both
 final returns and the gap, and draws ``<out>/comparison.png``: both learning curves and the
-labels each arm had received. Re-running the same command resumes unfinished arms and skips
+labels each arm had received, with the SAC oracle's committed curve behind them; it prints
+where the plot and each arm's offline wandb run are. Re-running the same command resumes unfinished arms and skips
 finished ones (the recipe's own behaviour); a failed arm's log tail is printed.
 """
 
@@ -27,6 +28,22 @@ from sdp_torchrl.training import read_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 ARMS = {"SDP + PEBBLE": "true", "PEBBLE": "false"}
+# The SAC oracle's committed curve at the same schedule (50k random + 100k learning steps,
+# cpu preset, true reward): how far the true reward gets SAC, drawn behind the two arms.
+ORACLE = ROOT / "results" / "sac_oracle_cartpole-swingup_learning.json"
+
+
+def oracle_curve(seed: int, path: Path = ORACLE) -> tuple[str, list, list] | None:
+    """The SAC oracle's committed curve (the same seed where it has one, else its first),
+    as ``(legend, steps, scores)``; None, with a note, when the file is missing."""
+    if not path.exists():
+        print(f"[demo] no SAC oracle curve at {path}; the plot shows the two arms only")
+        return None
+    import json
+
+    curves = json.loads(path.read_text())["curves"]
+    key = str(seed) if str(seed) in curves else sorted(curves)[0]
+    return (f"SAC oracle, true reward (seed {key})", curves[key]["steps"], curves[key]["score"])
 
 
 def _last_step(run_dir: Path) -> int:
@@ -95,11 +112,18 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
               for name, run_dir in runs.items()}
     plot = plot_runs_with_labels(
         runs, args.out / f"comparison_seed{args.seed}.png",
-        title=f"cartpole-swingup, 48 preferences, seed {args.seed}")
+        title=f"cartpole-swingup, 48 preferences, seed {args.seed}",
+        reference=oracle_curve(args.seed))
     gap = finals["SDP + PEBBLE"] - finals["PEBBLE"]
     for name, final in finals.items():
         print(f"[demo] {name:>12}: final return {final:.1f}")
-    print(f"[demo] gap (SDP + PEBBLE minus PEBBLE): {gap:+.1f}; plot: {plot}")
+    print(f"[demo] gap (SDP + PEBBLE minus PEBBLE): {gap:+.1f}")
+    print(f"[demo] plot: {plot}")
+    for name, run_dir in runs.items():
+        offline = sorted((run_dir / "wandb").glob("offline-run-*"))
+        if offline:
+            print(f"[demo] {name} wandb run (offline): {offline[-1]}; upload it with "
+                  f"`wandb sync {offline[-1]}`")
     return {**finals, "gap": gap}
 
 

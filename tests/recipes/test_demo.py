@@ -15,6 +15,10 @@ def test_the_demo_runs_both_arms_and_reports_the_gap(tmp_path, capsys):
     out = capsys.readouterr().out
     assert f"gap (SDP + PEBBLE minus PEBBLE): {result['gap']:+.1f}" in out
     assert (tmp_path / "comparison_seed0.png").stat().st_size > 0
+    assert f"plot: {tmp_path / 'comparison_seed0.png'}" in out
+    # Each arm's offline wandb run is named with the command that uploads it.
+    for arm in ("sdp_pebble_seed0", "pebble_seed0"):
+        assert f"wandb sync {tmp_path / arm / 'wandb'}/offline-run-" in out
     for arm in ("sdp_pebble_seed0", "pebble_seed0"):
         assert (tmp_path / arm / "summary.json").exists()
     # The demo's short window keeps the preset's feedback frequency (5% of the preset's
@@ -25,3 +29,12 @@ def test_the_demo_runs_both_arms_and_reports_the_gap(tmp_path, capsys):
     config = yaml.safe_load((tmp_path / "sdp_pebble_seed0" / "config.yaml").read_text())
     assert config["resolved_feedback"]["schedule"]["feedback_frequency"] == 5000
     assert config["resolved_feedback"]["reward_model"]["input_standardization"] == "random_steps"
+
+
+def test_the_demo_draws_the_committed_sac_oracle_curve_behind_the_arms(tmp_path, capsys):
+    demo = runpy.run_path(str(ROOT / "recipes" / "demo.py"), run_name="demo")
+    name, steps, scores = demo["oracle_curve"](0)
+    assert "SAC oracle" in name and len(steps) == len(scores) > 5
+    assert max(scores) > 700  # the oracle balances the pole: the curve the arms aim for
+    assert demo["oracle_curve"](0, tmp_path / "missing.json") is None
+    assert "no SAC oracle curve" in capsys.readouterr().out

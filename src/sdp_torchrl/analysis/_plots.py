@@ -223,7 +223,9 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") ->
 
 
 def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
-                          title: str = "") -> Path:
+                          title: str = "",
+                          reference: tuple[str, Sequence[float], Sequence[float]] | None = None,
+                          ) -> Path:
     """Evaluation curves of a few runs in one axes, and on a second axis the labels each
     had received by then (``feedback/labels``), so a gap can be read against the feedback
     that bought it.
@@ -232,10 +234,15 @@ def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
         run_dirs: legend name -> run folder (with its ``metrics.csv``).
         path: the image to write.
         title: the figure's title.
+        reference: ``(legend name, env steps, scores)`` of a curve drawn grey behind the
+            runs (the SAC oracle's, which sees the true reward); None: none.
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
     labels_ax = ax.twinx()
+    if reference is not None:
+        name, steps, scores = reference
+        ax.plot(steps, scores, color="grey", alpha=0.6, lw=1.5, label=name)
     for (name, run_dir), colour in zip(run_dirs.items(), ("tab:orange", "tab:blue", "tab:green",
                                                           "tab:red"), strict=False):
         metrics = read_metrics(run_dir)
