@@ -25,10 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from sdp_torchrl.analysis import ci95, learning_auc, load_runs, welch_test
 
-from sdp_torchrl.analysis import ci95, learning_auc, load_runs, welch_test  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 RESULTS = ROOT / "results" / "studies"
 LEARNING_START = 50_000  # the random steps: the learning window starts after them

@@ -48,12 +48,10 @@ from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-# The library next to this script (a worktree's own code), here as in the recipes it runs.
-sys.path.insert(0, str(ROOT / "src"))
+from sdp_torchrl.envs import get_task
+from sdp_torchrl.training import busy_warning, machine_load, phase_steps
 
-from sdp_torchrl.envs import get_task  # noqa: E402
-from sdp_torchrl.training import busy_warning, machine_load, phase_steps  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 STUDIES = ROOT / "experiments" / "studies"
 RESULTS = ROOT / "results" / "studies"

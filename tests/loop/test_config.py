@@ -253,8 +253,8 @@ def test_the_choices_are_the_ones_the_library_accepts():
     assert set(get_args(_config.OutputActivation)) == set(_OUTPUT_RANGES)
     assert get_args(_config.PretrainForm) == get_args(PretrainForm)
     # queries.kind, sampling and teacher; sdp's init, source, form and activation; the
-    # feedback activation and the input standardisation; the scale.
-    assert sum(1 for _ in _literal_fields()) == 10
+    # feedback activation and the input standardisation; the baseline's pool; the scale.
+    assert sum(1 for _ in _literal_fields()) == 11
 
 
 def test_scalar_queries_refuse_entropy_sampling():
