@@ -16,8 +16,10 @@ method, so curves line up):
    ``relabel_prior``) act here and in every relabel.
 4. Feedback sessions every ``schedule.feedback_frequency`` steps until the budget is spent: select
    queries, ask the teacher, persist, train the reward model, relabel the whole buffer.
-   Baselines have their first session right after exploration, then PEBBLE's critic reset
-   and reset updates; SDP's agent update phase already reset the critic.
+   Baselines have their first session right after exploration (with
+   ``queries.baseline_pool="online"``, after one episode of the untrained actor: their
+   pool holds no earlier step), then PEBBLE's critic reset and reset updates; SDP's agent
+   update phase already reset the critic.
 
 Seams for the methods built on this loop (each a subclass that overrides only these):
 
