@@ -1,6 +1,6 @@
 """End-to-end wall time of whole runs that ran side by side, compared at equal env steps.
 
-    python benchmarks/end_to_end.py before=/path/to/run_a after=/path/to/run_b --out results/end_to_end.md
+    python benchmarks/end_to_end.py before=/path/to/run_a after=/path/to/run_b --out results/speed/end_to_end.md
 
 Issue "Speed", point 5. Start the runs together (two processes, one thread each, as the
 experiment grids run seeds), each from its own checkout, then point this script at their

@@ -5,7 +5,7 @@
 Every collected step of a feedback run passes through the trainer's env stack, which ends
 in :class:`~sdp_torchrl.rewards.LearnedReward`: one row through the reward ensemble (the
 cpu preset's 3 members of 4x128). CPU inference over many rows runs one GEMM per member
-and layer (faster there, ``results/relabel.md``); one row runs the batched kernels. This
+and layer (faster there, ``results/speed/relabel.md``); one row runs the batched kernels. This
 script times random-action rollouts through the env stack without the label (the floor),
 with it (one row: the batched kernels), and with the label forced onto the per-member
 GEMMs, and with the label deferred to the collected rollout (``per_step=False``, then one
@@ -48,7 +48,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "env_step_label")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "env_step_label")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 

@@ -24,7 +24,7 @@ assertions or timings has been observed. A maintainer with a GPU runs, in a few 
    on: ``--gpu-updates`` on the GPU after a warm-up, ``--cpu-updates`` on the CPU (about
    5/s on the 2-core development machine). The GPU is synchronised before each clock read.
 
-Writes ``results/gpu_check.{json,md}`` with the command, the GPU's name and the numbers.
+Writes ``results/speed/gpu_check.{json,md}`` with the command, the GPU's name and the numbers.
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def main() -> None:
     parser.add_argument("--cpu-updates", type=int, default=20)
     parser.add_argument("--warmup", type=int, default=20)
     parser.add_argument("--skip-tests", action="store_true", help="time only")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "gpu_check")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "gpu_check")
     args = parser.parse_args()
     if not torch.cuda.is_available():
         sys.exit("gpu_check needs a CUDA device; torch sees none "

@@ -7,7 +7,7 @@ The run is the cpu preset with a short schedule (``--random-steps`` then
 ``--learning-steps``, a session every ``--feedback-frequency`` steps, no evaluation). The
 report gives, for each part of the loop, its cumulative time as a share of the whole run
 and of the learning steps (SDP's agent update phase and the feedback phase), then the
-functions with the most time of their own. It writes ``results/profile_run.md`` with the
+functions with the most time of their own. It writes ``results/speed/profile_run.md`` with the
 command. cProfile adds a cost per Python call, so parts made of many small calls (the env
 stack, TensorDict plumbing) read larger here than in an unprofiled run; compare parts
 within this file, and take speed ratios from ``benchmarks/throughput.py``.
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> str:
     parser.add_argument("--feedback-frequency", type=int, default=2_000)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--top", type=int, default=25)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "profile_run.md")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "profile_run.md")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     stats, wall = profile(args.arm, args.env_id, args)

@@ -350,7 +350,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--threads", type=int, default=len(os.sched_getaffinity(0)),
                         help="torch threads (default: all available cores)")
     parser.add_argument("--seed", type=int, default=0, help="seeds the model and the data")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "relabel",
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "relabel",
                         help="path base of the results: <out>.md and <out>.json")
     parser.add_argument("--no-gpu", action="store_true", help="skip the GPU comparison")
     args = parser.parse_args(argv)

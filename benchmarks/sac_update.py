@@ -8,7 +8,7 @@ their targets, a learned temperature, fused Adam, the targets moved after every 
 (``torch._foreach_lerp_``), one backward on the sum of the three losses. Both sides take
 the same pre-sampled batches (sampling excluded from both) and alternate (plain, ours,
 plain, ours, ...) so they see the same machine state; each repeat times ``--updates``
-updates. Runs at 1 and 2 torch threads and writes ``results/throughput_update.{md,json}``
+updates. Runs at 1 and 2 torch threads and writes ``results/speed/throughput_update.{md,json}``
 with the ratios and the command.
 """
 
@@ -135,7 +135,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--updates", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "throughput_update")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "throughput_update")
     args = parser.parse_args(argv)
     command = "python benchmarks/sac_update.py " + shlex.join(sys.argv[1:] if argv is None else argv)
     runs = [measure(t, args.updates, args.repeats) for t in args.threads]

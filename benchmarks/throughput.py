@@ -20,7 +20,7 @@ same machine state:
    feedback phase counts its sessions (query selection, teacher, store, reward training,
    relabels) and checkpoints, the first session included; evaluation is switched off.
 
-Writes ``results/throughput.{md,json}`` with the ratios and the command. Cartpole's
+Writes ``results/speed/throughput.{md,json}`` with the ratios and the command. Cartpole's
 preference preset runs no exploration; the benchmark gives every arm ``--unsup-steps`` of
 it so that the phase is measured.
 """
@@ -254,7 +254,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--feedback-frequency", type=int, default=1000)
     parser.add_argument("--arms", nargs="+", choices=ARMS, default=list(ARMS),
                         help="the runs whose phases are timed (default: all four)")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "throughput")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "throughput")
     args = parser.parse_args(argv)
     register_resolvers()
     command = "python benchmarks/throughput.py " + shlex.join(sys.argv[1:] if argv is None else argv)

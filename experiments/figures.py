@@ -2,10 +2,10 @@
 
     python experiments/figures.py --env dmc:walker-walk --feedback scalar       # cpu preset
     python experiments/figures.py --env dmc:cartpole-swingup --random-steps 5000 \\
-        --agent-update-steps 2000 --out results/figures
+        --agent-update-steps 2000 --out results/archive/figures
     python experiments/figures.py --paper-tasks                     # the paper's four tasks
     python experiments/figures.py --paper-tasks --scale paper --random-steps 50000 \\
-        --unsup-steps 9000 --out results/figures/paper
+        --unsup-steps 9000 --out results/archive/figures/paper
 
 Runs the first phases of SDP (random steps, optional unsupervised exploration, reward
 pre-training, the agent update phase) with the presets of ``--scale`` (cpu by default) and
@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         help="steps per rollout at most (the episode length caps it)")
     parser.add_argument("--hidden", type=int, nargs="+", default=None,
                         help="hidden sizes of the reward model and SAC (default: the presets')")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "figures")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "archive" / "figures")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     command = "python experiments/figures.py " + " ".join(

@@ -1,6 +1,6 @@
 """The human study's tables and figures, from its participant folders.
 
-    python experiments/human_study_report.py --study-root runs/human_study --out results/human_study
+    python experiments/human_study_report.py --study-root runs/human_study --out results/studies/human_study
 
 The study (sec:human_feedback_experiments): each participant labels an SDP + PEBBLE run and
 a PEBBLE run of one task, in an order drawn per participant. The paper had 12 participants
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> list:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--study-root", type=Path, default=ROOT / "runs" / "human_study",
                         help="the folder holding one folder per participant")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "human_study")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "studies" / "human_study")
     args = parser.parse_args(argv)
     records = load_study(args.study_root)
     if not records:

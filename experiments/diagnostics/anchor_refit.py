@@ -4,7 +4,7 @@
     python experiments/diagnostics/anchor_refit.py RUN --weights 0 --standardize
     python experiments/diagnostics/anchor_refit.py RUN --weights 0 --input-bounds
 
-A diagnostic of issue "The paper's effect, shown" (``results/effect_bisection.md``). SDP
+A diagnostic of issue "The paper's effect, shown" (``results/archive/effect_bisection.md``). SDP
 regresses the reward onto ``r_min`` over the sub-optimal rows once, before the first label;
 from then on only the Bradley-Terry loss trains it, and nothing keeps the prior rows at
 ``r_min``. This replays a finished SDP run's reward training offline, from its own
@@ -53,7 +53,7 @@ CLIP = 3.0  # stds: the random steps' abs ω p99 (4.6 rad/s) is about 3 of their
 
 class ClampedInputs(RewardEnsemble):
     """A reward ensemble whose standardised inputs are clamped to ``±clip`` (the
-    ``--input-bounds`` replay; not a library option: ``results/effect_bisection.md``, step 23)."""
+    ``--input-bounds`` replay; not a library option: ``results/archive/effect_bisection.md``, step 23)."""
 
     clip = CLIP
 
@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> str:
     parser.add_argument("--input-bounds", action="store_true",
                         help=f"also replay weight 0 with standardised inputs clamped to ±{CLIP:g} "
                              "and standardised by every row of the final buffer")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "effect_bisection" / "anchor_refit.md")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "archive" / "effect_bisection" / "anchor_refit.md")
     args = parser.parse_args(argv)
     if any(w < 0 for w in args.weights):
         parser.error("--weights must be >= 0")

@@ -16,8 +16,8 @@ the new preset itself (the headline's SDP arm, ``experiments/studies/headline_pr
 ``old_preset`` puts every difference back at once.
 
 Each run is its own process (one torch thread). A finished run's curve goes to
-``results/effect_bisection/<step>_seed<k>.json`` at once; re-running skips finished runs.
-The report, ``results/effect_bisection_runs.md`` (``results/effect_bisection.md`` reads
+``results/archive/effect_bisection/<step>_seed<k>.json`` at once; re-running skips finished runs.
+The report, ``results/archive/effect_bisection_runs.md`` (``results/archive/effect_bisection.md`` reads
 it), gives per step the final return, the AUC over
 the learning window, the best evaluation and whether the run left the plateau (an
 evaluation above ``PLATEAU``), with the command.
@@ -53,7 +53,7 @@ STEPS: dict[str, list[str]] = {
     "target_every_2": ["sac.target_update_freq=2"],
     "bounded_tanh_std": ["sac.actor_scale=bounded_tanh"],
     "exploration_2000": ["fb.schedule.unsup_steps=2000"],
-    # Not a setting of the old preset: a difference the table of results/effect_bisection.md
+    # Not a setting of the old preset: a difference the table of results/archive/effect_bisection.md
     # missed. TorchRL's SACLoss defaults to a Huber TD loss; the paper's (and ours) is MSE.
     "smooth_l1_critic": ["sac.critic_loss=smooth_l1"],
     "old_preset": ["fb.reward_model.feedback_activation=leaky_relu", "sac.batch_size=128",
@@ -146,7 +146,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "benchmarks" / "effect_bisection")
-    parser.add_argument("--results", type=Path, default=ROOT / "results" / "effect_bisection")
+    parser.add_argument("--results", type=Path, default=ROOT / "results" / "archive" / "effect_bisection")
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--dry-run", action="store_true", help="print the commands only")
     args = parser.parse_args()

@@ -26,7 +26,7 @@ STATES: dict[str, list[float]] = {
     "upright, still, cart at 1": [1.0, 1.0, 0.0, 0.0, 0.0],
     "upright, spinning 5 rad/s": [0.0, 1.0, 0.0, 0.0, 5.0],
     "upright, spinning 10 rad/s": [0.0, 1.0, 0.0, 0.0, 10.0],
-    # The plateau's agents spin at 22-33 rad/s (results/effect_bisection/reward_coverage.md).
+    # The plateau's agents spin at 22-33 rad/s (results/archive/effect_bisection/reward_coverage.md).
     "upright, spinning 30 rad/s": [0.0, 1.0, 0.0, 0.0, 30.0],
     "hanging, spinning 30 rad/s": [0.0, -1.0, 0.0, 0.0, 30.0],
     "horizontal, still": [0.0, 0.0, 1.0, 0.0, 0.0],

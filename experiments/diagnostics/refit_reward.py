@@ -28,7 +28,7 @@ For each variant it gives r̂ of the hand-made states of
 random transitions (std of the ensemble-mean r̂), its Pearson correlation with the true
 reward there, the epochs each session trained, and r̂ of the pole held upright / spun at
 30 rad/s after each session. Writes
-``results/effect_bisection/refit_<arm>_seed<k>.md`` (``..._pairs.md`` with ``--pair``) with
+``results/archive/effect_bisection/refit_<arm>_seed<k>.md`` (``..._pairs.md`` with ``--pair``) with
 the command.
 """
 
@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> str:
     cfg = yaml.safe_load((args.run_dir / "config.yaml").read_text())
     arm = ("sdp+" if cfg.get("sdp") else "") + cfg.get("method", "pebble")
     suffix = "_pairs" if pairs else ""  # never overwrite a plain refit's report
-    out = args.out or ROOT / "results" / "effect_bisection" / f"refit_{arm}_seed{cfg['seed']}{suffix}.md"
+    out = args.out or ROOT / "results" / "archive" / "effect_bisection" / f"refit_{arm}_seed{cfg['seed']}{suffix}.md"
     command = "python experiments/diagnostics/refit_reward.py " + shlex.join(argv if argv is not None else sys.argv[1:])
     text = report(args.run_dir, results, command)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -6,10 +6,10 @@ note: >
   cheetah-run (preferences) at 0.5-1M steps, which do not fit two CPU cores; compare
   directions, not values. The phases grid runs first: it holds the arms (sdp, baseline)
   the later grids share and copy. The high-quality grid's policy is the actor of the
-  committed cpu SAC oracle (results/teachers/), exported once.
+  committed cpu SAC oracle (results/archive/teachers/), exported once.
 seeds: [0, 1, 2]
 exports:
-  - run: results/teachers/sac_oracle_cartpole-swingup_seed0
+  - run: results/archive/teachers/sac_oracle_cartpole-swingup_seed0
     to: runs/studies/_policies/cartpole_oracle_policy.pt
 grids:
   - {grid: ablation_phases, overrides: [scale=cpu, task=cartpole_scalar]}

@@ -1,6 +1,6 @@
 """The learning window (``learning_steps``), block collection (``frames_per_batch``) and the
 actor's std parametrisation (``actor_scale``): the pieces of the cpu preset that let a run
-learn (results/effect_bisection.md)."""
+learn (results/archive/effect_bisection.md)."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
         # Sessions every 5% of the window, as the paper's 20000 of about 450k.
         assert fb.schedule.feedback_frequency == 5_000
         assert fb.schedule.unsup_steps == 0 and fb.reward_model.feedback_activation == "tanh"
-        # Both arms: results/effect_bisection.md, steps 19-21.
+        # Both arms: results/archive/effect_bisection.md, steps 19-21.
         assert fb.reward_model.input_standardization == "random_steps"
         assert fb.run_length(default=0) == 150_000
         # The budget is spent in the first 40% of the window.

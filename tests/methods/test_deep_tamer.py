@@ -199,7 +199,7 @@ def test_trainer_refuses_without_a_teacher_or_with_exploration(oracle_dir, tmp_p
                  teacher=QValueTeacher(load_sac_agent(oracle_dir)))
 
 
-COMMITTED_TEACHER = (Path(__file__).resolve().parents[2] / "results" / "teachers"
+COMMITTED_TEACHER = (Path(__file__).resolve().parents[2] / "results" / "archive" / "teachers"
                      / "sac_oracle_cartpole-swingup_seed0")
 TEACHER_SHA256 = "b4fd6878a76bcff7385a209f76edee691de0a10e678469a433550ffa7e462f3c"  # its README
 

@@ -71,7 +71,7 @@ def _cpu(env_id: str, experiment: Experiment) -> SACConfig:
         f"because the run is shorter), {steps // 1000}k env steps for SAC alone (paper "
         f"{paper.total_steps:,}; feedback runs: 100k learning steps after the random steps on "
         "DMControl, fb.schedule.learning_steps); "
-        "and, as the loop that showed SDP's effect at this scale (results/effect_bisection.md): "
+        "and, as the loop that showed SDP's effect at this scale (results/archive/effect_bisection.md): "
         "block collection (1000 env steps with the current policy, then 1000 updates; "
         "paper: an update after every step), the target critics moved after every update "
         "(paper: every 2nd), and TorchRL's biased-softplus std (initial std 1; paper: "

@@ -482,7 +482,7 @@ def feedback_preset(
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
     cartpole = name == "cartpole-swingup"
-    # results/effect_bisection.md: the loop reported to show SDP's effect on cartpole at this
+    # results/archive/effect_bisection.md: the loop reported to show SDP's effect on cartpole at this
     # scale used a tanh output in every phase and no exploration phase. Scripted preferences
     # only: scalar ratings (Deep TAMER's Q* ratings reach ~100) need an unbounded output.
     cartpole_preference = cartpole and not human and feedback == "preference"
@@ -502,7 +502,7 @@ def feedback_preset(
             "steps (paper 9000); reward model 3x(4x128) as the paper; the SAC side follows the "
             "cpu SAC preset")
     if cartpole:
-        # Steps 19-22 of results/effect_bisection.md: from raw observations the reward learns
+        # Steps 19-22 of results/archive/effect_bisection.md: from raw observations the reward learns
         # the pole's angular speed (std 1.5 rad/s over the random steps) rather than its angle
         # (cos θ, std 0.13) and pays for spinning; standardised inputs teach it the angle.
         # Every cartpole teacher: the cause lies in the reward's inputs, not in who labels.
@@ -510,7 +510,7 @@ def feedback_preset(
         text += ("; cartpole: reward inputs standardised by the random steps' mean and std in "
                  "both arms (paper: raw observations; from them the reward learns the pole's "
                  "speed, not its angle, and no arm had left the swing-up plateau in 100k "
-                 "learning steps; results/effect_bisection.md, steps 19-22)")
+                 "learning steps; results/archive/effect_bisection.md, steps 19-22)")
         if human:
             text += ", measured with scripted preferences and ratings, not yet with a human"
     if cartpole_preference:

@@ -283,7 +283,7 @@ class RewardEnsemble(TensorDictModuleBase):
         The reward then reads ``((s, a) - mean) / std``. Raw cartpole observations mix
         ``cos θ`` (std 0.13 over random steps) with angular speed (std 1.5 rad/s), and a
         net fitted to a few labels leans on the input of larger scale
-        (``results/effect_bisection.md``, steps 19-21); standardising puts every dimension
+        (``results/archive/effect_bisection.md``, steps 19-21); standardising puts every dimension
         on the scale of the data the statistics come from.
 
         Args:
@@ -370,7 +370,7 @@ class RewardEnsemble(TensorDictModuleBase):
         self._check_inputs(observation, action)
         x = self._input(observation, action).reshape(-1, self.obs_dim + self.action_dim)
         # One row (an env step's label, once per collected step) runs faster on the batched
-        # kernels (results/env_step_label.md); the per-member GEMMs pay off over many rows.
+        # kernels (results/speed/env_step_label.md); the per-member GEMMs pay off over many rows.
         if (x.device.type == "cpu" and not torch.is_grad_enabled() and x.shape[0] > 1
                 and self.cpu_inference_per_member):
             out = self._per_member_chain(x)
@@ -395,7 +395,7 @@ class RewardEnsemble(TensorDictModuleBase):
 
         Used for CPU inference only (no autograd). On the CPU build of torch 2.13, batched
         GEMM (``baddbmm``) runs about 1.5x slower than separate GEMMs of the same shapes,
-        single-threaded too (``results/relabel.md`` measures both); the loop has ``M``
+        single-threaded too (``results/speed/relabel.md`` measures both); the loop has ``M``
         iterations per layer, each over every row of the chunk, so it is not a per-row loop.
         GPUs and training keep :meth:`_batched_chain`.
         """

@@ -63,7 +63,7 @@ class LearnedReward(Transform):
       ``per_step=False`` it writes zeros there instead, and the collector labels each
       collected batch in one call (``postproc=transform``, i.e. :meth:`forward`): the same
       labels whenever the model does not change within a batch, at a fraction of the cost
-      (one ensemble call was 35-44% of a labelled env step, ``results/env_step_label.md``).
+      (one ensemble call was 35-44% of a labelled env step, ``results/speed/env_step_label.md``).
     - On a replay buffer (``TensorDictReplayBuffer(transform=LearnedReward(model))``), it
       labels every sampled batch with the current model (``forward``), so no relabelling
       pass is ever needed; :func:`relabel_buffer_` is the eager alternative.
@@ -201,7 +201,7 @@ def relabel_buffer_(
         reward_model: the current reward ensemble.
         chunk_size: rows per model call. 4096 keeps a chunk's [M, chunk, 128] activations
             in cache; on the 2-core dev machine it ran 1.7x faster than 65536 (see
-            ``results/relabel.md``).
+            ``results/speed/relabel.md``).
         out_key: learned-reward entry under ``"next"``.
         std_key: ensemble-std entry under ``"next"`` (None: not written).
         freeze_prior: leave rows with ``prior_key`` set untouched.
