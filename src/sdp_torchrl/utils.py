@@ -24,7 +24,31 @@ def override_fields(config: T, what: str, changes: dict[str, Any]) -> T:
     if unknown:
         raise ValueError(f"Unknown {what} field(s) {unknown}. Known fields: {sorted(known)}")
     fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
-    return replace(config, **fixed)
+    changed = replace(config, **fixed)
+    template = getattr(config, _NOTE_TEMPLATE, None)
+    # A preset's note states the preset's numbers; written again from the changed fields, it
+    # states the run's (a note given in ``changes`` replaces the template).
+    return with_note(changed, template) if template and "note" not in changes else changed
+
+
+_NOTE_TEMPLATE = "_note_template"
+
+
+def with_note(config: T, template: str) -> T:
+    """A copy of a config with its ``note`` written from ``template`` by its own fields.
+
+    ``template`` is a :meth:`str.format` string over ``config.note_values()`` (its fields by
+    name, and values derived from them); :func:`override_fields` writes the note again after
+    every change, so the numbers a note states are always those of the fields beside it.
+
+    Args:
+        config: a frozen config dataclass with a ``note`` field and a ``note_values()``
+            method.
+        template: the note, with ``{field}`` where it states a field's value.
+    """
+    out = replace(config, note=template.format_map(config.note_values()))
+    object.__setattr__(out, _NOTE_TEMPLATE, template)  # not a field: never compared or stored
+    return out
 
 
 DEVICE_CHOICES = ("auto", "cpu", "cuda", "cuda:<index>")

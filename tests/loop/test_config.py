@@ -268,7 +268,9 @@ def test_override_merges_into_a_group_and_keeps_the_rest():
     cfg = base.override(schedule={"random_steps": 5}, queries={"budget": 7, "sampling": "entropy"})
     assert (cfg.schedule.random_steps, cfg.queries.budget, cfg.queries.sampling) == (5, 7, "entropy")
     assert cfg.schedule.unsup_steps == base.schedule.unsup_steps
-    assert (cfg.sdp, cfg.reward_model, cfg.note) == (base.sdp, base.reward_model, base.note)
+    assert (cfg.sdp, cfg.reward_model) == (base.sdp, base.reward_model)
+    # The preset's note is written again from the changed fields (test_preset_notes.py).
+    assert "after the 5 random steps" in cfg.note and "the 7 labels" in cfg.note
     assert base.schedule.random_steps == 50_000  # frozen: the original is unchanged
     # A whole group replaces the group; lists (from YAML) become tuples.
     assert cfg.override(schedule=ScheduleConfig()).schedule == ScheduleConfig()

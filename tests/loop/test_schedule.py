@@ -53,8 +53,8 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
         sessions = math.ceil(fb.queries.budget / fb.queries.per_session)
         assert sessions * fb.schedule.feedback_frequency <= 0.4 * fb.schedule.learning_steps
         assert "tanh" in fb.note and "exploration" in fb.note and "standardised" in fb.note
-        assert "not 100k" not in fb.note and "5% of the learning window" in fb.note
-        assert "spent by 30k of the 100k" in fb.note
+        assert "5% of the learning window" in fb.note
+        assert "spent by learning step 30000 of 100000" in fb.note
     # Ratings and a human teacher read standardised inputs too, over the same window, but
     # keep the unbounded output and the exploration phase.
     scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
@@ -64,12 +64,12 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
         assert fb.schedule.learning_steps == 100_000 and fb.schedule.feedback_frequency == 5_000
         assert fb.reward_model.feedback_activation == "leaky_relu"
         assert fb.schedule.unsup_steps == 2_000 and "tanh" not in fb.note
-    assert "spent by 25k of the 100k" in scalar.note and "not yet with a human" in human.note
+    assert "spent by learning step 25000 of 100000" in scalar.note and "not yet with a human" in human.note
     pendulum = feedback_preset("dmc:pendulum-swingup", "preference", scale="cpu", human=True)
     assert pendulum.reward_model.input_standardization == "none"
     assert "standardised" not in pendulum.note
     walker = feedback_preset("dmc:walker-walk", "preference", sdp=True, scale="cpu")
-    assert walker.schedule.learning_steps == 100_000 and "not 100k" not in walker.note
+    assert walker.schedule.learning_steps == 100_000 and "100000 learning steps" in walker.note
     assert walker.schedule.feedback_frequency == 5_000
     # The paper preset keeps the paper's values.
     paper = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)

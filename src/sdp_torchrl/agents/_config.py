@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Literal
 
 from sdp_torchrl.utils import override_fields
@@ -93,6 +93,15 @@ class SACConfig:
         if int(self.frames_per_batch) < 1:
             raise ValueError(f"frames_per_batch must be a positive number of env steps, not "
                              f"{self.frames_per_batch!r}.")
+
+    def note_values(self) -> dict[str, Any]:
+        """What a preset's note may state (:func:`~sdp_torchrl.utils.with_note`): the fields
+        by name, the networks' ``depth`` and ``width`` (of the first layer) and the gradient
+        steps after each collected block (``batch_updates``)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(depth=len(self.hidden_sizes), width=self.hidden_sizes[0],
+                      batch_updates=self.frames_per_batch * self.updates_per_step)
+        return values
 
     def override(self, **changes: Any) -> SACConfig:
         """Returns a copy with some fields changed; unknown names raise a clear error.

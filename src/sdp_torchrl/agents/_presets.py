@@ -15,6 +15,7 @@ from typing import Literal
 
 from sdp_torchrl.agents._config import SACConfig
 from sdp_torchrl.envs import get_task
+from sdp_torchrl.utils import with_note
 
 Experiment = Literal["preference", "scalar", "human"]
 Scale = Literal["paper", "cpu"]
@@ -64,20 +65,23 @@ def _cpu(env_id: str, experiment: Experiment) -> SACConfig:
     task = get_task(env_id)
     depth = len(paper.hidden_sizes)
     steps = 100_000 if task.suite.name == "dmc" else 200_000
+    # The numbers of this config's fields come from the fields ({name}: utils.with_note), so
+    # an override (sac.batch_size=...) rewrites them; the paper's are fixed here.
     note = (
-        f"cpu scale for 2 CPU cores: {depth}x256 networks (paper {depth}x"
-        f"{paper.hidden_sizes[0]}), batch 256 (paper {paper.batch_size}), actor/critic/alpha "
-        f"lr 3e-4 (paper {paper.actor_lr:g}/{paper.critic_lr:g}/{paper.alpha_lr:g}; raised "
-        f"because the run is shorter), {steps // 1000}k env steps for SAC alone (paper "
-        f"{paper.total_steps:,}; feedback runs: 100k learning steps after the random steps on "
-        "DMControl, fb.schedule.learning_steps); "
-        "and, as the loop that showed SDP's effect at this scale (results/archive/effect_bisection.md): "
-        "block collection (1000 env steps with the current policy, then 1000 updates; "
-        "paper: an update after every step), the target critics moved after every update "
-        "(paper: every 2nd), and TorchRL's biased-softplus std (initial std 1; paper: "
-        "log-std tanh-bounded to [-5, 2]). Everything else as the paper."
+        "cpu scale for 2 CPU cores: {depth}x{width} networks (paper "
+        f"{depth}x{paper.hidden_sizes[0]}), batch {{batch_size}} (paper {paper.batch_size}), "
+        "actor/critic/alpha lr {actor_lr:g}/{critic_lr:g}/{alpha_lr:g} (paper "
+        f"{paper.actor_lr:g}/{paper.critic_lr:g}/{paper.alpha_lr:g}; raised because the run is "
+        "shorter), {total_steps} env steps for SAC alone (paper "
+        f"{paper.total_steps}; a feedback run's learning window is fb.schedule.learning_steps); "
+        "and, as the loop that showed SDP's effect at this scale "
+        "(results/archive/effect_bisection.md): block collection ({frames_per_batch} env steps "
+        "with the current policy, then {batch_updates} updates; paper: an update after every "
+        "step), the target critics moved every {target_update_freq} update(s) (paper: every "
+        "2nd), and TorchRL's biased-softplus std (actor_scale={actor_scale}, initial std 1; "
+        "paper: log-std tanh-bounded to [-5, 2]). Everything else as the paper."
     )
-    return paper.override(
+    return with_note(paper.override(
         hidden_sizes=(256,) * depth,
         batch_size=256,
         actor_lr=3e-4,
@@ -88,8 +92,7 @@ def _cpu(env_id: str, experiment: Experiment) -> SACConfig:
         frames_per_batch=1000,
         total_steps=steps,
         scale="cpu",
-        note=note,
-    )
+    ), note)
 
 
 def sac_preset(env_id: str, experiment: Experiment = "preference", scale: Scale = "paper") -> SACConfig:

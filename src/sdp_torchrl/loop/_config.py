@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any, ClassVar, Literal, get_args, get_origin, get_type_hints
 
 from sdp_torchrl.envs import get_task
-from sdp_torchrl.utils import override_fields
+from sdp_torchrl.utils import override_fields, with_note
 
 Feedback = Literal["preference", "scalar"]
 Scale = Literal["paper", "cpu"]
@@ -350,6 +350,19 @@ class FeedbackConfig:
                     else v for k, v in changes.items()}
         return override_fields(self, "feedback config", resolved)
 
+    def note_values(self) -> dict[str, Any]:
+        """What a preset's note may state (:func:`~sdp_torchrl.utils.with_note`): every
+        group's fields by name, the feedback sessions' share of the learning window
+        (``feedback_share``) and the learning step by which the budget is spent
+        (``budget_spent_by``, when the window is set)."""
+        values = {f.name: getattr(getattr(self, group), f.name)
+                  for group, cls in _GROUPS.items() for f in fields(cls)}
+        learning, frequency = values["learning_steps"], values["feedback_frequency"]
+        sessions = -(-values["budget"] // values["per_session"])
+        values["feedback_share"] = f"{frequency / learning:.0%}" if learning else "-"
+        values["budget_spent_by"] = sessions * frequency if learning else "-"
+        return values
+
     def to_dict(self) -> dict[str, Any]:
         """The config as nested plain values (what a run's ``config.yaml`` stores as
         ``resolved_feedback``)."""
@@ -389,9 +402,10 @@ _METAWORLD = {
     "door-open": _MetaWorldRow(2_000, 5_000, 20, 50),
 }
 _MW_CHOSEN = {
-    "door-open": "door-open's feedback frequency 5000 is chosen (the paper gives none; at "
-                 "10000, only ~94 of the 100 sessions its 2000-label budget needs would fit in "
-                 "the 1M-step run); its 20 queries per session are the table's 'others' row",
+    "door-open": "door-open's paper-scale feedback frequency (5000 env steps) is chosen (the "
+                 "paper gives none; at 10000, only ~94 of the 100 sessions that the paper's "
+                 "2000 labels need would fit in the 1M-step run); its queries per session are "
+                 "the table's 'others' row",
 }
 # The transfer experiment (sec:Transfer_exp) gives no budgets for its targets. Chosen: the
 # same robot's budget elsewhere in the paper (walker-walk's main row; quadruped-walk's 500
@@ -458,7 +472,7 @@ def feedback_preset(
                 raise ValueError(f"The transfer targets are {sorted(_TRANSFER_BUDGET_CHOSEN)} "
                                  f"and metaworld:door-open, not {env_id}.")
             budget = _TRANSFER_BUDGET_CHOSEN[name]
-            notes.append(f"transfer budget {budget} is chosen (sec:Transfer_exp gives none)")
+            notes.append("transfer budget {budget} is chosen (sec:Transfer_exp gives none)")
         elif name not in _PREF_BUDGET:
             raise ValueError(f"The paper has no preference row for {env_id}; its rows are "
                              f"{sorted(_PREF_BUDGET)}.")
@@ -470,15 +484,14 @@ def feedback_preset(
         budget = _SCALAR_BUDGET_CHOSEN
         per_session = 20
         unsup_sub = True
-        notes.append(f"budget {budget} is chosen (the paper gives no scalar budgets)")
+        notes.append("budget {budget} is chosen (the paper gives no scalar budgets)")
     activation = "tanh" if sdp and name in _SDP_TANH_FEEDBACK and not human else "leaky_relu"
     cfg = FeedbackConfig(
         sdp=SDPConfig(enabled=sdp, unsup_as_suboptimal=unsup_sub),
         reward_model=RewardModelConfig(feedback_activation=activation),
-        queries=QueryConfig(kind=feedback, budget=budget, per_session=per_session),
-        note="; ".join(notes))
+        queries=QueryConfig(kind=feedback, budget=budget, per_session=per_session))
     if scale == "paper":
-        return cfg
+        return with_note(cfg, "; ".join(notes))
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
     cartpole = name == "cartpole-swingup"
@@ -493,14 +506,16 @@ def feedback_preset(
     schedule: dict[str, Any] = {"feedback_frequency": frequency, "unsup_steps": unsup,
                                 "learning_steps": learning}
     reward_model: dict[str, Any] = {}
-    text = (f"cpu scale: {learning // 1000}k learning steps after the 50000 random steps (the "
-            "sub-optimal data, as the paper) and the exploration (paper: 1M or 500k steps in "
-            f"all); feedback every {frequency} env steps, {frequency / learning:.0%} of the "
-            "learning window (paper 20000 of about 450k); the "
-            f"{budget} labels are spent by {-(-budget // per_session) * frequency // 1000}k of "
-            f"the {learning // 1000}k learning steps; {unsup or 'no'} unsupervised exploration "
-            "steps (paper 9000); reward model 3x(4x128) as the paper; the SAC side follows the "
-            "cpu SAC preset")
+    # Every number of a field's comes from the field ({name}: utils.with_note), so an
+    # override (fb.schedule.learning_steps=...) rewrites it; the paper's numbers are fixed.
+    text = ("cpu scale: {learning_steps} learning steps after the {random_steps} random steps "
+            "(the sub-optimal data, as the paper) and the exploration (paper: 1M or 500k steps "
+            "in all); feedback every {feedback_frequency} env steps, {feedback_share} of "
+            "the learning window (paper 20000 of about 450k); the {budget} labels "
+            "({per_session} a session) are spent by learning step {budget_spent_by} of "
+            "{learning_steps}; {unsup_steps} unsupervised exploration steps (paper 9000); reward "
+            "model {num_members}x{hidden_sizes} as the paper; the SAC side follows the cpu SAC "
+            "preset")
     if cartpole:
         # Steps 19-22 of results/archive/effect_bisection.md: from raw observations the reward learns
         # the pole's angular speed (std 1.5 rad/s over the random steps) rather than its angle
@@ -508,19 +523,19 @@ def feedback_preset(
         # Every cartpole teacher: the cause lies in the reward's inputs, not in who labels.
         reward_model.update(input_standardization="random_steps")
         text += ("; cartpole: reward inputs standardised by the random steps' mean and std in "
-                 "both arms (paper: raw observations; from them the reward learns the pole's "
-                 "speed, not its angle, and no arm had left the swing-up plateau in 100k "
+                 "both arms (input_standardization={input_standardization}; paper: raw "
+                 "observations; from them the reward learns the pole's speed, not its angle, and no arm had left the swing-up plateau in 100k "
                  "learning steps; results/archive/effect_bisection.md, steps 19-22)")
         if human:
             text += ", measured with scripted preferences and ratings, not yet with a human"
     if cartpole_preference:
         reward_model.update(feedback_activation="tanh")
-        text += ("; tanh reward output in every phase and both arms (paper: leaky ReLU after "
-                 "pre-training); it and the missing exploration phase follow the loop reported "
+        text += ("; {feedback_activation} reward output in every phase and both arms (paper: "
+                 "leaky ReLU after pre-training); it and the missing exploration phase follow the loop reported "
                  "to show SDP's effect at this scale")
     notes.append(text)
-    return cfg.override(schedule=schedule, reward_model=reward_model, scale="cpu",
-                        note="; ".join(notes))
+    return with_note(cfg.override(schedule=schedule, reward_model=reward_model, scale="cpu"),
+                     "; ".join(notes))
 
 
 def _metaworld_preset(
@@ -550,17 +565,17 @@ def _metaworld_preset(
         queries=QueryConfig(kind="preference", budget=row.budget,
                             per_session=row.queries_per_session, segment_length=50,
                             sampling="disagreement"),
-        schedule=ScheduleConfig(feedback_frequency=row.feedback_frequency),
-        note="; ".join(notes))
+        schedule=ScheduleConfig(feedback_frequency=row.feedback_frequency))
     if scale == "paper":
-        return cfg
+        return with_note(cfg, "; ".join(notes))
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
     frequency = row.feedback_frequency // _MW_CPU_FREQUENCY_DIVISOR
     notes.append(
-        f"cpu scale: feedback every {frequency} env steps (paper {row.feedback_frequency}), so "
-        "the paper's budget is (nearly) spent within the cpu SAC preset's 200k steps; 2000 "
-        "unsupervised exploration steps (paper 9000); budget, queries per session, epochs, "
-        "sampling, reward model and the 50000 random steps as the paper")
-    return cfg.override(schedule={"feedback_frequency": frequency, "unsup_steps": 2_000},
-                        scale="cpu", note="; ".join(notes))
+        "cpu scale: feedback every {feedback_frequency} env steps (paper "
+        f"{row.feedback_frequency}), so the paper's budget is (nearly) spent within the cpu SAC "
+        "preset's run; {unsup_steps} unsupervised exploration steps (paper 9000); budget "
+        "{budget}, {per_session} queries per session, {max_epochs} epochs, {sampling} sampling, "
+        "the reward model and the {random_steps} random steps as the paper")
+    return with_note(cfg.override(schedule={"feedback_frequency": frequency, "unsup_steps": 2_000},
+                                  scale="cpu"), "; ".join(notes))
