@@ -159,8 +159,10 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
                         trainer.timings,
                         phase_steps(fb_cfg.to_dict(), trainer.total_steps, trainer.task.episode_length),
                         load_start=load_start, load_end=machine_load())})
+    # The figure goes to wandb too, so it is drawn before the wandb run closes.
+    logged_plot = (lambda run_dir: logger.log_image("curve", plot(run_dir))) if plot else None
+    folder.finish(summary, plot=logged_plot)  # marks the run finished
     logger.close()
-    folder.finish(summary, plot=plot)  # marks the run finished
     print(f"[pebble] final eval score {summary['final_score']:.1f} after {summary['steps']} "
           f"steps with {summary['labels']} labels; curve: {summary.get('plot')}")
     return summary

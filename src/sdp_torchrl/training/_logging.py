@@ -60,6 +60,7 @@ class RunLogger:
             self._csv.writerow(["step", "key", "value", "wall_time"])
             self._file.flush()
         self.wandb = None
+        self._step = 0  # the last step logged: a figure drawn at the end is logged there
         if wandb_mode != "disabled":
             from torchrl.record.loggers import WandbLogger
 
@@ -85,8 +86,18 @@ class RunLogger:
         for key, value in values.items():
             self._csv.writerow([step, key, f"{value:.6g}", f"{now:.3f}"])
         self._file.flush()
+        self._step = max(self._step, int(step))
         if self.wandb is not None:
             self.wandb.experiment.log(values, step=step)
+
+    def log_image(self, key: str, path: str | Path) -> Path:
+        """Logs the image file ``path`` (the run's ``curve.png``) to wandb at the last step
+        logged, where a synced run shows it beside its metrics; returns ``path``."""
+        if self.wandb is not None:
+            import wandb
+
+            self.wandb.experiment.log({key: wandb.Image(str(path))}, step=self._step)
+        return Path(path)
 
     def log_video(self, key: str, frames: np.ndarray, step: int, fps: int = 25) -> Path:
         """Writes ``frames`` ``(T, H, W, 3)`` uint8 as an mp4 under ``run_dir/videos`` and to
