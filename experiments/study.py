@@ -374,6 +374,17 @@ def _budget(runs, row) -> int:
     return int(fb.get("queries", fb).get("budget", 0))
 
 
+def _protocol(runs, row, scale: str) -> str:
+    """A row's preset and schedule, as its baseline runs ran: ``cpu preset, 150k env steps
+    (100k learning)``."""
+    run = next(r for r in runs if r.env_id == row.env_id and r.arm == row.baseline)
+    steps = int(json.loads((run.run_dir / "summary.json").read_text())["steps"])
+    fb = yaml.safe_load((run.run_dir / "config.yaml").read_text()).get("resolved_feedback", {})
+    learning = (fb.get("schedule") or {}).get("learning_steps")
+    return f"{scale} preset, {steps // 1000}k env steps" + (
+        f" ({int(learning) // 1000}k learning)" if learning else "")
+
+
 def summary(results: Path = RESULTS) -> str:
     """Every study's comparisons in one table and one figure beside the paper's rows:
     ``<results>/README.md`` and ``summary.png``, from the snapshots alone; returns the text."""
@@ -406,17 +417,22 @@ def summary(results: Path = RESULTS) -> str:
                 f"{'-' if paper is None else f'{paper[0]:.1f}, {paper[2]:.1f}'} |")
             if len(row.baseline) == 3:  # an ablation's arms have no paper row to stand beside
                 # The study names the variant: two studies of one comparison differ in it.
-                bars.append({"label": f"{arm_title(row.baseline)}\n{task}\n{study}",
+                # The paper's row stands beside a study only where the study runs the
+                # paper's protocol (its preset); a cpu study's schedule is another experiment.
+                bars.append({"label": f"{arm_title(row.baseline)}, {task}\n{study}\n"
+                                      f"{_protocol(runs, row, scale)}",
                              "ours": (*row.final["baseline"], row.n_baseline,
                                       *row.final["treatment"], row.n_treatment),
-                             "paper": paper})
+                             "paper": paper if scale == "paper" else None})
     if bars:
-        headline_bars(bars, results / "summary.png",
-                      title="Final return: ours (cpu preset) beside the paper's")
-        lines += ["", "![final returns beside the paper's](summary.png)", "",
-                  "`summary.png`: each comparison's final return, ours beside the paper's where "
-                  "the paper has the row (pale bars), mean with its 95% interval; our n (base / "
-                  "SDP) under each group."]
+        note = ("The paper's bars (pale) stand only beside a study run at the paper preset; "
+                "the cpu-preset studies run a shorter schedule with smaller networks, so their "
+                "paper row is in the table, not the figure.")
+        headline_bars(bars, results / "summary.png", title="Final return of every study",
+                      note=note)
+        lines += ["", "![final returns of every study](summary.png)", "",
+                  "`summary.png`: each comparison's final return, mean with its 95% interval, "
+                  "under each group its preset, steps and n (base / SDP). " + note]
     results.mkdir(parents=True, exist_ok=True)
     text = "\n".join(lines) + "\n"
     (results / "README.md").write_text(text)

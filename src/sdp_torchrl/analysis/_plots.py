@@ -25,8 +25,8 @@ def _pyplot():
     return plt
 
 
-def _save(plt, fig, path: str | Path) -> Path:
-    fig.tight_layout()
+def _save(plt, fig, path: str | Path, *, bottom: float = 0.0) -> Path:
+    fig.tight_layout(rect=(0, bottom, 1, 1))  # bottom: room kept for a note under the axes
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -185,7 +185,8 @@ def plot_paired(comparison: StudyComparison, path: str | Path, *, title: str = "
     return _save(plt, fig, path)
 
 
-def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
+def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "",
+                  note: str = "") -> Path:
     """Final returns of our tables beside the paper's: one group per table, four bars
     (paper X, paper SDP + X, ours X, ours SDP + X), each with its 95% error bar.
 
@@ -196,9 +197,10 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") ->
             None where the paper has no such row: its bars are left out).
         path: the image to write.
         title: the figure's title.
+        note: a line under the figure (say, where the paper's bars are left out and why).
     """
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(max(6.5, 2.4 * len(rows)), 4.5))
+    fig, ax = plt.subplots(figsize=(max(6.5, 2.6 * len(rows)), 5.0))
     width = 0.2
     bars = (("paper X", "tab:blue", 0.35), ("paper SDP + X", "tab:orange", 0.35),
             ("ours X", "tab:blue", 1.0), ("ours SDP + X", "tab:orange", 1.0))
@@ -219,7 +221,9 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") ->
                   fontsize=8)
     ax.set_ylabel("final return (mean, 95% interval)")
     ax.set_title(title)
-    return _save(plt, fig, path)
+    if note:
+        fig.text(0.01, 0.01, note, fontsize=7, wrap=True, va="bottom")
+    return _save(plt, fig, path, bottom=0.08 if note else 0.0)
 
 
 def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
