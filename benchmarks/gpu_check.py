@@ -2,12 +2,14 @@
 runs on CUDA with every device asserted), then SAC updates/s at the paper's sizes on CUDA
 against the CPU.
 
-NOT RUN ON A GPU YET. It was written on a machine without one (a CPU build of torch): there,
-its CUDA tests skip, and only its timing code was dry-run on the CPU. None of its CUDA
-assertions or timings has been observed. A maintainer with a GPU runs, in a few minutes::
+On a machine with a CUDA GPU and a CUDA build of torch (``make setup TORCH_SPEC=...``), run,
+in a few minutes::
 
     python benchmarks/gpu_check.py
     python benchmarks/gpu_check.py --env-id dmc:quadruped-run --gpu-updates 1000
+
+Where torch sees no GPU, the CUDA tests skip and only the CPU timing runs. No GPU result is
+committed yet: ``results/speed/gpu_check.md`` is written by the first run on one. It checks:
 
 1. **Placement, end to end** (``pytest -k cuda`` over the packages that place anything, in
    a subprocess; every selected test must pass and none may skip). Among them: a tiny
