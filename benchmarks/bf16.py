@@ -11,7 +11,7 @@ sides see the same machine state, ``--repeats`` times ``--updates`` steps each:
 3. relabelling: the ensemble's mean reward of 8192 transitions (``relabel_buffer_``'s chunk),
    no gradient.
 
-Writes ``results/bf16.{md,json}``: each pair's median ratio (fp32 time / bf16 time; above
+Writes ``results/speed/bf16.{md,json}``: each pair's median ratio (fp32 time / bf16 time; above
 1 means bf16 is faster) with min and max over the repeats, and the command. The library
 offers bf16 for a part only where it is at least 1.3x faster and its learning curves agree
 with fp32's within their seed spread; the report says which parts pass the speed bar.
@@ -151,7 +151,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--updates", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--parts", nargs="+", choices=list(PARTS), default=list(PARTS))
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "bf16")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "bf16")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     command = "python benchmarks/bf16.py " + shlex.join(sys.argv[1:] if argv is None else argv)

@@ -15,7 +15,7 @@ Adam, the targets moved after every update.
   one ``torch._foreach_lerp_`` for every seed's targets.
 
 Alternating (separate, stacked, separate, ...) so both see the same machine state. Writes
-``results/stacked_seeds.{md,json}``: the median ratio (separate time / stacked time; above
+``results/speed/stacked_seeds.{md,json}``: the median ratio (separate time / stacked time; above
 1 means stacking is faster), min and max over the repeats, and the command.
 """
 
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--updates", type=int, default=100)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--batch-size", type=int, default=256)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "stacked_seeds")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "stacked_seeds")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     command = "python benchmarks/stacked_seeds.py " + shlex.join(sys.argv[1:] if argv is None

@@ -28,7 +28,7 @@ same machine state:
    sessions included) over the reference loop's over the same steps. ``--only-end-to-end``
    runs this part alone and keeps the other parts of the existing report.
 
-Writes ``results/throughput.{md,json}`` with the ratios and the command. Cartpole's
+Writes ``results/speed/throughput.{md,json}`` with the ratios and the command. Cartpole's
 preference preset runs no exploration; the benchmark gives every arm ``--unsup-steps`` of
 it so that the phase is measured.
 """
@@ -333,7 +333,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--feedback-frequency", type=int, default=1000)
     parser.add_argument("--arms", nargs="+", choices=ARMS, default=list(ARMS),
                         help="the runs whose phases are timed (default: all four)")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "throughput")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "throughput")
     parser.add_argument("--reference", type=Path, default=None,
                         help="the reference loop's pbrl_loop.py: adds the end-to-end row")
     parser.add_argument("--e2e-pairs", type=int, default=3)

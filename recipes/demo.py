@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 ARMS = {"SDP + PEBBLE": "true", "PEBBLE": "false"}
 # The SAC oracle's committed curve at the same schedule (50k random + 100k learning steps,
 # cpu preset, true reward): how far the true reward gets SAC, drawn behind the two arms.
-ORACLE = ROOT / "results" / "sac_oracle_cartpole-swingup_learning.json"
+ORACLE = ROOT / "results" / "archive" / "sac_oracle" / "sac_oracle_cartpole-swingup_learning.json"
 
 
 def oracle_curve(seed: int, path: Path = ORACLE) -> tuple[str, list, list] | None:

@@ -4,6 +4,7 @@ from its snapshots alone."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -98,7 +99,6 @@ def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):
         assert (out / f"{grid}_cpu_dmc_cartpole-swingup.png").exists()
     readme = (out / "README.md").read_text()
     assert "task=cartpole_scalar" in readme and str(ROOT) not in readme
-    import json
 
     for path in trained:  # each run knows its speed and how busy the machine was
         speed = json.loads(path.read_text())["speed"]
@@ -186,7 +186,7 @@ def test_the_summary_has_one_row_per_comparison_beside_the_papers(tmp_path):
                                       "schedule": {"random_steps": 10_000, "unsup_steps": 0}}}))
             (run / "metrics.csv").write_text("step,key,value,wall_time\n"
                                              f"10000,eval/score,0,0\n20000,eval/score,{final},0\n")
-            (run / "summary.json").write_text("{}")
+            (run / "summary.json").write_text(json.dumps({"steps": 20_000}))
     (tmp_path / "empty" / "runs").mkdir(parents=True)  # no finished run: no row
     text = study_module.summary(tmp_path)
     rows = [line for line in text.splitlines() if line.startswith("| [")]
@@ -237,7 +237,6 @@ def test_the_readme_says_a_later_commit_resumes_only_runs_versioned_by_tree(tmp_
 
 
 def test_the_speed_table_flags_runs_under_70_percent_of_the_fastest(tmp_path):
-    import json
 
     study = study_module.Study(name="s", title="s", seeds=(0,), grids=(), out=tmp_path)
     for seed, rate in enumerate((80.0, 57.0, 55.0)):

@@ -1,6 +1,6 @@
 """The learning window (``learning_steps``), block collection (``frames_per_batch``) and the
 actor's std parametrisation (``actor_scale``): the pieces of the cpu preset that let a run
-learn (results/effect_bisection.md)."""
+learn (results/archive/effect_bisection.md)."""
 
 from __future__ import annotations
 
@@ -46,15 +46,15 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
         # Sessions every 5% of the window, as the paper's 20000 of about 450k.
         assert fb.schedule.feedback_frequency == 5_000
         assert fb.schedule.unsup_steps == 0 and fb.reward_model.feedback_activation == "tanh"
-        # Both arms: results/effect_bisection.md, steps 19-21.
+        # Both arms: results/archive/effect_bisection.md, steps 19-21.
         assert fb.reward_model.input_standardization == "random_steps"
         assert fb.run_length(default=0) == 150_000
         # The budget is spent in the first 40% of the window.
         sessions = math.ceil(fb.queries.budget / fb.queries.per_session)
         assert sessions * fb.schedule.feedback_frequency <= 0.4 * fb.schedule.learning_steps
         assert "tanh" in fb.note and "exploration" in fb.note and "standardised" in fb.note
-        assert "not 100k" not in fb.note and "5% of the learning window" in fb.note
-        assert "spent by 30k of the 100k" in fb.note
+        assert "5% of the learning window" in fb.note
+        assert "spent by learning step 30000 of 100000" in fb.note
     # Ratings and a human teacher read standardised inputs too, over the same window, but
     # keep the unbounded output and the exploration phase.
     scalar = feedback_preset("dmc:cartpole-swingup", "scalar", sdp=True, scale="cpu")
@@ -64,12 +64,12 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
         assert fb.schedule.learning_steps == 100_000 and fb.schedule.feedback_frequency == 5_000
         assert fb.reward_model.feedback_activation == "leaky_relu"
         assert fb.schedule.unsup_steps == 2_000 and "tanh" not in fb.note
-    assert "spent by 25k of the 100k" in scalar.note and "not yet with a human" in human.note
+    assert "spent by learning step 25000 of 100000" in scalar.note and "not yet with a human" in human.note
     pendulum = feedback_preset("dmc:pendulum-swingup", "preference", scale="cpu", human=True)
     assert pendulum.reward_model.input_standardization == "none"
     assert "standardised" not in pendulum.note
     walker = feedback_preset("dmc:walker-walk", "preference", sdp=True, scale="cpu")
-    assert walker.schedule.learning_steps == 100_000 and "not 100k" not in walker.note
+    assert walker.schedule.learning_steps == 100_000 and "100000 learning steps" in walker.note
     assert walker.schedule.feedback_frequency == 5_000
     # The paper preset keeps the paper's values.
     paper = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)
