@@ -1,4 +1,4 @@
-"""The README's human-teacher commands, as written, parse and compose."""
+"""The usage page's human-teacher commands, as written, parse and compose."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ CONFIGS = ROOT / "recipes" / "configs"
 
 
 def human_section() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "usage.md").read_text()
     start = text.index("## Human teachers")
     return text[start:text.index("\n## ", start + 1)]
 
