@@ -2,12 +2,14 @@
 runs on CUDA with every device asserted), then SAC updates/s at the paper's sizes on CUDA
 against the CPU.
 
-NOT RUN ON A GPU YET. It was written on a machine without one (a CPU build of torch): there,
-its CUDA tests skip, and only its timing code was dry-run on the CPU. None of its CUDA
-assertions or timings has been observed. A maintainer with a GPU runs, in a few minutes::
+On a machine with a CUDA GPU and a CUDA build of torch (``make setup TORCH_SPEC=...``), run,
+in a few minutes::
 
     python benchmarks/gpu_check.py
     python benchmarks/gpu_check.py --env-id dmc:quadruped-run --gpu-updates 1000
+
+Where torch sees no GPU, the CUDA tests skip and only the CPU timing runs. No GPU result is
+committed yet: ``results/speed/gpu_check.md`` is written by the first run on one. It checks:
 
 1. **Placement, end to end** (``pytest -k cuda`` over the packages that place anything, in
    a subprocess; every selected test must pass and none may skip). Among them: a tiny
@@ -24,7 +26,7 @@ assertions or timings has been observed. A maintainer with a GPU runs, in a few 
    on: ``--gpu-updates`` on the GPU after a warm-up, ``--cpu-updates`` on the CPU (about
    5/s on the 2-core development machine). The GPU is synchronised before each clock read.
 
-Writes ``results/gpu_check.{json,md}`` with the command, the GPU's name and the numbers.
+Writes ``results/speed/gpu_check.{json,md}`` with the command, the GPU's name and the numbers.
 """
 
 from __future__ import annotations
@@ -98,7 +100,7 @@ def main() -> None:
     parser.add_argument("--cpu-updates", type=int, default=20)
     parser.add_argument("--warmup", type=int, default=20)
     parser.add_argument("--skip-tests", action="store_true", help="time only")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "gpu_check")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "speed" / "gpu_check")
     args = parser.parse_args()
     if not torch.cuda.is_available():
         sys.exit("gpu_check needs a CUDA device; torch sees none "

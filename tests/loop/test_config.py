@@ -252,8 +252,8 @@ def test_the_choices_are_the_ones_the_library_accepts():
     assert set(get_args(_config.TeacherPreset)) == set(TEACHER_PRESETS) | {"human"}
     assert set(get_args(_config.OutputActivation)) == set(_OUTPUT_RANGES)
     assert get_args(_config.PretrainForm) == get_args(PretrainForm)
-    # queries.kind, sampling, teacher and baseline pool; sdp's init, source, form and
-    # activation; the feedback activation and the input standardisation; the scale.
+    # queries.kind, sampling and teacher; sdp's init, source, form and activation; the
+    # feedback activation and the input standardisation; the baseline's pool; the scale.
     assert sum(1 for _ in _literal_fields()) == 11
 
 
@@ -268,7 +268,9 @@ def test_override_merges_into_a_group_and_keeps_the_rest():
     cfg = base.override(schedule={"random_steps": 5}, queries={"budget": 7, "sampling": "entropy"})
     assert (cfg.schedule.random_steps, cfg.queries.budget, cfg.queries.sampling) == (5, 7, "entropy")
     assert cfg.schedule.unsup_steps == base.schedule.unsup_steps
-    assert (cfg.sdp, cfg.reward_model, cfg.note) == (base.sdp, base.reward_model, base.note)
+    assert (cfg.sdp, cfg.reward_model) == (base.sdp, base.reward_model)
+    # The preset's note is written again from the changed fields (test_preset_notes.py).
+    assert "after the 5 random steps" in cfg.note and "the 7 labels" in cfg.note
     assert base.schedule.random_steps == 50_000  # frozen: the original is unchanged
     # A whole group replaces the group; lists (from YAML) become tuples.
     assert cfg.override(schedule=ScheduleConfig()).schedule == ScheduleConfig()

@@ -1,0 +1,1 @@
+../../../../studies/headline_preference_std100k/runs/preference_dmcontrol/cpu/pebble/dmc_cartpole-swingup/sdp/seed1/config.yaml
