@@ -44,7 +44,13 @@ from omegaconf import DictConfig, OmegaConf
 from sdp_torchrl.agents import sac_preset
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal, export_policy
 from sdp_torchrl.loop import HumanInTheLoopTrainer, build_parts, feedback_preset
-from sdp_torchrl.recipes import print_config_notes, register_resolvers, run_sac, set_fields
+from sdp_torchrl.recipes import (
+    print_config_notes,
+    register_resolvers,
+    resolved_config,
+    run_sac,
+    set_fields,
+)
 from sdp_torchrl.training import RunFolder, RunLogger
 from sdp_torchrl.utils import resolve_device
 
@@ -159,10 +165,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     fb_cfg = feedback_preset(pair.target_env_id, sdp=cfg.sdp, scale=cfg.scale, transfer=True)
     fb_cfg = fb_cfg.override(schedule={"random_steps": cfg.num_transitions})
     fb_cfg = fb_cfg.override(**set_fields(cfg.fb))
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
-    resolved["resolved_feedback"] = fb_cfg.to_dict()
-    resolved["resolved_device"] = str(device)
+    resolved = resolved_config(cfg, device, sac_cfg, fb_cfg)
     resolved["prior_data"] = None if cfg.data == "target" else {
         "path": str(prior_dir / "prior_data"), "env_id": pair.prior_env_id,
         "count": cfg.num_transitions, "policy": str(prior_dir / "prior_policy.pt")}

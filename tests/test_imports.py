@@ -157,6 +157,54 @@ def test_a_package_importing_its_own_init_is_a_module_circle(tmp_path):
         "pkg.sub", "pkg.sub._a", "pkg.sub._b", "pkg.sub"]
 
 
+
+# ------------------------------------------------------------------ private names
+def private_reaches(src: Path, package: str) -> list[str]:
+    """Imports of another subpackage's (or top-level module's) private names, as
+    ``"<importer>:<line> imports <module>.<name>"``: a private module (``pkg.sub._x``) or
+    a private name (``from pkg.sub import _f``). A package reads its own private modules;
+    another reads what the package's ``__init__`` makes public."""
+    found = []
+    for name, path in modules(src, package).items():
+        here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                targets = [(alias.name, "") for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    base = ".".join([*here[:len(here) - node.level + 1], *filter(None, [base])])
+                targets = [(base, alias.name) for alias in node.names]
+            else:
+                continue
+            for module, imported in targets:
+                if not module.startswith(package + ".") or unit(module) == unit(name):
+                    continue
+                inner = module.split(".")[2:]
+                if any(part.startswith("_") for part in [*inner, imported]):
+                    found.append(f"{name}:{node.lineno} imports {module}"
+                                 + (f".{imported}" if imported else ""))
+    return found
+
+
+def test_no_package_reaches_into_another_packages_private_names():
+    assert private_reaches(SRC, PACKAGE) == []
+
+
+def test_the_check_finds_a_private_reach(tmp_path):
+    src = _write(tmp_path, {
+        "pkg/__init__.py": "",
+        "pkg/low/__init__.py": "from pkg.low._a import f\n",
+        "pkg/low/_a.py": "from pkg.low._b import g\n\ndef f():\n    return g\n",
+        "pkg/low/_b.py": "def g():\n    pass\n",
+        "pkg/high.py": ("from pkg.low import f\nfrom pkg.low._a import f\n"
+                        "from pkg.low import _a\n\ndef h():\n    import pkg.low._b\n"),
+    })
+    assert private_reaches(src, "pkg") == [
+        "pkg.high:2 imports pkg.low._a.f", "pkg.high:3 imports pkg.low._a",
+        "pkg.high:6 imports pkg.low._b"]
+
+
 # ------------------------------------------------------------------ scripts and the package
 ROOT = SRC.parent
 SCRIPT_FOLDERS = ("recipes", "benchmarks", "experiments", "examples")

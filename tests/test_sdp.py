@@ -87,16 +87,21 @@ def test_agent_update_phase(dataset):
     buffer = make_agent_buffer(5000, 32, prefill=dataset)
     pool = ReplayBuffer(storage=LazyTensorStorage(1000))
     updates_before = agent.num_updates
-    metrics = agent_update_phase(agent, env, buffer, model, num_steps=60, query_pool=pool,
+    def store(batch):  # the agent buffer, then the query pool (the trainer's fairness rule)
+        batch = batch.reshape(-1).exclude("loc", "scale")
+        buffer.extend(batch)
+        pool.extend(batch)
+
+    metrics = agent_update_phase(agent, env, buffer, model, num_steps=60, store=store,
                                  reset_updates=5, progress=False)
     assert metrics["train/agent_update_steps"] == 60
     assert agent.num_updates == updates_before + 5 + 60
     assert len(buffer) == len(dataset) + 60
-    store = buffer.storage._storage
+    rows = buffer.rows()
     # The prior data was relabelled with the pre-trained model (no longer exactly r_min).
-    assert not (store["next", "learned_reward"][: len(dataset)] == 0.0).all()
+    assert not (rows["next", "learned_reward"][: len(dataset)] == 0.0).all()
     # Online rows carry r̂ from the env transform and are not marked prior.
-    assert not store[PRIOR_KEY][len(dataset): len(buffer)].any()
+    assert not rows[PRIOR_KEY][len(dataset): len(buffer)].any()
     # The query pool got only the agent's own transitions.
     assert len(pool) == 60
     assert (pool[:]["collector", "traj_ids"] >= 0).all()
@@ -108,4 +113,5 @@ def test_agent_update_phase_refuses_an_oracle_agent(dataset):
     agent = SACAgent(SACConfig(hidden_sizes=(16,), batch_size=8), 5, env.action_spec)
     buffer = make_agent_buffer(5000, 8, prefill=dataset)
     with pytest.raises(ValueError, match="learned_reward"):
-        agent_update_phase(agent, env, buffer, model, num_steps=4, progress=False)
+        agent_update_phase(agent, env, buffer, model, num_steps=4, store=buffer.extend,
+                           progress=False)

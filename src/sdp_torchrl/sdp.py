@@ -13,30 +13,21 @@ from __future__ import annotations
 
 import logging
 import math
-import sys
-import time
 from collections.abc import Callable
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase
-from tqdm.auto import tqdm
 
 from sdp_torchrl.agents import SACAgent
-from sdp_torchrl.data import AgentReplayBuffer, SuboptimalDataset
-from sdp_torchrl.data._suboptimal import TRAJ_KEY
+from sdp_torchrl.data import TRAJ_KEY, AgentReplayBuffer, SuboptimalDataset
 from sdp_torchrl.rewards import PretrainMSELoss, RewardEnsemble, relabel_buffer_
-from sdp_torchrl.training import make_collector
-from sdp_torchrl.training._collect import collect_and_update
+from sdp_torchrl.training import collect_and_update, make_collector, progress_bar, stopwatch
 
 log = logging.getLogger("sdp_torchrl.sdp")
 
 PretrainForm = Literal["per_transition", "segment_sum"]
-
-
-def _progress(**kwargs) -> tqdm:
-    return tqdm(dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 30.0, **kwargs)
 
 
 def _segment_starts(traj_ids: torch.Tensor, length: int) -> torch.Tensor:
@@ -136,81 +127,81 @@ def pretrain_reward_model(
     Raises:
         ValueError: if ``r_min`` lies outside the range of the pre-training activation.
     """
-    start_time = time.time()
-    if activation is not None and activation != reward_model.output_activation:
-        reward_model.set_output_activation(activation, reason="SDP pre-training")
-    reward_model.check_r_min(r_min)
-    data = dataset.data if isinstance(dataset, SuboptimalDataset) else dataset
-    obs_key, act_key = reward_model.in_keys
-    # Pre-training reads only (s, a): the labels are the constant r_min, never the stored
-    # true reward. Load the two inputs once (out of a memmap, if that is where they live),
-    # onto the model's device.
-    device = next(reward_model.parameters()).device
-    obs = data.get(obs_key).to(device=device, dtype=torch.float32, copy=True)
-    act = data.get(act_key).to(device=device, dtype=torch.float32, copy=True)
-    for name, value in (("observation", obs), ("action", act)):
-        if not torch.isfinite(value).all():
-            raise ValueError(f"The sub-optimal data's {name} holds NaN or inf; "
-                             "clean the dataset before pre-training.")
-    loss_fn = PretrainMSELoss(reward_model, r_min, form=form)
-    optim = optimizer if optimizer is not None else torch.optim.Adam(reward_model.parameters(),
-                                                                      lr=lr)
-    gen = torch.Generator().manual_seed(seed)
+    with stopwatch() as elapsed:
+        if activation is not None and activation != reward_model.output_activation:
+            reward_model.set_output_activation(activation, reason="SDP pre-training")
+        reward_model.check_r_min(r_min)
+        data = dataset.data if isinstance(dataset, SuboptimalDataset) else dataset
+        obs_key, act_key = reward_model.in_keys
+        # Pre-training reads only (s, a): the labels are the constant r_min, never the stored
+        # true reward. Load the two inputs once (out of a memmap, if that is where they live),
+        # onto the model's device.
+        device = next(reward_model.parameters()).device
+        obs = data.get(obs_key).to(device=device, dtype=torch.float32, copy=True)
+        act = data.get(act_key).to(device=device, dtype=torch.float32, copy=True)
+        for name, value in (("observation", obs), ("action", act)):
+            if not torch.isfinite(value).all():
+                raise ValueError(f"The sub-optimal data's {name} holds NaN or inf; "
+                                 "clean the dataset before pre-training.")
+        loss_fn = PretrainMSELoss(reward_model, r_min, form=form)
+        optim = optimizer if optimizer is not None else torch.optim.Adam(reward_model.parameters(),
+                                                                          lr=lr)
+        gen = torch.Generator().manual_seed(seed)
 
-    if form == "segment_sum":
-        traj = data.get(TRAJ_KEY) if TRAJ_KEY in data.keys(True) else torch.zeros(len(obs), dtype=torch.long)
-        # Segment starts are indices: computed on the CPU, like the shuffling.
-        starts = _segment_starts(traj.reshape(-1).cpu(), segment_length)
-        if len(starts) == 0:
-            raise ValueError(f"No trajectory of the data is {segment_length} steps long; "
-                             "lower segment_length or use form='per_transition'.")
-        offsets = torch.arange(segment_length)
-    else:
-        starts = None
-    # One epoch draws as many samples (transitions or segments) as there are transitions.
-    per_epoch = len(obs)
-
-    metrics: dict[str, Any] = {}
-    steps_per_epoch = math.ceil(per_epoch / batch_size)
-    bar = _progress(total=max_epochs, desc="SDP pre-training", unit="epoch", disable=not progress)
-    converged, epoch, loss_value = False, 0, float("nan")
-    for epoch in range(1, max_epochs + 1):  # noqa: B007 (the last epoch is reported)
         if form == "segment_sum":
-            chosen = starts[torch.randint(len(starts), (per_epoch,), generator=gen)]
-            order = chosen[:, None] + offsets  # [S, T] row indices
+            traj = data.get(TRAJ_KEY) if TRAJ_KEY in data.keys(True) else torch.zeros(len(obs), dtype=torch.long)
+            # Segment starts are indices: computed on the CPU, like the shuffling.
+            starts = _segment_starts(traj.reshape(-1).cpu(), segment_length)
+            if len(starts) == 0:
+                raise ValueError(f"No trajectory of the data is {segment_length} steps long; "
+                                 "lower segment_length or use form='per_transition'.")
+            offsets = torch.arange(segment_length)
         else:
-            order = torch.randperm(len(obs), generator=gen)
-        order = order.to(device)
-        running = torch.zeros((), dtype=torch.float64, device=device)
-        for step in range(steps_per_epoch):
-            idx = order[step * batch_size:(step + 1) * batch_size]
-            td = TensorDict({obs_key: obs[idx], act_key: act[idx]}, batch_size=idx.shape)
-            loss = loss_fn(td)["loss_reward"]
-            optim.zero_grad(set_to_none=True)
-            loss.backward()
-            optim.step()
-            running += loss.detach().double()  # summed on the device: no sync per step
-        loss_value = float(running) / steps_per_epoch
-        pred = _predictions(reward_model, obs, act)
-        pred_mean = float(pred.mean())
-        mse = _full_data_mse(pred, r_min, starts, segment_length)
-        bar.update(1)
-        bar.set_postfix(mse=f"{mse:.2e}", mean=f"{pred_mean:.3f}")
-        if mse < target_mse:
-            converged = True
-            break
-    bar.close()
-    metrics.update({
-        "reward_model/pretrain_loss": loss_value,
-        "reward_model/pretrain_mse": mse,
-        "reward_model/pretrain_pred_mean": pred_mean,
-        "reward_model/pretrain_epochs": epoch,
-        "reward_model/pretrain_converged": float(converged),
-        "time/pretrain": time.time() - start_time,
-    })
-    log.info("SDP pre-training: %d epochs, MSE %.2e, mean prediction %.4f (r_min %g)%s",
-             epoch, mse, pred_mean, r_min, "" if converged else " (not converged)")
-    return metrics
+            starts = None
+        # One epoch draws as many samples (transitions or segments) as there are transitions.
+        per_epoch = len(obs)
+
+        metrics: dict[str, Any] = {}
+        steps_per_epoch = math.ceil(per_epoch / batch_size)
+        bar = progress_bar(total=max_epochs, desc="SDP pre-training", unit="epoch", disable=not progress)
+        converged, epoch, loss_value = False, 0, float("nan")
+        for epoch in range(1, max_epochs + 1):  # noqa: B007 (the last epoch is reported)
+            if form == "segment_sum":
+                chosen = starts[torch.randint(len(starts), (per_epoch,), generator=gen)]
+                order = chosen[:, None] + offsets  # [S, T] row indices
+            else:
+                order = torch.randperm(len(obs), generator=gen)
+            order = order.to(device)
+            running = torch.zeros((), dtype=torch.float64, device=device)
+            for step in range(steps_per_epoch):
+                idx = order[step * batch_size:(step + 1) * batch_size]
+                td = TensorDict({obs_key: obs[idx], act_key: act[idx]}, batch_size=idx.shape)
+                loss = loss_fn(td)["loss_reward"]
+                optim.zero_grad(set_to_none=True)
+                loss.backward()
+                optim.step()
+                running += loss.detach().double()  # summed on the device: no sync per step
+            loss_value = float(running) / steps_per_epoch
+            pred = _predictions(reward_model, obs, act)
+            pred_mean = float(pred.mean())
+            mse = _full_data_mse(pred, r_min, starts, segment_length)
+            bar.update(1)
+            bar.set_postfix(mse=f"{mse:.2e}", mean=f"{pred_mean:.3f}")
+            if mse < target_mse:
+                converged = True
+                break
+        bar.close()
+        metrics.update({
+            "reward_model/pretrain_loss": loss_value,
+            "reward_model/pretrain_mse": mse,
+            "reward_model/pretrain_pred_mean": pred_mean,
+            "reward_model/pretrain_epochs": epoch,
+            "reward_model/pretrain_converged": float(converged),
+            "time/pretrain": elapsed(),
+        })
+        log.info("SDP pre-training: %d epochs, MSE %.2e, mean prediction %.4f (r_min %g)%s",
+                 epoch, mse, pred_mean, r_min, "" if converged else " (not converged)")
+        return metrics
 
 
 def start_feedback_phase(reward_model: RewardEnsemble, activation: str) -> None:
@@ -224,12 +215,6 @@ def start_feedback_phase(reward_model: RewardEnsemble, activation: str) -> None:
         reward_model.set_output_activation(activation, reason="feedback phase")
 
 
-class TransitionSink(Protocol):
-    """Anything that receives collected transitions, e.g. the reward model's query pool."""
-
-    def extend(self, data: TensorDictBase) -> Any: ...
-
-
 def agent_update_phase(
     agent: SACAgent,
     env: EnvBase,
@@ -237,8 +222,7 @@ def agent_update_phase(
     reward_model: RewardEnsemble,
     *,
     num_steps: int,
-    query_pool: TransitionSink | None = None,
-    store: Callable[[TensorDictBase], None] | None = None,
+    store: Callable[[TensorDictBase], None],
     reset_critic: bool = True,
     reset_updates: int = 100,
     relabel: bool = True,
@@ -260,8 +244,8 @@ def agent_update_phase(
     2. optionally reset the critic and take ``reset_updates`` gradient steps (the reference
        does both at this point);
     3. for ``num_steps`` env steps (by default the feedback frequency, as the paper's
-       training details say): act, store ``(s, a, r̂, s')`` in the agent buffer and
-       ``(s, a)`` in the query pool, and take ``updates_per_step`` SAC updates per env
+       training details say): act, ``store`` each batch (the agent buffer and the query
+       pool, as the fairness table says), and take ``updates_per_step`` SAC updates per env
        step, after each batch of ``frames_per_batch`` steps.
 
     Args:
@@ -273,9 +257,8 @@ def agent_update_phase(
         buffer: the agent buffer, already prefilled with the pseudo-labelled prior data.
         reward_model: the pre-trained ensemble.
         num_steps: env steps of the phase.
-        query_pool: receives every collected batch (the reward model's ``D_RM``).
-        store: writes each collected batch instead of the default (the agent buffer, then
-            ``query_pool``); the trainer passes its fairness-table store.
+        store: writes each collected batch (the trainer's fairness-table store: the
+            agent buffer and the query pool).
         reset_critic: reset the critics before the phase.
         reset_updates: gradient steps right after the reset.
         relabel: relabel the buffer with the pre-trained model first.
@@ -304,41 +287,35 @@ def agent_update_phase(
             f"The agent's critic reads {agent.reward_key!r}; a feedback run must train on the "
             "learned reward: build SACAgent(..., reward_key='learned_reward').")
     update = agent.update if update_fn is None else update_fn
-    start_time = time.time()
-    if relabel:
-        relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior,
-                        prior_value=prior_value)
-    metrics: dict[str, Any] = {}
-    out = None
-    if reset_critic:
-        agent.reset_critic()
-        for _ in range(reset_updates):
-            out = update(buffer.sample())
-    collector = make_collector(env, agent.actor, frames_per_batch=frames_per_batch,
-                               total_frames=num_steps, device=getattr(agent, "device", None),
-                               postproc=postproc)
-    done = 0
+    with stopwatch() as elapsed:
+        if relabel:
+            relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior,
+                            prior_value=prior_value)
+        metrics: dict[str, Any] = {}
+        out = None
+        if reset_critic:
+            agent.reset_critic()
+            for _ in range(reset_updates):
+                out = update(buffer.sample())
+        collector = make_collector(env, agent.actor, frames_per_batch=frames_per_batch,
+                                   total_frames=num_steps, device=getattr(agent, "device", None),
+                                   postproc=postproc)
+        done = 0
 
-    def store_default(batch):
-        batch = batch.reshape(-1).exclude("loc", "scale")
-        buffer.extend(batch)
-        if query_pool is not None:
-            query_pool.extend(batch)
+        def after_batch(batch):
+            nonlocal done
+            done += batch.numel()
+            if on_batch is not None:
+                on_batch(batch)
 
-    def after_batch(batch):
-        nonlocal done
-        done += batch.numel()
-        if on_batch is not None:
-            on_batch(batch)
-
-    last = collect_and_update(
-        collector, store=store or store_default, update=lambda: update(buffer.sample()),
-        updates_per_step=agent.cfg.updates_per_step, after_batch=after_batch,
-        bar=_progress(total=num_steps, desc="SDP agent update", unit="step",
-                      disable=not progress))
-    out = out if last is None else last
-    if out is not None:
-        metrics.update({f"train/{k}": float(v) for k, v in out.items()})
-    metrics["train/agent_update_steps"] = done
-    metrics["time/agent_update"] = time.time() - start_time
-    return metrics
+        last = collect_and_update(
+            collector, store=store, update=lambda: update(buffer.sample()),
+            updates_per_step=agent.cfg.updates_per_step, after_batch=after_batch,
+            bar=progress_bar(total=num_steps, desc="SDP agent update", unit="step",
+                          disable=not progress))
+        out = out if last is None else last
+        if out is not None:
+            metrics.update({f"train/{k}": float(v) for k, v in out.items()})
+        metrics["train/agent_update_steps"] = done
+        metrics["time/agent_update"] = elapsed()
+        return metrics

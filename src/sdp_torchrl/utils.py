@@ -1,8 +1,9 @@
 """Small helpers the library's own modules share: frozen-config overrides, the device, atomic
-writes, the package version."""
+writes, the package version, the wall clock."""
 
 from __future__ import annotations
 
+import datetime as _dt
 from dataclasses import fields, replace
 from importlib import metadata
 from pathlib import Path
@@ -158,3 +159,9 @@ def dotted(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[f"{prefix}{key}"] = value
     return out
+
+
+def now_iso() -> str:
+    """The current UTC time, ISO 8601 to the millisecond: the clock of the feedback store
+    and of a human teacher's journal, so that their answers carry the same format."""
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")

@@ -18,9 +18,15 @@ import numpy as np
 
 from sdp_torchrl.analysis._runs import RunRecord, read_run
 from sdp_torchrl.analysis._stats import auc, final_score
-from sdp_torchrl.human import RUN_NAMES, StudyPlan, validate_form
-from sdp_torchrl.human._form import FIELDS, MULTI_FIELDS
-from sdp_torchrl.human._study import PARTICIPANT_FILE, STUDY_FILE
+from sdp_torchrl.human import (
+    FIELDS,
+    MULTI_FIELDS,
+    PARTICIPANT_FILE,
+    RUN_NAMES,
+    STUDY_FILE,
+    StudyPlan,
+    validate_form,
+)
 
 SDP_ARM, PEBBLE_ARM = "sdp_pebble", "pebble"  # the arm names of study.json's order
 

@@ -41,8 +41,7 @@ import numpy as np
 from sdp_torchrl.analysis._human import PEBBLE_ARM, SDP_ARM, ParticipantRecord
 from sdp_torchrl.analysis._stats import auc, ci95, final_score, paired_test, welch_test
 from sdp_torchrl.analysis._tables import Comparison, compare
-from sdp_torchrl.human import cs_background
-from sdp_torchrl.human._form import PREFER_NOT
+from sdp_torchrl.human import PREFER_NOT, cs_background
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ from sdp_torchrl.data._buffers import (
     KeepPrefixWriter,
     make_agent_buffer,
 )
+from sdp_torchrl.data._policy import export_policy, load_policy, save_policy
 from sdp_torchrl.data._suboptimal import (
     LEARNED_REWARD_KEY,
     REQUIRED_KEYS,
@@ -17,11 +18,8 @@ from sdp_torchrl.data._suboptimal import (
     SuboptimalDataset,
     check_compatible,
     collect_suboptimal,
-    export_policy,
     fake_transitions,
-    load_policy,
     pseudo_label,
-    save_policy,
 )
 
 __all__ = [

@@ -80,7 +80,9 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
         """Every stored row, in storage order (the order written, until a full buffer
         wraps): a view of the storage (no copy), so the
         trainer reads whole columns (trajectory ids, observations, the prior flag) at once.
-        The one place that reads TorchRL's private ``storage._storage``."""
+        The buffer's one read of TorchRL's private ``storage._storage`` (its writer,
+        :class:`KeepPrefixWriter`, writes through the storage it is given); the trainer
+        and :func:`~sdp_torchrl.rewards.relabel_buffer_` read rows through here."""
         return self.storage._storage[: len(self)]
 
     def _on_storage_device(self, data: TensorDictBase) -> TensorDictBase:
@@ -144,7 +146,7 @@ class AgentReplayBuffer(TensorDictReplayBuffer):
         if len(self) > 0:
             # The storage's fields are fixed once it exists: list them once, not per step.
             if self._stored_keys is None:
-                self._stored_keys = frozenset(self.storage._storage.keys(True, True))
+                self._stored_keys = frozenset(self.rows().keys(True, True))
             missing = sorted(str(k) for k in self._stored_keys - set(data.keys(True, True)))
             if missing:
                 raise ValueError(

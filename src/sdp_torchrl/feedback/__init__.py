@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sdp_torchrl.feedback._pool import PEBBLE_POOL_EPISODES, QueryPool
+from sdp_torchrl.feedback._pool import PEBBLE_POOL_EPISODES, QueryPool, dump_pool, load_pool
 from sdp_torchrl.feedback._queries import (
     PREFERENCE_SCHEMES,
     SCALAR_SCHEMES,
@@ -38,6 +38,8 @@ __all__ = [
     "ScriptedScalarTeacher",
     "Teacher",
     "candidate_pool_size",
+    "dump_pool",
+    "load_pool",
     "make_teacher",
     "preference_query_scores",
     "scalar_query_scores",

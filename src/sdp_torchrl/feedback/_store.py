@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import bisect
-import datetime as _dt
 import json
 import math
 import os
@@ -17,14 +16,16 @@ from typing import Any, Literal
 import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase, is_non_tensor
 
+from sdp_torchrl.utils import now_iso
+
 Kind = Literal["preference", "scalar"]
-KINDS: tuple[str, ...] = ("preference", "scalar")
 # The sub-TensorDicts a query of each kind holds, and the answer field it gets.
 SEGMENT_KEYS: dict[str, tuple[str, ...]] = {
     "preference": ("segment_0", "segment_1"),
     "scalar": ("segment",),
 }
 ANSWER_FIELD: dict[str, str] = {"preference": "label", "scalar": "rating"}
+KINDS: tuple[str, ...] = tuple(SEGMENT_KEYS)
 PREFERENCE_LABELS = (0.0, 0.5, 1.0)  # 1 = segment_1 preferred, 0.5 = equally preferable
 
 QUERIES_DIR = "queries"
@@ -56,10 +57,6 @@ class _QueryBatch:
     @property
     def end_id(self) -> int:
         return self.first_id + len(self.data)
-
-
-def _now_iso() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
 
 
 def _as_tuple(key: NestedKey) -> tuple[str, ...]:
@@ -355,7 +352,7 @@ class FeedbackStore:
             blob = {
                 "format": _FORMAT, "version": _FORMAT_VERSION, "first_id": first_id,
                 "kind": kind, "session": int(session), "env_step": int(env_step),
-                "wall_time": _now_iso(), "batch_size": list(queries.batch_size),
+                "wall_time": now_iso(), "batch_size": list(queries.batch_size),
                 "sub_batch_sizes": sub_batch_sizes, "tensors": tensors,
             }
             final = self.queries_dir / f"{first_id:08d}.pt"
@@ -441,7 +438,7 @@ class FeedbackStore:
             "query_id": query_id, "session": batch.session, "env_step": batch.env_step,
             "kind": batch.kind, ANSWER_FIELD[batch.kind]: number, "skipped": skipped,
             "teacher": str(teacher), "time_taken_s": float(time_taken_s),
-            "wall_time": _now_iso(),
+            "wall_time": now_iso(),
         }
 
     def _write(self, records: list[dict[str, Any]]) -> None:

@@ -17,7 +17,14 @@ from sdp_torchrl.human._clips import (
     physics_states,
     write_mp4,
 )
-from sdp_torchrl.human._form import ParticipantForm, cs_background, validate_form
+from sdp_torchrl.human._form import (
+    FIELDS,
+    MULTI_FIELDS,
+    PREFER_NOT,
+    ParticipantForm,
+    cs_background,
+    validate_form,
+)
 from sdp_torchrl.human._journal import (
     CHOICES,
     AlreadyAnsweredError,
@@ -35,7 +42,14 @@ from sdp_torchrl.human._offline import (
     read_manifest,
 )
 from sdp_torchrl.human._server import LabelServer
-from sdp_torchrl.human._study import ARMS, RUN_NAMES, StudyPlan, arm_order
+from sdp_torchrl.human._study import (
+    ARMS,
+    PARTICIPANT_FILE,
+    RUN_NAMES,
+    STUDY_FILE,
+    StudyPlan,
+    arm_order,
+)
 from sdp_torchrl.human._teacher import HumanTeacher, HumanTeacherConfig, SessionAborted
 from sdp_torchrl.human._texts import StudyTexts, study_texts
 
@@ -43,6 +57,7 @@ __all__ = [
     "ARMS",
     "CHOICES",
     "DEFAULT_FPS",
+    "FIELDS",
     "PHYSICS_KEY",
     "AlreadyAnsweredError",
     "AnswerJournal",
@@ -51,11 +66,15 @@ __all__ = [
     "HumanTeacher",
     "HumanTeacherConfig",
     "LabelServer",
+    "MULTI_FIELDS",
     "OfflineLabelError",
+    "PARTICIPANT_FILE",
+    "PREFER_NOT",
     "ParticipantForm",
     "RUN_NAMES",
     "RecordPhysicsState",
     "RunMismatchError",
+    "STUDY_FILE",
     "SessionAborted",
     "StudyPlan",
     "StudyTexts",

@@ -12,7 +12,7 @@ import warnings
 from pathlib import Path
 from typing import IO, Any
 
-from sdp_torchrl.feedback._store import _now_iso
+from sdp_torchrl.utils import now_iso
 
 # Keys a participant presses map to these (1 = segment_1 preferred, as in the store).
 CHOICES: dict[str, float | None] = {"first": 0.0, "second": 1.0, "equal": 0.5, "skip": None}
@@ -121,9 +121,6 @@ def lock_folder(folder: str | os.PathLike) -> Any:
             "Stop that run first (Ctrl-C), then retry.") from None
     return handle
 
-
-# The feedback store's clock: answers in the journal and the store carry the same format.
-now_iso = _now_iso
 
 
 def is_duration(value: Any) -> bool:

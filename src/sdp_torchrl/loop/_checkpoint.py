@@ -8,8 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from sdp_torchrl.data import AgentReplayBuffer
-from sdp_torchrl.feedback import QueryPool
-from sdp_torchrl.feedback._pool import dump_pool, load_pool
+from sdp_torchrl.feedback import QueryPool, dump_pool, load_pool
 from sdp_torchrl.training import load_checkpoint, save_checkpoint
 
 STATE_FILE = "state.pt"

@@ -38,10 +38,8 @@ the constructor):
 from __future__ import annotations
 
 import math
-import time
 import warnings
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -62,19 +60,20 @@ from sdp_torchrl.loop._parts import TrainerParts, build_parts, check_teacher
 from sdp_torchrl.loop._reward_training import fit_reward_model
 from sdp_torchrl.rewards import relabel_buffer_
 from sdp_torchrl.sdp import (
-    _progress,
     agent_update_phase,
     pretrain_reward_model,
     start_feedback_phase,
 )
 from sdp_torchrl.training import (
     RunLogger,
+    collect_and_update,
     evaluate,
     make_collector,
+    progress_bar,
     rng_state,
     set_rng_state,
+    stopwatch,
 )
-from sdp_torchrl.training._collect import collect_and_update
 
 
 class HumanInTheLoopTrainer:
@@ -145,6 +144,8 @@ class HumanInTheLoopTrainer:
         self._last_feedback_step = 0
         self._last_save_step = 0
         self.last_eval: dict[str, float] = {}
+        #: Wall seconds by phase (:func:`~sdp_torchrl.training.stopwatch`), logged as
+        #: ``time/<name>`` at the end; ``benchmarks/throughput.py`` reads them per phase.
         self.timings: dict[str, float] = {}
 
     @classmethod
@@ -248,7 +249,7 @@ class HumanInTheLoopTrainer:
         self.step += batch.numel()
 
     def _bar(self, steps: int, desc: str):
-        return _progress(total=steps, desc=desc, unit="step", disable=not self.progress)
+        return progress_bar(total=steps, desc=desc, unit="step", disable=not self.progress)
 
     def _advance(self, batch: TensorDictBase) -> None:
         """Counts env steps and runs the evaluation schedule."""
@@ -256,18 +257,8 @@ class HumanInTheLoopTrainer:
         if self.step // self.eval_every > prev // self.eval_every:
             self.evaluate()
 
-    @contextmanager
-    def _timed(self, name: str) -> Iterator[None]:
-        """Adds the wall time of the ``with`` block to ``timings[name]`` (logged as
-        ``time/<name>`` at the end; ``benchmarks/throughput.py`` reads them per phase)."""
-        start = time.time()
-        try:
-            yield
-        finally:
-            self.timings[name] = self.timings.get(name, 0.0) + time.time() - start
-
     def evaluate(self) -> dict[str, float]:
-        with self._timed("eval"):
+        with stopwatch(self.timings, "eval"):
             self.last_eval, _ = evaluate(self.eval_env, self.agent.actor, self.eval_episodes)
         self.logger.log({**self.last_eval, "feedback/labels": self.store.num_labels()}, self.step)
         return self.last_eval
@@ -306,7 +297,7 @@ class HumanInTheLoopTrainer:
         """Relabels the agent buffer with the current reward model; with
         ``sdp.relabel_prior=False`` the prior rows are written ``r_min`` instead (the
         no-relabel ablation and the Yu et al. (2022) baseline)."""
-        with self._timed("relabel"):
+        with stopwatch(self.timings, "relabel"):
             relabel_buffer_(self.buffer, self.reward_model,
                             freeze_prior=not self.cfg.sdp.relabel_prior, prior_value=self.r_min)
 
@@ -354,7 +345,7 @@ class HumanInTheLoopTrainer:
         steps, the fairness rule) and never enter the query pool: their true reward is the
         source task's, so a scripted teacher would rate them for the wrong task.
         """
-        with self._timed("random"):
+        with stopwatch(self.timings, "random"):
             if self.prior_data is not None:
                 batch = self._prior_batch(self.prior_data)[: self.total_steps]
                 self._store(self._unique_traj_ids(batch), "prior_data")
@@ -393,7 +384,7 @@ class HumanInTheLoopTrainer:
         if steps <= 0:
             return
         # Evaluations inside the phase count here and under "eval" alike.
-        with self._timed("unsup"):
+        with stopwatch(self.timings, "unsup"):
             self.agent.set_reward_key("intrinsic_reward")
             # BPref's state entropy: the k-NN distance of the sampled s_t to all stored states
             # (s_t is stored itself, hence the (k+1)-th neighbour). Stored rows never change
@@ -435,7 +426,7 @@ class HumanInTheLoopTrainer:
         steps = min(self.task.episode_length, self.total_steps - self.step)
         if steps <= 0:
             return
-        with self._timed("first_episode"):
+        with stopwatch(self.timings, "first_episode"):
             collect_and_update(self._collector(self.agent.actor, steps),
                                store=lambda batch: self._store(batch, "feedback"),
                                after_batch=self._advance, bar=self._bar(steps, "first episode"))
@@ -468,7 +459,7 @@ class HumanInTheLoopTrainer:
             self.reward_model.zero_init_()
             metrics["reward_model/pretrain_zero_init"] = 1.0
         elif sdp.pretrain:
-            with self._timed("pretrain"):
+            with stopwatch(self.timings, "pretrain"):
                 metrics.update(pretrain_reward_model(
                     self.reward_model, self.pretraining_inputs(), self.r_min,
                     form=sdp.pretrain_form, activation=sdp.pretrain_activation,
@@ -491,7 +482,7 @@ class HumanInTheLoopTrainer:
                     self.total_steps - self.step)
         # Without pre-training the model has learned nothing about the prior rows: they
         # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
-        with self._timed("agent_update"):
+        with stopwatch(self.timings, "agent_update"):
             metrics = agent_update_phase(
                 self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
                 store=lambda batch: self._store(batch, "agent_update"), reset_critic=True,
@@ -512,21 +503,22 @@ class HumanInTheLoopTrainer:
         if n <= 0:
             self._last_feedback_step = self.step  # budget spent: check again a period later
             return {}
-        start = time.time()
-        returns = self.pool.episode_returns(last=10)
-        if returns:
-            self.teacher.observe_returns(float(np.mean(returns)), self.task.episode_length)
-        queries = self.kind.draw_queries(self.pool, self.reward_model, n,
-                                         candidates=n * queries_cfg.candidate_multiplier,
-                                         sampling=queries_cfg.sampling, generator=self.generator)
-        ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions + 1,
-                                     kind=self.kind.name)
-        # The ids let a human teacher journal each answer under its store id (crash-safe).
-        queries = queries.clone(recurse=False).set("query_id", torch.tensor(ids, dtype=torch.int64))
-        return self._hold_session(queries, env_step=self.step, start=start)
+        with stopwatch(self.timings, "feedback_sessions") as elapsed:
+            returns = self.pool.episode_returns(last=10)
+            if returns:
+                self.teacher.observe_returns(float(np.mean(returns)), self.task.episode_length)
+            queries = self.kind.draw_queries(
+                self.pool, self.reward_model, n, candidates=n * queries_cfg.candidate_multiplier,
+                sampling=queries_cfg.sampling, generator=self.generator)
+            ids = self.store.add_queries(queries, env_step=self.step, session=self.sessions + 1,
+                                         kind=self.kind.name)
+            # The ids let a human teacher journal each answer under its store id (crash-safe).
+            queries = queries.clone(recurse=False).set("query_id",
+                                                       torch.tensor(ids, dtype=torch.int64))
+            return self._hold_session(queries, env_step=self.step, elapsed=elapsed)
 
     def _hold_session(self, queries: TensorDictBase, *, env_step: int,
-                      start: float) -> dict[str, float]:
+                      elapsed: Callable[[], float]) -> dict[str, float]:
         """The rest of a session whose queries are in the store: ask the teacher about
         ``queries`` (those still unanswered), train, relabel, log. Counts the session.
 
@@ -534,7 +526,7 @@ class HumanInTheLoopTrainer:
             queries: the session's unanswered queries, with their store ``query_id``.
             env_step: the step at which the session's queries were stored (the next
                 session is due a feedback period after it).
-            start: when the session started (``time.time()``).
+            elapsed: the seconds since the session started (its :func:`~sdp_torchrl.training.stopwatch`).
         """
         self.sessions += 1
         skipped = 0
@@ -548,10 +540,8 @@ class HumanInTheLoopTrainer:
             "feedback/sessions": self.sessions,
             "feedback/skipped": skipped,
             "reward_model/true_corr": self.reward_correlation(),
-            "time/feedback_session": time.time() - start,
+            "time/feedback_session": elapsed(),
         })
-        self.timings["feedback_sessions"] = (self.timings.get("feedback_sessions", 0.0)
-                                             + time.time() - start)
         self._last_feedback_step = env_step
         self.logger.log(metrics, self.step)
         return metrics
@@ -562,17 +552,17 @@ class HumanInTheLoopTrainer:
         :meth:`after_answers`. Returns the answers."""
         queries = queries.clone(recurse=False).set(
             "session", torch.full((len(queries),), self.sessions, dtype=torch.int64))
-        asked = time.time()
-        answers = self.teacher.answer(queries)
+        with stopwatch() as asked:
+            answers = self.teacher.answer(queries)
         self.store.record_batch(queries.get("query_id").tolist(), answers,
-                                teacher=self.teacher.name, time_taken_s=time.time() - asked)
+                                teacher=self.teacher.name, time_taken_s=asked())
         self.after_answers(queries, answers)
         return answers
 
     def fit_reward(self) -> dict[str, float]:
         """Fits the reward model on every stored label (``cfg.reward_model``'s schedule)."""
         rm = self.cfg.reward_model
-        with self._timed("reward_training"):
+        with stopwatch(self.timings, "reward_training"):
             return fit_reward_model(
                 self.reward_loss, self.reward_optim, self.store.training_set(self.kind.name),
                 max_epochs=rm.max_epochs, batch_size=rm.batch_size,
@@ -602,7 +592,7 @@ class HumanInTheLoopTrainer:
         """Checkpoints everything the run needs to resume: networks, optimisers, the agent
         buffer, the query pool, counters, the phase and RNG states. (The labels themselves
         are already on disk in the feedback store.)"""
-        with self._timed("checkpoint"):
+        with stopwatch(self.timings, "checkpoint"):
             self._write_checkpoint()
         self._last_save_step = self.step
 
@@ -653,8 +643,10 @@ class HumanInTheLoopTrainer:
         self.load_extra_state(state.get("extra", {}))
         if self.store.num_queries > state["queries"]:
             # One batch of queries per session: the last batch is the interrupted session's.
-            self._hold_session(self.store.pending_queries(self.kind.name),
-                               env_step=self.store.sessions()[-1]["env_step"], start=time.time())
+            with stopwatch(self.timings, "feedback_sessions") as elapsed:
+                self._hold_session(self.store.pending_queries(self.kind.name),
+                                   env_step=self.store.sessions()[-1]["env_step"],
+                                   elapsed=elapsed)
         elif self.store.num_labels() != state["labels"]:
             self.fit_reward()
             self._relabel()
@@ -680,19 +672,19 @@ class HumanInTheLoopTrainer:
 
     def _run_phases(self) -> dict[str, Any]:
         """The body of :meth:`train`: resume or start, then the feedback phase."""
-        start = time.time()
-        if not self.resume():
-            self.start()
-        if self.phase == "first_session":
-            with self._timed("first_session"):
-                self.first_feedback_session()
-        self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
-        if self.step % self.eval_every:
-            self.evaluate()
-        self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
-        return {"steps": self.step, "final_score": self.last_eval.get("eval/score"),
-                "labels": self.store.num_labels(), "sessions": self.sessions,
-                "wall_time_s": time.time() - start}
+        with stopwatch() as elapsed:
+            if not self.resume():
+                self.start()
+            if self.phase == "first_session":
+                with stopwatch(self.timings, "first_session"):
+                    self.first_feedback_session()
+            self.feedback_phase()  # SAC on r̂, a feedback session every feedback_frequency
+            if self.step % self.eval_every:
+                self.evaluate()
+            self.logger.log({f"time/{k}": v for k, v in self.timings.items()}, self.step)
+            return {"steps": self.step, "final_score": self.last_eval.get("eval/score"),
+                    "labels": self.store.num_labels(), "sessions": self.sessions,
+                    "wall_time_s": elapsed()}
 
     def start(self) -> None:
         """Algorithm 1's steps before the first feedback session, in order, then a
@@ -752,7 +744,7 @@ class HumanInTheLoopTrainer:
                                     sessions=self.sessions, refresh=False)
 
             # Its sessions, evaluations and checkpoints count here and under their own names.
-            with self._timed("feedback_phase"):
+            with stopwatch(self.timings, "feedback_phase"):
                 collect_and_update(self._collector(self.agent.actor, remaining),
                                    store=lambda batch: self._store(batch, "feedback"),
                                    update=lambda: self.agent_step(self.buffer.sample()),

@@ -10,7 +10,6 @@ only through θ'. The real critics, their targets, the actor and α never move.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -24,6 +23,7 @@ from torchrl.objectives.sac import compute_rsample_log_prob
 from sdp_torchrl.envs import get_task
 from sdp_torchrl.loop import HumanInTheLoopTrainer
 from sdp_torchrl.rewards import BradleyTerryLoss
+from sdp_torchrl.training import stopwatch
 from sdp_torchrl.utils import override_fields
 
 QReduction = Literal["mean", "min"]
@@ -333,20 +333,20 @@ class MRNTrainer(HumanInTheLoopTrainer):
         pairs = self.store.training_set("preference", keys=("observation", "action"))
         if len(pairs) == 0:
             return {}
-        start = time.time()
-        cfg = self.method_cfg
-        size = min(len(pairs), cfg.outer_batch_size or self.cfg.reward_model.batch_size)
-        # The store keeps labels on the CPU; the critics and r̂ run on the trainer's device.
-        pairs = pairs[torch.randperm(len(pairs), generator=self.generator)[:size]].to(self.device)
-        inner_lr = self.sac_cfg.critic_lr if cfg.inner_lr is None else cfg.inner_lr
-        metrics = meta_update(self.agent.loss, self.reward_model, self.reward_optim,
-                              self.buffer.sample(), pairs, inner_lr=inner_lr,
-                              q_reduction=cfg.q_reduction)
-        # The stored learned rewards came from the model before this step; the trainer's
-        # relabel keeps the prior rows at r_min where an ablation says so.
-        self._relabel()
-        self.meta_updates += 1
-        self.timings["mrn"] = self.timings.get("mrn", 0.0) + time.time() - start
+        with stopwatch(self.timings, "mrn"):
+            cfg = self.method_cfg
+            size = min(len(pairs), cfg.outer_batch_size or self.cfg.reward_model.batch_size)
+            # The store keeps labels on the CPU; the critics and r̂ run on the trainer's device.
+            pairs = pairs[torch.randperm(len(pairs), generator=self.generator)[:size]]
+            pairs = pairs.to(self.device)
+            inner_lr = self.sac_cfg.critic_lr if cfg.inner_lr is None else cfg.inner_lr
+            metrics = meta_update(self.agent.loss, self.reward_model, self.reward_optim,
+                                  self.buffer.sample(), pairs, inner_lr=inner_lr,
+                                  q_reduction=cfg.q_reduction)
+            # The stored learned rewards came from the model before this step; the trainer's
+            # relabel keeps the prior rows at r_min where an ablation says so.
+            self._relabel()
+            self.meta_updates += 1
         self.logger.log({"mrn/outer_loss": metrics["outer_loss"],
                          "mrn/accuracy": metrics["accuracy"],
                          "mrn/meta_updates": self.meta_updates}, self.step)

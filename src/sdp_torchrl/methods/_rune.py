@@ -8,7 +8,7 @@ from typing import Any
 from tensordict import TensorDictBase
 
 from sdp_torchrl.loop import HumanInTheLoopTrainer
-from sdp_torchrl.rewards._transforms import LEARNED_REWARD, LEARNED_REWARD_STD
+from sdp_torchrl.rewards import LEARNED_REWARD, LEARNED_REWARD_STD
 from sdp_torchrl.utils import override_fields
 
 LEARNED_REWARD_MEAN = "learned_reward_mean"

@@ -11,6 +11,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
+from sdp_torchrl.training import code_commit, code_version
 from sdp_torchrl.utils import dotted
 
 
@@ -127,3 +128,33 @@ def print_config_notes(tag: str, notes: tuple[str, ...], overridden: dict[str, A
     if changed := dotted(overridden):
         print(f"[{tag}] overridden on the command line: "
               + ", ".join(f"{k}={v}" for k, v in changed.items()))
+
+
+def resolved_config(cfg: DictConfig, device: Any, sac_cfg: Any, fb_cfg: Any = None,
+                    method_cfg: Any = None) -> dict[str, Any]:
+    """The mapping a run's ``config.yaml`` stores: ``cfg`` plus what it resolved to.
+
+    Every recipe builds it here, so every run folder records the same things: the SAC
+    config used (``resolved_sac``), the feedback config (``resolved_feedback``) and the
+    method's (``resolved_method``) where the run has them, the device, and the code that
+    ran (``code_version``: a finished run is reused only by the same code;
+    ``code_commit``: where that code lies, to check out).
+
+    Args:
+        cfg: the run's composed Hydra config.
+        device: the resolved device.
+        sac_cfg: the :class:`~sdp_torchrl.agents.SACConfig` used.
+        fb_cfg: the :class:`~sdp_torchrl.loop.FeedbackConfig` used, or None (SAC alone).
+        method_cfg: the method's config dataclass, or None (PEBBLE, SAC alone).
+    """
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
+    if fb_cfg is not None:
+        resolved["resolved_feedback"] = fb_cfg.to_dict()
+    resolved["resolved_device"] = str(device)
+    resolved["code_version"] = code_version()
+    resolved["code_commit"] = code_commit()
+    if method_cfg is not None:
+        resolved["resolved_method"] = {k: getattr(method_cfg, k)
+                                       for k in method_cfg.__dataclass_fields__}
+    return resolved

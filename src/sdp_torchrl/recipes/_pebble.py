@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from sdp_torchrl.agents import SACConfig, sac_preset
 from sdp_torchrl.analysis import plot_curve
@@ -20,12 +20,10 @@ from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal
 from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
-from sdp_torchrl.recipes._config import print_config_notes, set_fields
+from sdp_torchrl.recipes._config import print_config_notes, resolved_config, set_fields
 from sdp_torchrl.training import (
     RunFolder,
     RunLogger,
-    code_commit,
-    code_version,
     machine_load,
     phase_steps,
     speed_record,
@@ -90,16 +88,7 @@ def resolve_pebble_config(
                              human=cfg.experiment == "human")
     method_cfg = method_config(cfg.method, cfg.env_id, cfg.scale, set_fields(cfg.method_args))
     fb_cfg = method_feedback_config(cfg.method, fb_cfg, method_cfg).override(**set_fields(cfg.fb))
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
-    resolved["resolved_feedback"] = fb_cfg.to_dict()
-    resolved["resolved_device"] = str(device)
-    resolved["code_version"] = code_version()  # a finished run is reused only by the same code
-    resolved["code_commit"] = code_commit()  # where that code lies, to check out
-    if method_cfg is not None:
-        resolved["resolved_method"] = {k: getattr(method_cfg, k)
-                                       for k in method_cfg.__dataclass_fields__}
-    return sac_cfg, fb_cfg, method_cfg, resolved
+    return sac_cfg, fb_cfg, method_cfg, resolved_config(cfg, device, sac_cfg, fb_cfg, method_cfg)
 
 
 #: What may differ when a run folder's run resumes, besides its length, threads and device

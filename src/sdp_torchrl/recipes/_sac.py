@@ -7,19 +7,15 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import sys
-import time
 from typing import Any
 
 import torch
-from omegaconf import DictConfig, OmegaConf
-from torchrl._utils import timeit
-from tqdm.auto import tqdm
+from omegaconf import DictConfig
 
 from sdp_torchrl.agents import SACAgent, sac_preset
 from sdp_torchrl.data import make_agent_buffer
 from sdp_torchrl.envs import make_env
-from sdp_torchrl.recipes._config import set_fields
+from sdp_torchrl.recipes._config import resolved_config, set_fields
 from sdp_torchrl.training import (
     RunFolder,
     RunLogger,
@@ -27,9 +23,11 @@ from sdp_torchrl.training import (
     load_checkpoint,
     machine_load,
     make_collector,
+    progress_bar,
     rng_state,
     save_checkpoint,
     set_rng_state,
+    stopwatch,
 )
 from sdp_torchrl.utils import resolve_device
 
@@ -54,9 +52,7 @@ def run_sac(cfg: DictConfig) -> dict[str, Any]:
     folder = RunFolder(cfg.run_dir, "sac")
     run_dir = folder.path
     ckpt_dir = run_dir / "checkpoint"
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    resolved["resolved_sac"] = {k: getattr(sac_cfg, k) for k in sac_cfg.__dataclass_fields__}
-    resolved["resolved_device"] = str(device)
+    resolved = resolved_config(cfg, device, sac_cfg)
     # Besides its length, threads and device (RunFolder.ALWAYS_RESUMABLE), how a run is
     # logged and recorded may change; any other change needs its own run_dir.
     folder.check_same_settings(resolved, may_change=(
@@ -127,55 +123,57 @@ def run_sac(cfg: DictConfig) -> dict[str, Any]:
         })
 
     last_eval: dict[str, float] = {}
+    timings: dict[str, float] = {}  # seconds by part, logged as time/<part>
     side_time = 0.0  # evaluation and checkpoint time, excluded from the training throughput
     start_steps = done_steps
     updates_per_batch = frames_per_batch * sac_cfg.updates_per_step
-    start = time.time()
     load_start = machine_load()
-    bar = tqdm(total=total_steps, initial=done_steps, desc=f"sac {cfg.env_id}", unit="step",
-               dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 30.0)
+    bar = progress_bar(total=total_steps, initial=done_steps, desc=f"sac {cfg.env_id}",
+                       unit="step")
     train_metrics = None
-    for batch in collector:
-        # -- collect: the collector just stepped the env with the current actor.
-        with timeit("extend"):
-            # The actor's distribution parameters are not part of a transition.
-            buffer.extend(batch.reshape(-1).exclude("loc", "scale"))
-        prev_steps, done_steps = done_steps, done_steps + batch.numel()
-        # -- train the agent on the true reward.
-        if done_steps > cfg.random_steps:
-            with timeit("update"):
-                for _ in range(updates_per_batch):
-                    train_metrics = agent.update(buffer.sample())
-        bar.update(batch.numel())
-        # -- log, evaluate and checkpoint on their schedules.
-        if done_steps // cfg.log_every > prev_steps // cfg.log_every:
-            metrics = {"time/env_steps_per_s": done_steps / max(time.time() - start, 1e-9)}
-            if train_metrics is not None:
-                metrics.update({f"train/{k}": v for k, v in train_metrics.items()})
-            metrics.update({f"time/{k}": v for k, v in timeit.todict(percall=False).items()})
-            logger.log(metrics, done_steps)
-        if done_steps // cfg.eval_every > prev_steps // cfg.eval_every or done_steps >= total_steps:
-            side_start = time.time()
-            with timeit("eval"):
-                last_eval, frames = evaluate(eval_env, agent.actor, cfg.eval_episodes,
-                                             record_video=cfg.video, video_size=cfg.video_size,
-                                             video_frames=cfg.video_frames)
-            logger.log(last_eval, done_steps)
-            if frames is not None:
-                logger.log_video("eval/video", frames, done_steps)
-            bar.set_postfix(score=f"{last_eval['eval/score']:.1f}")
-            side_time += time.time() - side_start
-        if done_steps // cfg.checkpoint_every > prev_steps // cfg.checkpoint_every:
-            side_start = time.time()
-            with timeit("checkpoint"):
-                checkpoint(done_steps)
-            side_time += time.time() - side_start
-    loop_time = time.time() - start
-    bar.close()
-    collector.shutdown()
-    checkpoint(done_steps)
+    with stopwatch() as elapsed:
+        for batch in collector:
+            # -- collect: the collector just stepped the env with the current actor.
+            with stopwatch(timings, "extend"):
+                # The actor's distribution parameters are not part of a transition.
+                buffer.extend(batch.reshape(-1).exclude("loc", "scale"))
+            prev_steps, done_steps = done_steps, done_steps + batch.numel()
+            # -- train the agent on the true reward.
+            if done_steps > cfg.random_steps:
+                with stopwatch(timings, "update"):
+                    for _ in range(updates_per_batch):
+                        train_metrics = agent.update(buffer.sample())
+            bar.update(batch.numel())
+            # -- log, evaluate and checkpoint on their schedules.
+            if done_steps // cfg.log_every > prev_steps // cfg.log_every:
+                metrics = {"time/env_steps_per_s": done_steps / max(elapsed(), 1e-9)}
+                if train_metrics is not None:
+                    metrics.update({f"train/{k}": v for k, v in train_metrics.items()})
+                metrics.update({f"time/{k}": v for k, v in timings.items()})
+                logger.log(metrics, done_steps)
+            if (done_steps // cfg.eval_every > prev_steps // cfg.eval_every
+                    or done_steps >= total_steps):
+                with stopwatch() as side:
+                    with stopwatch(timings, "eval"):
+                        last_eval, frames = evaluate(
+                            eval_env, agent.actor, cfg.eval_episodes, record_video=cfg.video,
+                            video_size=cfg.video_size, video_frames=cfg.video_frames)
+                    logger.log(last_eval, done_steps)
+                    if frames is not None:
+                        logger.log_video("eval/video", frames, done_steps)
+                    bar.set_postfix(score=f"{last_eval['eval/score']:.1f}")
+                side_time += side()
+            if done_steps // cfg.checkpoint_every > prev_steps // cfg.checkpoint_every:
+                with stopwatch(timings, "checkpoint") as side:
+                    checkpoint(done_steps)
+                side_time += side()
+        loop_time = elapsed()
+        bar.close()
+        collector.shutdown()
+        checkpoint(done_steps)
+        wall_time = elapsed()
     summary = {"env_id": cfg.env_id, "seed": cfg.seed, "steps": done_steps,
-               "final_score": last_eval.get("eval/score"), "wall_time_s": time.time() - start,
+               "final_score": last_eval.get("eval/score"), "wall_time_s": wall_time,
                # Env steps/s of this session's loop (updates included), without the time
                # spent evaluating and checkpointing.
                "train_env_steps_per_s": (done_steps - start_steps) / max(loop_time - side_time, 1e-9),

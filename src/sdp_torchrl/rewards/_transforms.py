@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -158,14 +159,12 @@ class LearnedReward(Transform):
         return observation_spec
 
 
-def _storage_td(buffer: ReplayBuffer) -> TensorDictBase:
-    storage = buffer.storage
-    data = getattr(storage, "_storage", None)
-    if not isinstance(data, TensorDictBase):
-        raise TypeError(
-            "relabel_buffer_ needs a TensorDict-backed storage (LazyTensorStorage or "
-            f"LazyMemmapStorage); got {type(storage).__name__}.")
-    return data
+def _stored_rows(buffer: Any) -> TensorDictBase:
+    rows = getattr(buffer, "rows", None)
+    if not callable(rows):
+        raise TypeError("relabel_buffer_ needs an AgentReplayBuffer (its rows() view of the "
+                        f"storage); got {type(buffer).__name__}.")
+    return rows()
 
 
 @torch.no_grad()
@@ -187,7 +186,7 @@ def relabel_buffer_(
     non-stationary. The prior (sub-optimal) data is relabelled too, per the paper's
     relabelling appendix; ``freeze_prior=True`` keeps it at its pseudo-label instead, for
     that ablation (the reference code's "skip prior data" branch was a no-op; this one is
-    tested). Work is done on the raw storage in chunks of ``chunk_size`` rows, one
+    tested). Work is done on the stored rows in chunks of ``chunk_size`` rows, one
     vectorised ensemble call per chunk, so no transform runs and nothing is copied per item.
 
     The chunks run on the model's device. With the storage on the same device (the trainer
@@ -196,7 +195,8 @@ def relabel_buffer_(
     back.
 
     Args:
-        buffer: a replay buffer whose storage holds ``observation``, ``action`` and
+        buffer: an :class:`~sdp_torchrl.data.AgentReplayBuffer` (read through its
+            ``rows()`` view) whose rows hold ``observation``, ``action`` and
             ``("next", out_key)``.
         reward_model: the current reward ensemble.
         chunk_size: rows per model call. 4096 keeps a chunk's [M, chunk, 128] activations
@@ -214,8 +214,8 @@ def relabel_buffer_(
     Returns:
         The number of rows rewritten.
     """
-    data = _storage_td(buffer)
-    n = len(buffer.storage)
+    data = _stored_rows(buffer)  # a view: writing into its columns writes the storage
+    n = data.shape[0]
     obs_key, act_key = reward_model.in_keys
     nxt = data.get("next")
     reward = nxt.get(out_key)

@@ -7,7 +7,7 @@ from sdp_torchrl.training._checkpoint import (
     save_checkpoint,
     set_rng_state,
 )
-from sdp_torchrl.training._collect import make_collector
+from sdp_torchrl.training._collect import collect_and_update, make_collector, progress_bar
 from sdp_torchrl.training._evaluation import evaluate
 from sdp_torchrl.training._logging import WANDB_MODES, RunLogger, read_metrics
 from sdp_torchrl.training._reuse import (
@@ -19,12 +19,14 @@ from sdp_torchrl.training._reuse import (
 )
 from sdp_torchrl.training._run_folder import RunFolder
 from sdp_torchrl.training._speed import busy_warning, machine_load, phase_steps, speed_record
+from sdp_torchrl.training._timing import stopwatch
 
 __all__ = [
     "WANDB_MODES",
     "RunFolder",
     "RunLogger",
     "busy_warning",
+    "collect_and_update",
     "code_commit",
     "code_version",
     "config_key",
@@ -35,9 +37,11 @@ __all__ = [
     "machine_load",
     "make_collector",
     "phase_steps",
+    "progress_bar",
     "read_metrics",
     "rng_state",
     "save_checkpoint",
     "set_rng_state",
     "speed_record",
+    "stopwatch",
 ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -10,6 +11,7 @@ from tensordict import TensorDictBase
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
+from tqdm.auto import tqdm
 
 from sdp_torchrl.envs import ENV_DEVICE
 from sdp_torchrl.utils import resolve_device
@@ -130,3 +132,9 @@ def collect_and_update(
         bar.close()
     collector.shutdown(close_env=False)
     return out
+
+
+def progress_bar(**kwargs: Any) -> tqdm:
+    """A tqdm bar (``kwargs`` as tqdm's) that redraws twice a second on a terminal and
+    every 30 s into a log file, so that a batch job's log is not one line per update."""
+    return tqdm(dynamic_ncols=True, mininterval=0.5 if sys.stderr.isatty() else 30.0, **kwargs)
