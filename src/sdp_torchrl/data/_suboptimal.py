@@ -43,6 +43,7 @@ __all__ = [
     "DatasetCorruptError",
     "DatasetMismatchError",
     "SuboptimalDataset",
+    "as_env_batch",
     "check_compatible",
     "collect_suboptimal",
     "fake_transitions",
@@ -645,4 +646,39 @@ def pseudo_label(
         shape, dtype = (*data.batch_size, 1), torch.float32
     out = data.copy()
     out.set(key, torch.empty(shape, dtype=dtype).fill_(r_min))
+    return out
+
+
+def as_env_batch(dataset: SuboptimalDataset, env: EnvBase, learned_reward: float) -> TensorDict:
+    """The dataset's transitions with exactly the fields a collector batch of ``env`` has,
+    so that they share an agent buffer's storage with online data.
+
+    Args:
+        dataset: the transitions (e.g. another task's, for the transfer experiment).
+        env: the env whose collector batches they stand beside (its ``fake_tensordict``
+            gives the fields).
+        learned_reward: the value of ``("next", "learned_reward")``: the pseudo-label
+            ``r_min`` (relabelling overwrites it). Fields a dataset does not keep (the
+            running ``episode_reward``, the ensemble std) start at 0.
+
+    Examples:
+        >>> env = make_env("dmc:cartpole-swingup")
+        >>> data = collect_suboptimal(env, 20, progress=False)
+        >>> as_env_batch(data, env, 0.0).batch_size
+        torch.Size([20])
+    """
+    data = dataset.data
+    n = data.batch_size[0]
+    template = env.fake_tensordict()
+    out = TensorDict({}, batch_size=[n])
+    for key in template.keys(include_nested=True, leaves_only=True):
+        spec_value = template.get(key)
+        if key in data.keys(include_nested=True, leaves_only=True):
+            out.set(key, data.get(key).clone())
+        elif key == LEARNED_REWARD_KEY:
+            out.set(key, torch.full((n, *spec_value.shape), learned_reward,
+                                    dtype=spec_value.dtype))
+        else:
+            out.set(key, torch.zeros((n, *spec_value.shape), dtype=spec_value.dtype))
+    out.set(TRAJ_KEY, data.get(TRAJ_KEY).clone())
     return out

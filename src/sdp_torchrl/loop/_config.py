@@ -495,9 +495,9 @@ def feedback_preset(
     if scale != "cpu":
         raise ValueError(f"Unknown scale {scale!r}; choose 'paper' or 'cpu'.")
     cartpole = name == "cartpole-swingup"
-    # results/archive/effect_bisection.md: the loop reported to show SDP's effect on cartpole at this
-    # scale used a tanh output in every phase and no exploration phase. Scripted preferences
-    # only: scalar ratings (Deep TAMER's Q* ratings reach ~100) need an unbounded output.
+    # The loop reported to show SDP's effect on cartpole at this scale used a tanh output in
+    # every phase and no exploration phase (docs/results.md). Scripted preferences only:
+    # scalar ratings (Deep TAMER's Q* ratings reach ~100) need an unbounded output.
     cartpole_preference = cartpole and not human and feedback == "preference"
     learning, unsup = _CPU_LEARNING_STEPS, 0 if cartpole_preference else 2_000
     # The paper's DMControl sessions come every 20000 of about 450k learning steps (4.4%);
@@ -517,22 +517,22 @@ def feedback_preset(
             "model {num_members}x{hidden_sizes} as the paper; the SAC side follows the cpu SAC "
             "preset")
     if cartpole:
-        # Steps 19-22 of results/archive/effect_bisection.md: from raw observations the reward learns
-        # the pole's angular speed (std 1.5 rad/s over the random steps) rather than its angle
-        # (cos θ, std 0.13) and pays for spinning; standardised inputs teach it the angle.
-        # Every cartpole teacher: the cause lies in the reward's inputs, not in who labels.
+        # From raw observations the reward learns the pole's angular speed (std 1.5 rad/s over
+        # the random steps) rather than its angle (cos θ, std 0.13) and pays for spinning;
+        # standardised inputs teach it the angle (docs/results.md). Every cartpole teacher:
+        # the cause lies in the reward's inputs, not in who labels.
         reward_model.update(input_standardization="random_steps")
         text += ("; cartpole: reward inputs standardised by the random steps' mean and std in "
                  "both arms (input_standardization={input_standardization}; paper: raw "
-                 "observations; from them the reward learns the pole's speed, not its angle, and no arm had left the swing-up plateau in 100k "
-                 "learning steps; results/archive/effect_bisection.md, steps 19-22)")
+                 "observations, from which the reward learns the pole's speed, not its angle; "
+                 "docs/results.md)")
         if human:
             text += ", measured with scripted preferences and ratings, not yet with a human"
     if cartpole_preference:
         reward_model.update(feedback_activation="tanh")
-        text += ("; {feedback_activation} reward output in every phase and both arms (paper: "
-                 "leaky ReLU after pre-training); it and the missing exploration phase follow the loop reported "
-                 "to show SDP's effect at this scale")
+        text += ("; {feedback_activation} reward output in every phase and both arms and no "
+                 "exploration phase (paper: leaky ReLU after pre-training, and exploration), as "
+                 "the loop that showed SDP's effect at this scale; docs/results.md")
     notes.append(text)
     return with_note(cfg.override(schedule=schedule, reward_model=reward_model, scale="cpu"),
                      "; ".join(notes))

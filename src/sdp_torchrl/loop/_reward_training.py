@@ -1,4 +1,5 @@
-"""Fitting the reward ensemble to the labels gathered so far."""
+"""Fitting the reward ensemble to the labels gathered so far, and how well it tracks the true
+reward."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ import math
 import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import LossModule
+
+from sdp_torchrl.data import PRIOR_KEY
 
 
 def fit_reward_model(
@@ -86,3 +89,24 @@ def fit_reward_model(
             break
     return {"reward_model/loss": loss_value, "reward_model/accuracy": accuracy,
             "reward_model/epochs": epoch}
+
+
+@torch.no_grad()
+def true_reward_correlation(rows: TensorDictBase, prior_key: str = PRIOR_KEY) -> float:
+    """Pearson correlation between learned and true reward over the online rows of an agent
+    buffer (``AgentReplayBuffer.rows()``): a diagnostic no reference logs. NaN with fewer
+    than two online rows or a constant column.
+
+    Args:
+        rows: stored rows with ``prior_key``, ``("next", "learned_reward")`` and
+            ``("next", "reward")``.
+        prior_key: the marker column of prior rows (left out).
+    """
+    online = ~rows.get(prior_key).reshape(-1)
+    if online.sum() < 2:
+        return float("nan")
+    learned = rows.get(("next", "learned_reward"))[online].reshape(-1)
+    true = rows.get(("next", "reward"))[online].reshape(-1)
+    if learned.std() == 0 or true.std() == 0:
+        return float("nan")
+    return float(torch.corrcoef(torch.stack([learned, true]))[0, 1])

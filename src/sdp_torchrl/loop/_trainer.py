@@ -45,19 +45,25 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from torchrl.envs.utils import RandomPolicy
 
 from sdp_torchrl.agents import SACConfig
 from sdp_torchrl.algos import StateEntropyBonus, StoredNeighbours
-from sdp_torchrl.data import PRIOR_KEY, TRAJ_KEY, SuboptimalDataset, fake_transitions
+from sdp_torchrl.data import (
+    PRIOR_KEY,
+    TRAJ_KEY,
+    SuboptimalDataset,
+    as_env_batch,
+    fake_transitions,
+)
 from sdp_torchrl.feedback import Teacher
 from sdp_torchrl.loop._checkpoint import read_checkpoint, write_checkpoint
 from sdp_torchrl.loop._config import FeedbackConfig
 from sdp_torchrl.loop._fairness import Destination, destination
 from sdp_torchrl.loop._parts import TrainerParts, build_parts, check_teacher
-from sdp_torchrl.loop._reward_training import fit_reward_model
+from sdp_torchrl.loop._reward_training import fit_reward_model, true_reward_correlation
 from sdp_torchrl.rewards import relabel_buffer_
 from sdp_torchrl.sdp import (
     agent_update_phase,
@@ -311,29 +317,6 @@ class HumanInTheLoopTrainer:
         if where.query_pool:
             self.pool.extend(batch)
 
-    def _prior_batch(self, dataset: SuboptimalDataset) -> TensorDictBase:
-        """The dataset's transitions with exactly the fields a collector batch of this env
-        has, so they share the agent buffer's storage.
-
-        The learned reward starts at the pseudo-label ``r_min`` (relabelling overwrites it);
-        fields a dataset does not keep (the running ``episode_reward``, the ensemble std)
-        start at 0.
-        """
-        data = dataset.data
-        n = data.batch_size[0]
-        template = self.env.fake_tensordict()
-        out = TensorDict({}, batch_size=[n])
-        for key in template.keys(include_nested=True, leaves_only=True):
-            spec_value = template.get(key)
-            if key in data.keys(include_nested=True, leaves_only=True):
-                out.set(key, data.get(key).clone())
-            elif key == ("next", "learned_reward"):
-                out.set(key, torch.full((n, *spec_value.shape), self.r_min, dtype=spec_value.dtype))
-            else:
-                out.set(key, torch.zeros((n, *spec_value.shape), dtype=spec_value.dtype))
-        out.set(TRAJ_KEY, data.get(TRAJ_KEY).clone())
-        return out
-
     # ----------------------------------------------------------------- phases
     def collect_random(self) -> None:
         """Phase 1: uniform random actions (the sub-optimal data / the seed steps).
@@ -347,7 +330,7 @@ class HumanInTheLoopTrainer:
         """
         with stopwatch(self.timings, "random"):
             if self.prior_data is not None:
-                batch = self._prior_batch(self.prior_data)[: self.total_steps]
+                batch = as_env_batch(self.prior_data, self.env, self.r_min)[: self.total_steps]
                 self._store(self._unique_traj_ids(batch), "prior_data")
                 self.step += batch.numel()
             else:
@@ -539,7 +522,7 @@ class HumanInTheLoopTrainer:
             "feedback/labels": self.store.num_labels(),
             "feedback/sessions": self.sessions,
             "feedback/skipped": skipped,
-            "reward_model/true_corr": self.reward_correlation(),
+            "reward_model/true_corr": true_reward_correlation(self.buffer.rows()),
             "time/feedback_session": elapsed(),
         })
         self._last_feedback_step = env_step
@@ -568,20 +551,6 @@ class HumanInTheLoopTrainer:
                 max_epochs=rm.max_epochs, batch_size=rm.batch_size,
                 stop_accuracy=self.kind.stop_accuracy(rm.stop_accuracy),
                 generator=self.generator, device=self.device)
-
-    @torch.no_grad()
-    def reward_correlation(self) -> float:
-        """Pearson correlation between learned and true reward over the online rows of the
-        buffer: a diagnostic no reference logs."""
-        stored = self.buffer.rows()
-        online = ~stored.get(PRIOR_KEY).reshape(-1)
-        if online.sum() < 2:
-            return float("nan")
-        learned = stored.get(("next", "learned_reward"))[online].reshape(-1)
-        true = stored.get(("next", "reward"))[online].reshape(-1)
-        if learned.std() == 0 or true.std() == 0:
-            return float("nan")
-        return float(torch.corrcoef(torch.stack([learned, true]))[0, 1])
 
     # ------------------------------------------------------------ checkpoints
     @property
@@ -689,7 +658,11 @@ class HumanInTheLoopTrainer:
     def start(self) -> None:
         """Algorithm 1's steps before the first feedback session, in order, then a
         checkpoint that says the first session is due."""
-        self._refuse_orphan_feedback()
+        if self.store.num_queries:
+            raise RuntimeError(
+                f"{self.store.path} holds feedback but {self.checkpoint_dir} holds no "
+                "checkpoint to resume from; move the store (and the run's human/ folder, "
+                "if any) away to start afresh.")
         self.collect_random()  # the sub-optimal data (SDP), the seed steps (baseline)
         self.standardize_reward_inputs()  # r̂'s inputs by the random steps, if set
         self.backfill_evaluations()  # the evaluations due during the random steps
@@ -703,13 +676,6 @@ class HumanInTheLoopTrainer:
         # checkpoint here a restart asks only the queries still unanswered.
         self.phase = "first_session"
         self.save()
-
-    def _refuse_orphan_feedback(self) -> None:
-        if self.store.num_queries:
-            raise RuntimeError(
-                f"{self.store.path} holds feedback but {self.checkpoint_dir} holds no "
-                "checkpoint to resume from; move the store (and the run's human/ folder, "
-                "if any) away to start afresh.")
 
     def first_feedback_session(self) -> None:
         """PEBBLE's start: the first feedback session (unless a resume held it), PEBBLE's

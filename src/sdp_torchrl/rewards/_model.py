@@ -282,9 +282,8 @@ class RewardEnsemble(TensorDictModuleBase):
 
         The reward then reads ``((s, a) - mean) / std``. Raw cartpole observations mix
         ``cos θ`` (std 0.13 over random steps) with angular speed (std 1.5 rad/s), and a
-        net fitted to a few labels leans on the input of larger scale
-        (``results/archive/effect_bisection.md``, steps 19-21); standardising puts every dimension
-        on the scale of the data the statistics come from.
+        net fitted to a few labels leans on the input of larger scale (``docs/results.md``);
+        standardising puts every dimension on the scale of the data the statistics come from.
 
         Args:
             observation: ``[N, obs_dim]`` rows, e.g. the run's random steps.
