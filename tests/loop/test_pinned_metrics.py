@@ -4,11 +4,14 @@ The renovation of the trainer (issue "Renovation", point 7) must not change what
 computes. Before it, a short SDP + PEBBLE run and a short R-PEBBLE run (cartpole-swingup,
 3 000 env steps, one torch thread, tiny networks, the CPU) were recorded through the
 pebble recipe; this test reruns the same configs and compares every logged row but the
-timings (``time/`` keys and the wall-clock column) to the last logged digit (the CSV's
-``%.6g``).
+timings (``time/`` keys and the wall-clock column): the same steps and keys in the same
+order, each value within a relative 1e-4 of the recorded one (the CSV keeps 6 digits).
 
-Float results can differ between CPU builds of torch; a mismatch after a deliberate change
-of behaviour is refreshed with::
+The tolerance is for the CPU, not for the code: the same torch build gives other last
+digits on another CPU's kernels (an AMD AVX2 machine logged R-PEBBLE's final return as
+0.349368 where the recording machine logged 0.34937), while a change of behaviour moves
+these short runs' values far more. A mismatch after a deliberate change of behaviour is
+refreshed with::
 
     .venv/bin/python -m tests.loop.test_pinned_metrics --record
 """
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -66,8 +70,25 @@ def test_a_short_run_reproduces_its_recorded_metrics(name, tmp_path):
     assert pinned["overrides"] == [*COMMON, *RUNS[name]], "the fixture is of another config"
     rows = run_pinned(name, tmp_path)
     for got, want in zip(rows, pinned["rows"], strict=False):  # the first difference, then the count
-        assert got == want, f"first differing row: got {got}, recorded {want}"
+        assert got[:2] == want[:2] and same_value(got[2], want[2]), (
+            f"first differing row: got {got}, recorded {want}")
     assert len(rows) == len(pinned["rows"])
+
+
+def same_value(got: str, want: str) -> bool:
+    """Two logged values agree: equal as written, or as floats within a relative 1e-4."""
+    if got == want:
+        return True
+    try:
+        return math.isclose(float(got), float(want), rel_tol=1e-4, abs_tol=1e-9)
+    except ValueError:  # not numbers: only equality counts
+        return False
+
+
+def test_the_comparison_tolerates_cpu_digits_but_not_changes():
+    assert same_value("0.349368", "0.34937") and same_value("48", "48")
+    assert not same_value("0.3497", "0.34937") and not same_value("nan", "0.1")
+    assert not same_value("49", "48") and not same_value("a", "b")
 
 
 def record() -> None:
