@@ -13,10 +13,9 @@ salt: sdp-human-study
 # Overrides for both runs of the pebble recipe's `human` config, as quoted strings, e.g.
 # 'overrides=["scale=paper","device=cuda","human.port=8770","human.open_browser=true"]'.
 overrides: []
-# After both runs: serve the optional demographic survey (participant.json, apart from
-# the labels) and wait until it is submitted or Ctrl-C.
+# The optional demographic survey (participant.json, apart from the labels), on the
+# labelling page's final screen; after both runs the study waits for it (Ctrl-C skips).
 form: true
-form_port: 8766             # port of the survey page (0 picks a free one)
 study_dir: runs/human_study/${participant}
 
 hydra:

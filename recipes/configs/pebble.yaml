@@ -84,7 +84,7 @@ fb:
 # The browser page of fb.queries.teacher=human (sdp_torchrl.human.HumanTeacherConfig); unused otherwise.
 human:
   participant: anonymous   # a pseudonym, written into every answer line
-  host: 127.0.0.1          # bind address: the page is reachable from this machine only
+  host: 127.0.0.1          # bind address: this machine only (0.0.0.0: the network, with a warning)
   port: 8765               # 0 picks a free port (the URL is printed)
   clip_size: 256           # clip side in pixels (a multiple of 16)
   speed: 1.0               # playback speed; 1.0 = 25 fps, a 50-step segment in 2 s
@@ -93,7 +93,7 @@ human:
   instructions_file: null  # a text file replacing the paper's instructions, one per line
   advice_file: null        # a text file replacing the paper's advice, one per line
   open_browser: false      # open the page in this machine's browser
-  token: null              # the URL's secret; null draws a fresh one (a study reuses one for both runs)
+  token: null              # the URL's secret; null: drawn once, kept in <run_dir>/human/token (a study has one)
   timeout_s: null          # give up on a session after this many seconds; null waits
 # Overrides of single SACConfig fields; null keeps the preset's value.
 sac:

@@ -67,8 +67,9 @@ def teacher_factory(tmp_path):
     """Builds HumanTeachers on ``tmp_path/human`` and closes them after the test."""
     made = []
 
-    def build(**changes) -> HumanTeacher:
-        teacher = HumanTeacher(tmp_path / "human", ENV_ID, TINY.override(**changes))
+    def build(*, budget=None, per_session=None, **changes) -> HumanTeacher:
+        teacher = HumanTeacher(tmp_path / "human", ENV_ID, TINY.override(**changes),
+                               budget=budget, per_session=per_session)
         made.append(teacher)
         return teacher
 

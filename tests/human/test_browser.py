@@ -150,11 +150,11 @@ def test_a_killed_server_loses_and_duplicates_nothing(browser, tmp_path, teacher
     assert pending["query_id"].tolist() == [0, 1, 2]
     teacher = teacher_factory()
     thread, result = answer_in_thread(teacher, pending)
-    assert [q["id"] for q in teacher.server.state()["queries"]] == [2]
+    assert [q["id"] for q in teacher.server.state()["queries"] if not q["answered"]] == [2]
     page = browser.new_page()
     page.goto(teacher.url)
     page.keyboard.press("Enter")  # practice was done before the crash: straight to work
-    progress(page, "Query 1 of 1")
+    progress(page, "Query 3 of 3")  # its place in the whole session, not "1 of 1"
     page.keyboard.press("Space")
     page.keyboard.press("ArrowLeft")
     thread.join(30)
@@ -270,6 +270,10 @@ def label_next(page, alive, key="ArrowLeft", text="Query"):
     page.keyboard.press(key)
 
 
+def text(page, element_id):
+    return page.evaluate("id => document.getElementById(id).textContent", element_id)
+
+
 def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
     sys.path.insert(0, str(ROOT / "recipes"))
     try:
@@ -283,29 +287,180 @@ def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
 
     port = free_port()
     cfg = OmegaConf.create({"participant": "p01", "env_id": "dmc:cartpole-swingup",
-                            "seed": 0, "salt": "sdp-human-study", "form": False,
-                            "form_port": 0, "study_dir": str(tmp_path / "p01"),
+                            "seed": 0, "salt": "sdp-human-study", "form": True,
+                            "study_dir": str(tmp_path / "p01"),
                             "overrides": [*TINY_RUN, f"human.port={port}"]})
     thread, result = in_thread("plan", human_study.run, cfg)
     alive = thread.is_alive
     wait_until(lambda: serving(port), alive, "run A's page")
+    # Another program tries the port all along, between the two runs too.
+    squatted, stop = [], threading.Event()
+
+    def squat():
+        while not stop.is_set():
+            with socket.socket() as sock:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                try:
+                    sock.bind(("127.0.0.1", port))
+                    squatted.append(time.monotonic())
+                except OSError:
+                    pass
+            time.sleep(0.02)
+
+    squatter = threading.Thread(target=squat, daemon=True)
+    squatter.start()
     plan = StudyPlan.load(tmp_path / "p01" / "study.json")
     page = browser.new_page()
     page.goto(f"http://127.0.0.1:{port}/?token={plan.token}")
     page.keyboard.press("Enter")
     for _ in range(2):  # run A's practice round, while it trains
         label_next(page, alive, text="Practice round")
-    for session in ("run A, 1", "run A, 2", "run B, 1", "run B, 2"):
+    for part, session, labels in ((1, 1, 0), (1, 2, 1), (2, 1, 0), (2, 2, 1)):
         label_next(page, alive, text="Query 1 of 1")
-        wait_until(lambda: page.evaluate("mode === 'wait'"), alive, f"the end of {session}")
+        shown = text(page, "progress")
+        # Where the participant is overall: the session of the run, labels of the budget.
+        assert (f"session {session} of 2" in shown and f"labels {labels} of 2" in shown
+                and f"part {part} of 2" in shown), shown
+        if (part, session) != (2, 2):
+            wait_until(lambda: page.evaluate("mode === 'wait'"), alive,
+                       f"the end of part {part}, session {session}")
+            if session == 2:
+                wait_until(lambda: "Part 1 of 2 is done" in text(page, "wait-text"), alive,
+                           "the screen between the parts")
+    # The last query of the last run: the final screen, with the survey, for good.
+    wait_until(lambda: page.evaluate("mode === 'done'"), alive, "the final screen")
+    visible(page, "screen-done")
+    assert "All done" in text(page, "screen-done")
+    stop.set()
+    squatter.join(5)
+    assert squatted == [], "another program got the study's port"
+    visible(page, "survey")
+    for name in ("age_range", "gender", "education", "expertise", "ethnicity"):
+        page.check(f"#survey input[name={name}][value=prefer_not_to_say]")
+    page.click("#survey button[type=submit]")
+    status(page, "Saved")
     thread.join(120)
     assert "error" not in result, result
+    assert not (page.evaluate("document.getElementById('status').textContent")
+                .startswith("Server unreachable"))
     page.close()
+    survey = json.loads((tmp_path / "p01" / "participant.json").read_text())
+    assert survey["gender"] == "prefer_not_to_say" and survey["ethnicity"] == ["prefer_not_to_say"]
     for name, arm in plan.runs():
         run_dir = tmp_path / "p01" / name
         summary = json.loads((run_dir / "summary.json").read_text())
         assert summary["labels"] == 2 and summary["sdp"] == (arm == "sdp_pebble")
         assert journal_ids(run_dir / "human") == [0, 1]
+
+
+class Squatter:
+    """Another program on the page's port: records every request, answers 200 to all."""
+
+    def __init__(self, port):
+        self.requests: list[bytes] = []
+        self.sock = socket.socket()
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.listen()
+        self.sock.settimeout(0.2)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._thread.start()
+
+    def _serve(self):
+        body = json.dumps({"ok": True, "remaining": 0, "phase": "waiting",
+                           "server_nonce": "0" * 32, "proof": "0" * 64}).encode()
+        while not self._stop.is_set():
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                continue
+            with conn:
+                conn.settimeout(2)
+                data = b""
+                try:
+                    while b"\r\n\r\n" not in data:
+                        data += conn.recv(65536) or b"\r\n\r\n"
+                    head, _, rest = data.partition(b"\r\n\r\n")
+                    length = next((int(line.split(b":")[1]) for line in head.split(b"\r\n")
+                                   if line.lower().startswith(b"content-length:")), 0)
+                    while len(rest) < length:
+                        rest += conn.recv(65536) or b" " * length
+                    self.requests.append(head + b"\r\n\r\n" + rest)
+                    conn.sendall(b"HTTP/1.0 200 OK\r\nContent-Type: application/json\r\n"
+                                 b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n"
+                                 + body)
+                except OSError:
+                    pass
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(5)
+        self.sock.close()
+
+
+def test_a_program_on_the_freed_port_never_gets_the_token_nor_an_answer(
+        browser, tmp_path, teacher_factory):
+    from tests.human.conftest import free_port
+
+    port = free_port()
+    store = FeedbackStore(tmp_path / "feedback")
+    store.add_queries(make_queries(2, seed=3), env_step=100, session=1, kind="preference")
+    pending = store.pending_queries("preference")
+    first = teacher_factory(port=port, token="the-secret-token", practice_pairs=0)
+    thread, result = answer_in_thread(first, pending)
+    page = browser.new_page()
+    page.goto(first.url)
+    page.keyboard.press("Enter")
+    label_next(page, thread.is_alive, "ArrowLeft", "Query 1 of 2")
+    progress(page, "Query 2 of 2")
+    first.close()  # the run crashes; another local user takes the port at once
+    thread.join(10)
+    squatter = Squatter(port)
+    try:
+        page.keyboard.press("Space")
+        page.keyboard.press("ArrowRight")  # answered while the other program holds the port
+        wait_until(lambda: len(squatter.requests) >= 4, lambda: True, "the page's requests")
+        status(page, "cannot prove")
+    finally:
+        squatter.close()
+    assert squatter.requests
+    for raw in squatter.requests:
+        assert b"the-secret-token" not in raw, raw
+    assert journal_ids(tmp_path / "human") == [0]
+    # The run restarts on its port: the same tab shows the answer that never arrived again.
+    second = teacher_factory(port=port, token="the-secret-token", practice_pairs=0)
+    thread, result = answer_in_thread(second, pending)
+    label_next(page, thread.is_alive, "ArrowDown", "Query 2 of 2")
+    thread.join(30)
+    assert "error" not in result, result
+    assert result["answers"]["label"].tolist() == [0.0, 0.5]
+    assert journal_ids(tmp_path / "human") == [0, 1]
+    page.close()
+    store.close()
+
+
+def test_side_by_side_clips_must_both_play_before_an_answer(browser, tmp_path, teacher_factory):
+    store = FeedbackStore(tmp_path / "feedback")
+    store.add_queries(make_queries(1, length=40, seed=4), env_step=100, session=1,
+                      kind="preference")
+    teacher = teacher_factory(practice_pairs=0, layout="side_by_side")
+    thread, result = answer_in_thread(teacher, store.pending_queries("preference"))
+    page = browser.new_page()
+    page.goto(teacher.url)
+    page.keyboard.press("Enter")
+    progress(page, "Query 1 of 1")
+    page.keyboard.press("ArrowLeft")  # the 1.6 s clips have not played yet
+    status(page, "both clips")
+    assert journal_ids(tmp_path / "human") == []
+    page.wait_for_function("document.getElementById('v0').ended && "
+                           "document.getElementById('v1').ended", timeout=15_000)
+    page.keyboard.press("ArrowLeft")
+    thread.join(30)
+    assert "error" not in result, result
+    assert result["answers"]["label"].tolist() == [0.0]
+    page.close()
+    store.close()
 
 
 def test_a_kill_in_the_first_session_then_a_restart_loses_and_repeats_nothing(browser, tmp_path):
@@ -334,8 +489,9 @@ def test_a_kill_in_the_first_session_then_a_restart_loses_and_repeats_nothing(br
     proc = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
     try:
         alive = lambda: proc.poll() is None  # noqa: E731
-        # The same tab picks up the restarted run: only query 1 is asked again.
-        label_next(page, alive, "ArrowRight", "Query 1 of 1")
+        # The same tab picks up the restarted run: only query 1 is asked again, shown at
+        # its place in the session.
+        label_next(page, alive, "ArrowRight", "Query 2 of 2")
         label_next(page, alive, "ArrowDown", "Query 1 of 2")  # session 2
         label_next(page, alive, "ArrowDown", "Query 2 of 2")
         assert proc.wait(120) == 0

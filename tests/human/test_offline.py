@@ -212,3 +212,21 @@ def test_labels_and_imports_carry_the_run_and_another_runs_journal_is_refused(ex
     label(folder, "1\n")
     with pytest.raises(OfflineLabelError, match="from run ffffffffffff"):
         import_labels(folder, run_dir)
+
+
+@pytest.mark.parametrize("raw, problem", [
+    ('{"query_id": 1, "choice": ["first"], "time_taken_s": 1.0}',
+     "line 2: query_id must be an integer and choice one of"),
+    ('{"query_id": 1, "choice": "first", "time_taken_s": ' + "[" * 2000 + "]" * 2000 + "}",
+     "line 2: not a label (nested too deeply)"),
+])
+def test_malformed_labels_are_reported_by_line_not_as_a_traceback(exported, capsys, raw,
+                                                                  problem):
+    run_dir, folder = exported
+    label(folder, "1\n")
+    with open(folder / "labels.jsonl", "a") as handle:
+        handle.write(raw + "\n")
+    assert main(["import", str(folder), str(run_dir)]) == 2
+    err = capsys.readouterr().err
+    assert problem in err and "Traceback" not in err
+    assert journal_lines(run_dir) == []

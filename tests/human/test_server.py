@@ -30,7 +30,7 @@ def server(tmp_path):
 
 
 def request(app, method, path, body=None, headers=None):
-    conn = http.client.HTTPConnection(app.host, app.port, timeout=5)
+    conn = http.client.HTTPConnection(urlsplit(app.url).hostname, app.port, timeout=5)
     conn.request(method, path, body=body, headers=headers or {})
     response = conn.getresponse()
     data = response.read()
@@ -59,7 +59,12 @@ def test_state_lists_the_session_and_the_texts(server):
     state = json.loads(request(server, "GET", "/api/state?token=tok")[1])
     assert state["phase"] == "labelling" and state["session"] == 1
     assert [q["id"] for q in state["queries"]] == [0, 1]
-    assert state["queries"][0]["clips"][0] == "/clips/q0_0.mp4?token=tok"
+    # Clip URLs carry a key of their clip, never the token (a video request goes wherever
+    # the port leads); a key opens its clip only.
+    clip = state["queries"][0]["clips"][0]
+    assert clip == f"/clips/q0_0.mp4?key={sign('tok', 'clip', 'q0_0.mp4')}" and "tok" not in clip
+    assert request(server, "GET", clip)[0] == 200
+    assert request(server, "GET", clip.replace("q0_0", "q1_0"))[0] == 403
     assert state["advice"][0].startswith("The first priority")
 
 
@@ -170,3 +175,88 @@ def test_errors_in_a_handler_go_to_the_log_not_the_console(server, capfd, monkey
     assert "Traceback" in server.log_file.read_text()
     assert "BrokenPipeError" in server.log_file.read_text()
     assert "Traceback" not in capfd.readouterr().err
+
+
+def raw_request(app, data: bytes) -> bytes:
+    """Sends ``data`` as is and returns the whole reply (b"" if the server hung up)."""
+    with socket.create_connection((app.host, app.port), timeout=5) as sock:
+        sock.sendall(data)
+        chunks = []
+        while chunk := sock.recv(65536):
+            chunks.append(chunk)
+    return b"".join(chunks)
+
+
+@pytest.mark.parametrize("raw, field", [
+    (b'{"query_id": 0, "choice": ["first"]}', b"choice"),
+    (b'{"query_id": 0, "choice": {"a": 1}}', b"choice"),
+    (b'{"query_id": ' + b"[" * 2000 + b"]" * 2000 + b', "choice": "first"}', b"nested"),
+])
+def test_malformed_answers_get_a_400_that_names_the_problem(server, raw, field):
+    reply = raw_request(server, b"POST /api/answer?token=tok HTTP/1.1\r\nContent-Type: "
+                        b"application/json\r\nContent-Length: " + str(len(raw)).encode()
+                        + b"\r\n\r\n" + raw)
+    assert reply.startswith(b"HTTP/1.0 400") and field in reply.split(b"\r\n\r\n", 1)[1]
+    assert len(server.journal) == 0
+
+
+def test_huge_numbers_in_headers_get_a_reply_naming_the_header(server):
+    reply = raw_request(server, b"GET /clips/q0_0.mp4?token=tok HTTP/1.1\r\nRange: bytes="
+                        + b"9" * 5000 + b"-\r\n\r\n")
+    assert reply.startswith(b"HTTP/1.0 400") and b"Range" in reply
+    reply = raw_request(server, b"POST /api/answer?token=tok HTTP/1.1\r\nContent-Type: "
+                        b"application/json\r\nContent-Length: " + b"9" * 5000 + b"\r\n\r\n{}")
+    assert reply.startswith(b"HTTP/1.0 413") and b"body over" in reply
+    assert len(server.journal) == 0
+
+
+def sign(token, *parts):
+    import hashlib
+    import hmac
+
+    return hmac.new(token.encode(), "\n".join(parts).encode(), hashlib.sha256).hexdigest()
+
+
+def test_the_server_proves_it_holds_the_token_and_signed_requests_need_no_token(server):
+    status, data, _ = request(server, "GET", "/api/hello?c=00ff")
+    hello = json.loads(data)
+    assert status == 200 and hello["proof"] == sign("tok", "srv", "00ff", hello["server_nonce"])
+    assert "tok" not in data.decode()
+    nonce = hello["server_nonce"]
+    body = json.dumps({"query_id": 0, "choice": "second"})
+    auth = f"{nonce}.00c1.{sign('tok', 'req', nonce, 'POST', '/api/answer', '00c1', body)}"
+    status, data, response = request(server, "POST", "/api/answer", body.encode(), {
+        "X-Auth": auth, "Content-Type": "application/json"})
+    assert status == 200 and server.journal.get(0)["choice"] == "second"
+    # The reply is signed too: a page can tell the study's server from another program.
+    assert response.getheader("X-Proof") == sign("tok", "res", "00c1", "200", data.decode())
+    # A forged or stale signature is refused and records nothing.
+    forged = f"{nonce}.00c2.{sign('other', 'req', nonce, 'POST', '/api/answer', '00c2', body)}"
+    assert request(server, "POST", "/api/answer", body.encode(), {
+        "X-Auth": forged, "Content-Type": "application/json"})[0] == 403
+    stale = f"0000.00c3.{sign('tok', 'req', '0000', 'GET', '/api/state', '00c3', '')}"
+    assert request(server, "GET", "/api/state", headers={"X-Auth": stale})[0] == 401
+    assert len(server.journal) == 1
+
+
+def test_a_session_is_timed_from_its_first_clip_shown(server):
+    time.sleep(1.0)  # the session is open, nobody is there yet
+    assert request(server, "GET", "/clips/q0_0.mp4?token=tok")[0] == 200
+    assert post(server, {"query_id": 0, "choice": "first"}) == 200
+    assert server.journal.get(0)["server_time_s"] < 0.5
+    assert server.journal.get(0)["time_taken_s"] < 0.5
+
+
+@pytest.mark.parametrize("host", ["0.0.0.0", ""])
+def test_a_wildcard_host_warns_and_prints_a_usable_url(tmp_path, host):
+    journal = AnswerJournal(tmp_path / "answers.jsonl")
+    app = LabelServer(tmp_path / "clips", journal, study_texts("dmc:cartpole-swingup"),
+                      "dmc:cartpole-swingup", host=host, port=0, token="tok")
+    try:
+        with pytest.warns(UserWarning, match="open to the network.*token is its only guard"):
+            url = app.start()
+        assert urlsplit(url).hostname == "127.0.0.1"
+        assert request(app, "GET", "/api/state?token=tok")[0] == 200
+    finally:
+        app.close()
+        journal.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -27,7 +28,7 @@ def human_study():
 def study_cfg(tmp_path, participant="p01", **changes):
     return OmegaConf.create({"participant": participant, "env_id": "dmc:cartpole-swingup",
                              "seed": 0, "salt": "sdp-human-study", "form": False,
-                             "form_port": 0, "study_dir": str(tmp_path / participant),
+                             "study_dir": str(tmp_path / participant),
                              "overrides": ["human.port=0"], **changes})
 
 
@@ -72,7 +73,7 @@ def test_a_hand_edited_order_is_refused(tmp_path):
 def test_the_runner_runs_both_arms_in_the_recorded_order_under_neutral_names(
         human_study, tmp_path, participant):
     seen = []
-    plan = human_study.run(study_cfg(tmp_path, participant), run_one=seen.append)
+    plan = human_study.run(study_cfg(tmp_path, participant), run_one=lambda c, **_: seen.append(c))
     assert [Path(c.run_dir).name for c in seen] == ["run_A", "run_B"]
     assert [c.sdp for c in seen] == [ARMS[arm] for arm in arm_order(participant)]
     assert [c.human.practice_pairs for c in seen] == [2, 0]  # practice before run A only
@@ -88,14 +89,14 @@ def test_the_runner_runs_both_arms_in_the_recorded_order_under_neutral_names(
 def test_resuming_reuses_the_recorded_order_and_finished_runs_are_skipped(
         human_study, tmp_path):
     cfg = study_cfg(tmp_path, "p06")
-    first = human_study.run(cfg, run_one=lambda c: None)
+    first = human_study.run(cfg, run_one=lambda c, **_: None)
     for name in ("run_A", "run_B"):
         (tmp_path / "p06" / name).mkdir(parents=True)
         (tmp_path / "p06" / name / "summary.json").write_text(json.dumps({"name": name}))
     # The real recipe: a run with a summary.json is finished, so nothing trains.
     assert human_study.run(cfg).order == first.order
     with pytest.raises(ValueError, match="records another study"):
-        human_study.run(study_cfg(tmp_path, "p06", seed=3), run_one=lambda c: None)
+        human_study.run(study_cfg(tmp_path, "p06", seed=3), run_one=lambda c, **_: None)
 
 
 def test_every_key_of_the_study_config_is_read_and_it_composes(human_study):
@@ -126,11 +127,48 @@ def test_both_runs_share_one_page_token(tmp_path):
 
 
 def test_the_study_folder_and_its_plan_are_its_owners_only(human_study, tmp_path):
-    human_study.run(study_cfg(tmp_path, "p08"), run_one=lambda c: None)
+    human_study.run(study_cfg(tmp_path, "p08"), run_one=lambda c, **_: None)
     folder = tmp_path / "p08"
     # study.json and the runs' config.yaml inside it hold the page's token.
     assert folder.stat().st_mode & 0o777 == 0o700
     assert (folder / "study.json").stat().st_mode & 0o777 == 0o600
     folder.chmod(0o755)  # a study made before: fixed on resume
-    human_study.run(study_cfg(tmp_path, "p08"), run_one=lambda c: None)
+    human_study.run(study_cfg(tmp_path, "p08"), run_one=lambda c, **_: None)
     assert folder.stat().st_mode & 0o777 == 0o700
+
+
+# Another user's program taking the page's port (it needs no privilege for that).
+SQUAT = """import socket, sys
+sock = socket.socket()
+sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+try:
+    sock.bind(("127.0.0.1", int(sys.argv[1])))
+    sock.listen()
+except OSError:
+    sys.exit(3)
+"""
+
+
+def squat(port):
+    """Whether a second process can bind ``port`` now."""
+    return subprocess.run([sys.executable, "-c", SQUAT, str(port)]).returncode == 0
+
+
+def test_the_study_holds_one_listening_socket_for_both_runs(human_study, tmp_path):
+    from tests.human.conftest import free_port
+
+    port, seen = free_port(), []
+
+    def run_one(cfg, **kwargs):
+        page = kwargs.get("page")
+        seen.append((Path(cfg.run_dir).name, squat(port), page,
+                     page is not None and page.running and page.port == port))
+
+    human_study.run(study_cfg(tmp_path, "p10", overrides=[f"human.port={port}"]),
+                    run_one=run_one)
+    # From before run A until after run B (between them too) nobody else gets the port.
+    assert [(name, squatted) for name, squatted, _, _ in seen] == [
+        ("run_A", False), ("run_B", False)]
+    (_, _, page_a, serving_a), (_, _, page_b, serving_b) = seen
+    assert serving_a and serving_b and page_a is page_b  # one page, one socket, both runs
+    assert squat(port)  # the study is over: the port is free again

@@ -48,6 +48,19 @@ FIELDS: dict[str, tuple[str, ...]] = {
 MULTI_FIELDS: dict[str, tuple[str, ...]] = {"ethnicity": ETHNICITIES}
 
 
+def survey_questions() -> list[dict[str, Any]]:
+    """The survey's questions as the labelling page's final screen builds its form from:
+    name, options (``"prefer_not_to_say"`` last) and whether several may be picked.
+
+    Examples:
+        >>> [q["name"] for q in survey_questions()][-1], survey_questions()[0]["multiple"]
+        ('ethnicity', False)
+    """
+    return [{"name": name, "options": [*options, PREFER_NOT], "multiple": multiple}
+            for fields, multiple in ((FIELDS, False), (MULTI_FIELDS, True))
+            for name, options in fields.items()]
+
+
 def validate_form(body: Any) -> dict[str, Any]:
     """The survey answers in ``body``, checked; every field is required.
 

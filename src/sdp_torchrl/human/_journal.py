@@ -157,7 +157,7 @@ def _parse(path: Path) -> tuple[dict[int, dict[str, Any]], int, str]:
         try:
             record = json.loads(line)
             query_id = int(record["query_id"])
-        except (ValueError, KeyError, TypeError) as exc:
+        except (ValueError, KeyError, TypeError, RecursionError) as exc:
             if last:  # no newline yet: the write was cut short
                 return records, good_bytes, "cut"
             raise ValueError(f"{path}, line {number}: not an answer record "
@@ -303,6 +303,12 @@ class AnswerJournal:
     def __len__(self) -> int:
         with self._lock:
             return len(self._records)
+
+    @property
+    def labels(self) -> int:
+        """How many answers are labels (not skipped): what a run's budget counts."""
+        with self._lock:
+            return sum(not record.get("skipped") for record in self._records.values())
 
     def close(self) -> None:
         """Closes the file (every answer is already on disk)."""

@@ -157,7 +157,7 @@ def read_manifest(folder: str | os.PathLike) -> dict[str, Any]:
               and isinstance(manifest.get("run_id"), str)
               and all(type(q["query_id"]) is int and len(q["clips"]) == 2
                       for q in manifest["queries"]))
-    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:
         raise OfflineLabelError(f"{path} is corrupt ({type(exc).__name__}: {exc}).") from exc
     if not ok:
         raise OfflineLabelError(f"{path} is not an offline labelling export (format "
@@ -290,13 +290,16 @@ def _read_labels(path: Path, run_id: str) -> tuple[list[dict[str, Any]], list[st
         try:
             record = json.loads(line)
             qid, choice, taken = record["query_id"], record["choice"], record["time_taken_s"]
+        except RecursionError:
+            problems.append(f"line {number}: not a label (nested too deeply)")
+            continue
         except (ValueError, KeyError, TypeError) as exc:
             problems.append(f"line {number}: not a label ({type(exc).__name__}: {exc})")
             continue
         if record.get("run_id", run_id) != run_id:
             problems.append(f"line {number}: labelled for another run "
                             f"({str(record['run_id'])[:12]}...)")
-        elif type(qid) is not int or choice not in CHOICES:
+        elif type(qid) is not int or not isinstance(choice, str) or choice not in CHOICES:
             problems.append(f"line {number}: query_id must be an integer and choice one of "
                             f"{list(CHOICES)}")
         elif record.get("label", CHOICES[choice]) != CHOICES[choice]:

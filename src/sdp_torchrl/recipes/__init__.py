@@ -18,6 +18,7 @@ from sdp_torchrl.recipes._config import (
     slug,
 )
 from sdp_torchrl.recipes._pebble import (
+    human_teacher_config,
     make_human_teacher,
     make_prior_data,
     resolve_pebble_config,
@@ -27,6 +28,7 @@ from sdp_torchrl.recipes._sac import run_sac
 
 __all__ = [
     "compose_config",
+    "human_teacher_config",
     "make_human_teacher",
     "make_prior_data",
     "print_config_notes",

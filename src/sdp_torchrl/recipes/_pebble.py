@@ -17,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 from sdp_torchrl.agents import SACConfig, sac_preset
 from sdp_torchrl.analysis import plot_curve
 from sdp_torchrl.data import SuboptimalDataset, collect_suboptimal
-from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig
+from sdp_torchrl.human import HumanTeacher, HumanTeacherConfig, LabelServer
 from sdp_torchrl.loop import FeedbackConfig, feedback_preset
 from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config, method_title
 from sdp_torchrl.recipes._config import print_config_notes, set_fields
@@ -25,20 +25,36 @@ from sdp_torchrl.training import RunFolder, RunLogger, code_commit, code_version
 from sdp_torchrl.utils import resolve_device
 
 
-def make_human_teacher(cfg: DictConfig, run_dir: Path) -> HumanTeacher:
+def human_teacher_config(cfg: DictConfig) -> HumanTeacherConfig:
+    """The :class:`HumanTeacherConfig` of a run's ``human`` section.
+
+    Args:
+        cfg: the run's config.
+    """
+    return HumanTeacherConfig(
+        participant=cfg.human.participant, host=cfg.human.host, port=cfg.human.port,
+        clip_size=cfg.human.clip_size, speed=cfg.human.speed, layout=cfg.human.layout,
+        practice_pairs=cfg.human.practice_pairs, instructions_file=cfg.human.instructions_file,
+        advice_file=cfg.human.advice_file, open_browser=cfg.human.open_browser,
+        token=cfg.human.token, timeout_s=cfg.human.timeout_s)
+
+
+def make_human_teacher(cfg: DictConfig, run_dir: Path, *, budget: int | None = None,
+                       per_session: int | None = None,
+                       page: LabelServer | None = None) -> HumanTeacher:
     """A person labels in a browser (``fb.queries.teacher=human``); the page opens before
     training.
 
     Args:
         cfg: the run's config; its ``human`` section configures the page.
         run_dir: the run's folder; the teacher writes under ``run_dir/human``.
+        budget: the run's label budget, shown on the page as progress.
+        per_session: queries per session, for the page's count of sessions.
+        page: a study's running page to serve the run on (its socket outlives the run);
+            None serves one of the run's own on ``human.host`` / ``human.port``.
     """
-    teacher = HumanTeacher(run_dir / "human", cfg.env_id, HumanTeacherConfig(
-        participant=cfg.human.participant, host=cfg.human.host, port=cfg.human.port,
-        clip_size=cfg.human.clip_size, speed=cfg.human.speed, layout=cfg.human.layout,
-        practice_pairs=cfg.human.practice_pairs, instructions_file=cfg.human.instructions_file,
-        advice_file=cfg.human.advice_file, open_browser=cfg.human.open_browser,
-        token=cfg.human.token, timeout_s=cfg.human.timeout_s))
+    teacher = HumanTeacher(run_dir / "human", cfg.env_id, human_teacher_config(cfg),
+                           budget=budget, per_session=per_session, server=page)
     try:
         teacher.start()  # the participant reads the instructions and practises meanwhile
     except BaseException:
@@ -101,7 +117,7 @@ RESUMABLE_CHANGES = ("human.host", "human.port", "human.open_browser", "human.to
                      "human.timeout_s")
 
 
-def run_pebble(cfg: DictConfig) -> dict[str, Any]:
+def run_pebble(cfg: DictConfig, *, page: LabelServer | None = None) -> dict[str, Any]:
     """Trains SAC from a scripted (or human) teacher's feedback; returns the run's summary.
 
     Re-running the same config resumes from ``run_dir/checkpoint``, and skips a finished
@@ -112,6 +128,8 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
     Args:
         cfg: a ``recipes/configs/pebble.yaml`` config (or one of the method configs built
             on it), composed by Hydra.
+        page: for a human teacher, a study's running labelling page to serve the run on
+            (``recipes/human_study.py``: one socket for both runs); None serves the run's own.
     """
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
@@ -132,7 +150,9 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
     print(f"[pebble] training on {device}")
     run_dir = folder.path
     logger = RunLogger(run_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
-    teacher = make_human_teacher(cfg, run_dir) if fb_cfg.queries.teacher == "human" else None
+    teacher = (make_human_teacher(cfg, run_dir, budget=fb_cfg.queries.budget,
+                                  per_session=fb_cfg.queries.per_session, page=page)
+               if fb_cfg.queries.teacher == "human" else None)
     try:
         prior_data = make_prior_data(cfg, fb_cfg.schedule.random_steps, run_dir)
         trainer = make_trainer(
@@ -141,6 +161,8 @@ def run_pebble(cfg: DictConfig) -> dict[str, Any]:
             eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes, progress=cfg.progress,
             prior_data=prior_data, device=device)
         summary = trainer.train()
+        if teacher is not None:
+            teacher.finish()  # the page: this run asks nothing more
     finally:
         if teacher is not None:  # frees its port and folder, also when training fails
             teacher.close()
