@@ -34,7 +34,9 @@ the README names, or of any later commit that left those two folders as they wer
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
+import json
 import os
 import shlex
 import shutil
@@ -46,7 +48,11 @@ from pathlib import Path
 
 import yaml
 
+from sdp_torchrl.envs import get_task
+from sdp_torchrl.training import busy_warning, machine_load, phase_steps
+
 ROOT = Path(__file__).resolve().parents[1]
+
 STUDIES = ROOT / "experiments" / "studies"
 RESULTS = ROOT / "results" / "studies"
 RUNS = Path("runs") / "studies"  # under --workdir, where the recipes run
@@ -291,6 +297,7 @@ def write_readme(study: Study) -> Path:
                   "`recipes/`), so resume on another machine from a checkout of that commit "
                   "(`git worktree add <dir> <commit>`, then copy this folder and the newest "
                   f"`experiments/study.py` into it){later}"]
+    lines += speed_lines(study)
     lines += ["", "Tables: `<grid>_<scale>.md` / `.tex`; curves `<grid>_<scale>_<task>.png`; "
               "bars `<grid>_<scale>_bars.png`, `_auc_bars.png`. `runs/` holds each finished "
               "run's config and metrics (commit it: it is what a fresh machine resumes from "
@@ -299,6 +306,57 @@ def write_readme(study: Study) -> Path:
     path = study.out / "README.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+SLOW = 0.7  # a run under this share of the study's fastest feedback phase is flagged
+
+
+def feedback_speed(run_dir: Path) -> tuple[float | None, dict]:
+    """A finished run's feedback-phase env steps/s and its ``speed`` record (empty for runs
+    made before summaries had one: their rate comes from ``metrics.csv``'s
+    ``time/feedback_phase``)."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    record = summary.get("speed") or {}
+    rate = record.get("env_steps_per_s", {}).get("feedback_phase")
+    if rate is None and (run_dir / "metrics.csv").exists():
+        times = [float(r["value"]) for r in csv.DictReader(open(run_dir / "metrics.csv"))
+                 if r["key"] == "time/feedback_phase"]
+        config = yaml.safe_load((run_dir / "config.yaml").read_text())
+        feedback = config.get("resolved_feedback")
+        if times and feedback and "env_id" in config:
+            steps = phase_steps(feedback, int(summary["steps"]),
+                                get_task(config["env_id"]).episode_length)
+            rate = steps.get("feedback_phase", 0) / times[-1] if times[-1] > 0 else None
+    return rate, record
+
+
+def speed_lines(study: Study) -> list[str]:
+    """The README's speed table: each finished run's feedback-phase env steps/s and the
+    machine's load at its start and end, flagging runs under 70% of the fastest."""
+    rows = []
+    for summary in sorted((study.out / "runs").rglob("summary.json")):
+        if (summary.parent / "REUSED_FROM").exists():
+            continue  # copied from another run: its speed is that run's
+        rate, record = feedback_speed(summary.parent)
+        rows.append((summary.parent.relative_to(study.out / "runs"), rate, record))
+    rates = [r for _, r, _ in rows if r]
+    if not rates:
+        return []
+    fastest = max(rates)
+    lines = ["", "## Speed", "",
+             f"Feedback-phase env steps/s of each run (its sessions, evaluations and checkpoints "
+             f"included) and the machine's 1-minute load at the run's start and end. Runs under "
+             f"{SLOW:.0%} of the fastest ({fastest:.1f}/s) are flagged: they shared their cores "
+             "with other work. For full speed, run a study on otherwise idle cores with "
+             "`--jobs` no more than the cores (one torch thread a run); the study warns at "
+             "start when the machine is already busy.", "",
+             "| run | env steps/s | load at start | load at end | |", "|---|---|---|---|---|"]
+    for path, rate, record in rows:
+        flag = "**slow**" if rate and rate < SLOW * fastest else ""
+        shown = f"{rate:.1f}" if rate else "-"
+        lines.append(f"| {path} | {shown} | {record.get('load_start', '-')} | "
+                     f"{record.get('load_end', '-')} | {flag} |")
+    return lines
 
 
 def _paper_label(arm) -> str:
@@ -312,6 +370,19 @@ def _budget(runs, row) -> int:
     run = next(r for r in runs if r.env_id == row.env_id and r.arm == row.baseline)
     fb = yaml.safe_load((run.run_dir / "config.yaml").read_text()).get("resolved_feedback", {})
     return int(fb.get("queries", fb).get("budget", 0))
+
+
+def _protocol(runs, row, scale: str) -> str:
+    """A row's preset and schedule, as its baseline runs ran: ``cpu preset, 150k env steps
+    (100k learning)``."""
+    run = next(r for r in runs if r.env_id == row.env_id and r.arm == row.baseline)
+    steps = json.loads((run.run_dir / "summary.json").read_text()).get("steps")
+    fb = yaml.safe_load((run.run_dir / "config.yaml").read_text()).get("resolved_feedback", {})
+    learning = (fb.get("schedule") or {}).get("learning_steps")
+    if steps is None:  # a run that crashed before its summary's step count was written
+        return f"{scale} preset"
+    return f"{scale} preset, {int(steps) // 1000}k env steps" + (
+        f" ({int(learning) // 1000}k learning)" if learning else "")
 
 
 def summary(results: Path = RESULTS) -> str:
@@ -346,17 +417,22 @@ def summary(results: Path = RESULTS) -> str:
                 f"{'-' if paper is None else f'{paper[0]:.1f}, {paper[2]:.1f}'} |")
             if len(row.baseline) == 3:  # an ablation's arms have no paper row to stand beside
                 # The study names the variant: two studies of one comparison differ in it.
-                bars.append({"label": f"{arm_title(row.baseline)}\n{task}\n{study}",
+                # The paper's row stands beside a study only where the study runs the
+                # paper's protocol (its preset); a cpu study's schedule is another experiment.
+                bars.append({"label": f"{arm_title(row.baseline)}, {task}\n{study}\n"
+                                      f"{_protocol(runs, row, scale)}",
                              "ours": (*row.final["baseline"], row.n_baseline,
                                       *row.final["treatment"], row.n_treatment),
-                             "paper": paper})
+                             "paper": paper if scale == "paper" else None})
     if bars:
-        headline_bars(bars, results / "summary.png",
-                      title="Final return: ours (cpu preset) beside the paper's")
-        lines += ["", "![final returns beside the paper's](summary.png)", "",
-                  "`summary.png`: each comparison's final return, ours beside the paper's where "
-                  "the paper has the row (pale bars), mean with its 95% interval; our n (base / "
-                  "SDP) under each group."]
+        note = ("The paper's bars (pale) stand only beside a study run at the paper preset; "
+                "the cpu-preset studies run a shorter schedule with smaller networks, so their "
+                "paper row is in the table, not the figure.")
+        headline_bars(bars, results / "summary.png", title="Final return of every study",
+                      note=note)
+        lines += ["", "![final returns of every study](summary.png)", "",
+                  "`summary.png`: each comparison's final return, mean with its 95% interval, "
+                  "under each group its preset, steps and n (base / SDP). " + note]
     results.mkdir(parents=True, exist_ok=True)
     text = "\n".join(lines) + "\n"
     (results / "README.md").write_text(text)
@@ -416,6 +492,8 @@ def main(argv: list[str] | None = None) -> None:
     env = {**os.environ, "SDP_JOBS": str(args.jobs), "OMP_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
     if not args.report_only:
+        if (warning := busy_warning(machine_load(), args.jobs)) is not None:
+            print(f"[study] warning: {warning}", flush=True)
         export_policies(study, args.workdir)
     for grid in grids:
         if not args.report_only:

@@ -25,8 +25,8 @@ def _pyplot():
     return plt
 
 
-def _save(plt, fig, path: str | Path) -> Path:
-    fig.tight_layout()
+def _save(plt, fig, path: str | Path, *, bottom: float = 0.0) -> Path:
+    fig.tight_layout(rect=(0, bottom, 1, 1))  # bottom: room kept for a note under the axes
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -185,7 +185,8 @@ def plot_paired(comparison: StudyComparison, path: str | Path, *, title: str = "
     return _save(plt, fig, path)
 
 
-def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") -> Path:
+def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "",
+                  note: str = "") -> Path:
     """Final returns of our tables beside the paper's: one group per table, four bars
     (paper X, paper SDP + X, ours X, ours SDP + X), each with its 95% error bar.
 
@@ -196,9 +197,10 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") ->
             None where the paper has no such row: its bars are left out).
         path: the image to write.
         title: the figure's title.
+        note: a line under the figure (say, where the paper's bars are left out and why).
     """
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(max(6.5, 2.4 * len(rows)), 4.5))
+    fig, ax = plt.subplots(figsize=(max(6.5, 2.6 * len(rows)), 5.0))
     width = 0.2
     bars = (("paper X", "tab:blue", 0.35), ("paper SDP + X", "tab:orange", 0.35),
             ("ours X", "tab:blue", 1.0), ("ours SDP + X", "tab:orange", 1.0))
@@ -219,11 +221,15 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "") ->
                   fontsize=8)
     ax.set_ylabel("final return (mean, 95% interval)")
     ax.set_title(title)
-    return _save(plt, fig, path)
+    if note:
+        fig.text(0.01, 0.01, note, fontsize=7, wrap=True, va="bottom")
+    return _save(plt, fig, path, bottom=0.08 if note else 0.0)
 
 
 def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
-                          title: str = "") -> Path:
+                          title: str = "",
+                          reference: tuple[str, Sequence[float], Sequence[float]] | None = None,
+                          ) -> Path:
     """Evaluation curves of a few runs in one axes, and on a second axis the labels each
     had received by then (``feedback/labels``), so a gap can be read against the feedback
     that bought it.
@@ -232,10 +238,15 @@ def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
         run_dirs: legend name -> run folder (with its ``metrics.csv``).
         path: the image to write.
         title: the figure's title.
+        reference: ``(legend name, env steps, scores)`` of a curve drawn grey behind the
+            runs (the SAC oracle's, which sees the true reward); None: none.
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
     labels_ax = ax.twinx()
+    if reference is not None:
+        name, steps, scores = reference
+        ax.plot(steps, scores, color="grey", alpha=0.6, lw=1.5, label=name)
     for (name, run_dir), colour in zip(run_dirs.items(), ("tab:orange", "tab:blue", "tab:green",
                                                           "tab:red"), strict=False):
         metrics = read_metrics(run_dir)

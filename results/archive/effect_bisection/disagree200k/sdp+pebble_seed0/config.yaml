@@ -1,0 +1,1 @@
+../../../../studies/headline_preference_disagree/runs/preference_dmcontrol/cpu/pebble/dmc_cartpole-swingup/sdp/seed0/config.yaml
