@@ -185,9 +185,9 @@ def visible(page, element_id):
                            arg=element_id, timeout=30_000)
 
 
-def status(page, text):
-    page.wait_for_function("t => document.getElementById('status').textContent.includes(t)",
-                           arg=text, timeout=15_000)
+def status(page, text, element_id="status"):
+    page.wait_for_function("([id, t]) => document.getElementById(id).textContent.includes(t)",
+                           arg=[element_id, text], timeout=15_000)
 
 
 def test_the_clip_2_warning_goes_once_clip_2_plays(browser, store_with_queries, teacher_factory):
@@ -338,7 +338,7 @@ def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
     for name in ("age_range", "gender", "education", "expertise", "ethnicity"):
         page.check(f"#survey input[name={name}][value=prefer_not_to_say]")
     page.click("#survey button[type=submit]")
-    status(page, "Saved")
+    status(page, "Saved", "survey-status")
     thread.join(120)
     assert "error" not in result, result
     assert not (page.evaluate("document.getElementById('status').textContent")
@@ -482,6 +482,7 @@ def test_a_kill_in_the_first_session_then_a_restart_loses_and_repeats_nothing(br
         label_next(page, alive, "ArrowLeft", "Query 1 of 2")
         progress(page, "Query 2 of 2")
         assert journal_ids(tmp_path / "human") == [0]
+        crashed_session = page.evaluate("queueFrom")
     finally:
         proc.send_signal(signal.SIGKILL)  # a crash in the first session: no cleanup runs
         proc.wait(10)
@@ -490,7 +491,10 @@ def test_a_kill_in_the_first_session_then_a_restart_loses_and_repeats_nothing(br
     try:
         alive = lambda: proc.poll() is None  # noqa: E731
         # The same tab picks up the restarted run: only query 1 is asked again, shown at
-        # its place in the session.
+        # its place in the session (the crashed run's screen said "Query 2 of 2" too, so
+        # wait for the restarted run's session first).
+        wait_until(lambda: page.evaluate("t => queueFrom !== null && queueFrom !== t",
+                                         crashed_session), alive, "the restarted session")
         label_next(page, alive, "ArrowRight", "Query 2 of 2")
         label_next(page, alive, "ArrowDown", "Query 1 of 2")  # session 2
         label_next(page, alive, "ArrowDown", "Query 2 of 2")
