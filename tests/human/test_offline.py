@@ -219,6 +219,10 @@ def test_labels_and_imports_carry_the_run_and_another_runs_journal_is_refused(ex
      "line 2: query_id must be an integer and choice one of"),
     ('{"query_id": 1, "choice": "first", "time_taken_s": ' + "[" * 2000 + "]" * 2000 + "}",
      "line 2: not a label (nested too deeply)"),
+    ('{"query_id": 1, "choice": "first", "time_taken_s": 1.0, "participant": '
+     + "[" * 900 + "]" * 900 + "}", "line 2: participant must be a string"),
+    ('["query_id", 1]', "line 2: not a label (a JSON list, not an object)"),
+    ('{"query_id": 1, "choice": "first"}', "line 2: not a label (no time_taken_s)"),
 ])
 def test_malformed_labels_are_reported_by_line_not_as_a_traceback(exported, capsys, raw,
                                                                   problem):

@@ -269,49 +269,65 @@ def label_in_browser(folder: str | os.PathLike, *, port: int = 8765,
         journal.close()
 
 
+def _label_problem(record: Any, run_id: str, seen: dict[int, int]) -> str | None:
+    """What is wrong with one decoded label line, or None; ``seen`` maps query ids to the
+    lines that labelled them before."""
+    if not isinstance(record, dict):
+        return f"not a label (a JSON {type(record).__name__}, not an object)"
+    missing = [key for key in ("query_id", "choice", "time_taken_s") if key not in record]
+    if missing:
+        return f"not a label (no {', '.join(missing)})"
+    qid, choice = record["query_id"], record["choice"]
+    if record.get("run_id", run_id) != run_id:
+        return f"labelled for another run ({str(record['run_id'])[:12]}...)"
+    if type(qid) is not int or not isinstance(choice, str) or choice not in CHOICES:
+        return f"query_id must be an integer and choice one of {list(CHOICES)}"
+    if record.get("label", CHOICES[choice]) != CHOICES[choice]:
+        return f"label {record.get('label')!r} contradicts choice {choice!r}"
+    if not is_duration(record["time_taken_s"]):
+        return "time_taken_s must be a finite number >= 0"
+    for key in ("participant", "wall_time"):  # copied into the run's journal as they are
+        if record.get(key) is not None and not isinstance(record[key], str):
+            return f"{key} must be a string"
+    if qid in seen:
+        return f"query {qid} is labelled twice (first on line {seen[qid]})"
+    return None
+
+
+def _read_label_line(raw: bytes, run_id: str, seen: dict[int, int]) -> tuple[Any, str | None]:
+    """One line of ``labels.jsonl``: (the record, None) or (None, what is wrong with it)."""
+    try:
+        line = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return None, f"not UTF-8 text ({exc.reason} at byte {exc.start})"
+    try:
+        record = json.loads(line)
+        problem = _label_problem(record, run_id, seen)
+    except RecursionError:  # json and repr give up on deep nesting: a hand-made line
+        return None, "not a label (nested too deeply)"
+    except ValueError as exc:
+        return None, f"not a label ({type(exc).__name__}: {exc})"
+    return (None, problem) if problem else (record, None)
+
+
 def _read_labels(path: Path, run_id: str) -> tuple[list[dict[str, Any]], list[str]]:
     """The label lines of ``path`` and the problems found in them (read-only, strict).
 
-    ``run_id`` is the export's run: a line stamped with another run is a problem.
+    ``run_id`` is the export's run: a line stamped with another run is a problem. Each
+    problem names its line; none raises.
     """
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: label the folder first "
                                 "(`python -m sdp_torchrl.human.offline label`).")
     labels, problems, seen = [], [], {}
     for number, raw in enumerate(path.read_bytes().splitlines(), start=1):
-        try:
-            line = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            problems.append(f"line {number}: not UTF-8 text ({exc.reason} at byte "
-                            f"{exc.start})")
+        if not raw.strip():
             continue
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-            qid, choice, taken = record["query_id"], record["choice"], record["time_taken_s"]
-        except RecursionError:
-            problems.append(f"line {number}: not a label (nested too deeply)")
-            continue
-        except (ValueError, KeyError, TypeError) as exc:
-            problems.append(f"line {number}: not a label ({type(exc).__name__}: {exc})")
-            continue
-        if record.get("run_id", run_id) != run_id:
-            problems.append(f"line {number}: labelled for another run "
-                            f"({str(record['run_id'])[:12]}...)")
-        elif type(qid) is not int or not isinstance(choice, str) or choice not in CHOICES:
-            problems.append(f"line {number}: query_id must be an integer and choice one of "
-                            f"{list(CHOICES)}")
-        elif record.get("label", CHOICES[choice]) != CHOICES[choice]:
-            problems.append(f"line {number}: label {record.get('label')!r} contradicts "
-                            f"choice {choice!r}")
-        elif not is_duration(taken):
-            problems.append(f"line {number}: time_taken_s must be a finite number >= 0")
-        elif qid in seen:
-            problems.append(f"line {number}: query {qid} is labelled twice (first on line "
-                            f"{seen[qid]})")
+        record, problem = _read_label_line(raw, run_id, seen)
+        if problem is not None:
+            problems.append(f"line {number}: {problem}")
         else:
-            seen[qid] = number
+            seen[record["query_id"]] = number
             labels.append(record)
     return labels, problems
 
