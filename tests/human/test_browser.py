@@ -341,8 +341,8 @@ def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
     status(page, "Saved", "survey-status")
     thread.join(120)
     assert "error" not in result, result
-    assert not (page.evaluate("document.getElementById('status').textContent")
-                .startswith("Server unreachable"))
+    time.sleep(2.5)  # the page's polls, had it gone on, would now find no server
+    assert page.evaluate("mode === 'done'") and text(page, "status") == ""
     page.close()
     survey = json.loads((tmp_path / "p01" / "participant.json").read_text())
     assert survey["gender"] == "prefer_not_to_say" and survey["ethnicity"] == ["prefer_not_to_say"]
@@ -498,6 +498,9 @@ def test_a_kill_in_the_first_session_then_a_restart_loses_and_repeats_nothing(br
         label_next(page, alive, "ArrowRight", "Query 2 of 2")
         label_next(page, alive, "ArrowDown", "Query 1 of 2")  # session 2
         label_next(page, alive, "ArrowDown", "Query 2 of 2")
+        # The budget's last label: a single run's page says it is over, for good.
+        wait_until(lambda: page.evaluate("mode === 'done'"), lambda: True, "the final screen")
+        assert "All done" in text(page, "screen-done")
         assert proc.wait(120) == 0
     finally:
         if proc.poll() is None:
