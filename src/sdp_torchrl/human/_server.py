@@ -295,12 +295,16 @@ class LabelServer(_LocalApp):
         self.clips_dir: Path | None = None
         self.journal: AnswerJournal | None = None
         if clips_dir is None and log_file is None:
-            raise ValueError("a LabelServer without clips_dir needs its log_file")
-        self.log_file = Path(log_file) if log_file is not None else Path()
-        self._home_log = self.log_file  # where requests go while no run is attached
+            raise ValueError("a LabelServer without clips_dir has nowhere to log its requests: "
+                             "pass log_file= (or clips_dir= and journal=)")
+        # Where requests go while no run is attached (a study's page between its runs).
+        self._home_log = Path(log_file) if log_file is not None else None
+        if self._home_log is not None:
+            self.log_file = self._home_log
         if clips_dir is not None:
             if journal is None:
-                raise ValueError("a LabelServer with clips_dir needs its journal")
+                raise ValueError("a LabelServer with clips_dir needs the journal its answers go "
+                                 "to: pass journal= (an AnswerJournal)")
             self.attach(clips_dir, journal, layout=layout,
                         practice_done_file=practice_done_file, log_file=log_file)
         else:
@@ -350,7 +354,7 @@ class LabelServer(_LocalApp):
             self._session, self.clips_dir, self.journal = None, None, None
             self.practice, self.preparing, self.next_session_at = [], None, None
             self.run_done = True
-            if self._home_log != Path():
+            if self._home_log is not None:
                 self.log_file = self._home_log
 
     def close(self) -> None:
