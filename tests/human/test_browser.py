@@ -354,10 +354,12 @@ def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
 
 
 class Squatter:
-    """Another program on the page's port: records every request, answers 200 to all."""
+    """Another program on the page's port: records every request, answers 200 to all (or,
+    ``silent``, holds every connection open and never answers)."""
 
-    def __init__(self, port):
+    def __init__(self, port, silent=False):
         self.requests: list[bytes] = []
+        self.silent, self.held = silent, []
         self.sock = socket.socket()
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.sock.bind(("127.0.0.1", port))
@@ -374,6 +376,10 @@ class Squatter:
             try:
                 conn, _ = self.sock.accept()
             except OSError:
+                continue
+            if self.silent:
+                self.held.append(conn)
+                self.requests.append(b"")
                 continue
             with conn:
                 conn.settimeout(2)
@@ -436,6 +442,40 @@ def test_a_program_on_the_freed_port_never_gets_the_token_nor_an_answer(
     assert "error" not in result, result
     assert result["answers"]["label"].tolist() == [0.0, 0.5]
     assert journal_ids(tmp_path / "human") == [0, 1]
+    page.close()
+    store.close()
+
+
+def test_a_program_on_the_port_that_never_replies_does_not_freeze_the_page(
+        browser, tmp_path, teacher_factory):
+    from tests.human.conftest import free_port
+
+    port = free_port()
+    store = FeedbackStore(tmp_path / "feedback")
+    store.add_queries(make_queries(1, seed=5), env_step=100, session=1, kind="preference")
+    first = teacher_factory(port=port, token="tok", practice_pairs=0)
+    thread, result = answer_in_thread(first, store.pending_queries("preference"))
+    page = browser.new_page()
+    page.goto(first.url)
+    page.keyboard.press("Enter")
+    label_next(page, thread.is_alive, "ArrowLeft", "Query 1 of 1")
+    thread.join(30)
+    store.record_batch([0], result["answers"], teacher=first.name, time_taken_s=0.0)
+    first.close()  # the page polls on, waiting for session 2
+    squatter = Squatter(port, silent=True)
+    wait_until(lambda: squatter.requests, lambda: True, "the page's next poll")
+    squatter.close()  # the port is free again, but the page's request still hangs
+    try:
+        store.add_queries(make_queries(1, seed=6), env_step=200, session=2, kind="preference")
+        second = teacher_factory(port=port, token="tok", practice_pairs=0)
+        thread, result = answer_in_thread(second, store.pending_queries("preference"))
+        label_next(page, thread.is_alive, "ArrowRight", "Query 1 of 1")  # after its 10 s
+        thread.join(30)
+        assert "error" not in result, result
+        assert result["answers"]["label"].tolist() == [1.0]
+    finally:
+        for conn in squatter.held:
+            conn.close()
     page.close()
     store.close()
 

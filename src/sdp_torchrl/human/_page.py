@@ -115,13 +115,16 @@ const inner = pad.map(b => b ^ 0x36), outer = pad.map(b => b ^ 0x5c);
 function sign(...parts) { return hex(sha256(concat(outer, sha256(concat(inner, utf8.encode(parts.join("\n"))))))); }
 function nonce() { const a = new Uint8Array(16); crypto.getRandomValues(a); return hex(a); }
 
+// A request that gets no reply in 10 s counts as unreachable: a program on the port that
+// accepts connections and never answers must not freeze the page's polling for good.
+function timed(init) { return {...init, signal: AbortSignal.timeout(10000)}; }
 // The server proves it holds the token (an HMAC of a fresh nonce) before anything else is
 // sent; every request is then signed, never carrying the token, and so is every reply.
 async function hello() {
   serverNonce = null;
   const c = nonce();
   let r, d = {};
-  try { r = await fetch("/api/hello?c=" + c, {cache: "no-store"}); } catch (e) { return 0; }
+  try { r = await fetch("/api/hello?c=" + c, timed({cache: "no-store"})); } catch (e) { return 0; }
   try { d = await r.json(); } catch (e) {}
   if (r.status !== 200 || typeof d.server_nonce !== "string" || d.proof !== sign("srv", c, d.server_nonce)) return -1;
   serverNonce = d.server_nonce;
@@ -135,7 +138,7 @@ async function api(path, body, again = true) {
   const init = {method, cache: "no-store", headers: {"X-Auth": serverNonce + "." + c + "." + sign("req", serverNonce, method, path, c, raw)}};
   if (body !== undefined) { init.body = raw; init.headers["Content-Type"] = "application/json"; }
   let r, text;
-  try { r = await fetch(path, init); text = await r.text(); } catch (e) { serverNonce = null; return {status: 0, data: {}}; }
+  try { r = await fetch(path, timed(init)); text = await r.text(); } catch (e) { serverNonce = null; return {status: 0, data: {}}; }
   if (r.headers.get("X-Proof") !== sign("res", c, String(r.status), text)) { serverNonce = null; return {status: -1, data: {}}; }
   let data = {}; try { data = JSON.parse(text); } catch (e) {}
   // 401: signed for a server that has stopped since (a restart): prove the new one, once.
