@@ -13,6 +13,7 @@ from sdp_torchrl.feedback._queries import (
     select_scalar_queries,
 )
 from sdp_torchrl.feedback._store import (
+    ANSWERS_FILE,
     DuplicateAnswerError,
     FeedbackStore,
     FeedbackStoreCorruptError,
@@ -26,6 +27,7 @@ from sdp_torchrl.feedback._teachers import (
 )
 
 __all__ = [
+    "ANSWERS_FILE",
     "PEBBLE_POOL_EPISODES",
     "DuplicateAnswerError",
     "FeedbackStore",

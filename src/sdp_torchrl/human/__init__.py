@@ -17,14 +17,7 @@ from sdp_torchrl.human._clips import (
     physics_states,
     write_mp4,
 )
-from sdp_torchrl.human._form import (
-    FIELDS,
-    MULTI_FIELDS,
-    PREFER_NOT,
-    ParticipantForm,
-    cs_background,
-    validate_form,
-)
+from sdp_torchrl.human._form import ParticipantForm
 from sdp_torchrl.human._journal import (
     CHOICES,
     AlreadyAnsweredError,
@@ -49,6 +42,13 @@ from sdp_torchrl.human._study import (
     STUDY_FILE,
     StudyPlan,
     arm_order,
+)
+from sdp_torchrl.human._survey import (
+    FIELDS,
+    MULTI_FIELDS,
+    PREFER_NOT,
+    cs_background,
+    validate_form,
 )
 from sdp_torchrl.human._teacher import HumanTeacher, HumanTeacherConfig, SessionAborted
 from sdp_torchrl.human._texts import StudyTexts, study_texts

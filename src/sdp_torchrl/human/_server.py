@@ -27,6 +27,7 @@ from sdp_torchrl.human._journal import (
     open_private,
 )
 from sdp_torchrl.human._page import PAGE_HTML
+from sdp_torchrl.human._survey import survey_questions
 from sdp_torchrl.human._texts import StudyTexts
 
 _MAX_BODY = 4096
@@ -448,7 +449,6 @@ class LabelServer(_LocalApp):
     def _survey_json(self) -> dict[str, Any] | None:
         if self.survey is None:
             return None
-        from sdp_torchrl.human._form import survey_questions  # the form imports this module
 
         return {"submitted": self.survey.submitted, "questions": survey_questions()}
 

@@ -16,7 +16,7 @@ from typing import Literal
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from sdp_torchrl.feedback._store import ANSWERS_FILE
+from sdp_torchrl.feedback import ANSWERS_FILE
 from sdp_torchrl.human._clips import DEFAULT_FPS, ClipRenderer, write_mp4
 from sdp_torchrl.human._journal import (
     AnswerJournal,
