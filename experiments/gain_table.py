@@ -121,6 +121,11 @@ def _seeds(arms: dict[tuple[str, bool], Arm], cell: str) -> str:
     return ", ".join(done) if done else "not run yet"
 
 
+def _p(p: float) -> str:
+    """A p-value to 3 decimals, or to one significant digit below 0.001 (never "0.000")."""
+    return f"{p:.3f}" if not p < 1e-3 else f"{p:.0e}"
+
+
 def _fmt(values: list[float]) -> str:
     return f"{np.mean(values):.1f} ± {ci95(values):.1f}"
 
@@ -138,8 +143,8 @@ def table(arms: dict[tuple[str, bool], Arm]) -> list[str]:
         p_auc = welch_test(a.aucs(), b.aucs()) if min(len(a.seeds), len(b.seeds)) > 1 else float("nan")
         lines.append(f"| {question} | {_name(first)} | {_name(second)} | "
                      f"{len(a.seeds)} / {len(b.seeds)} | {_fmt(a.finals())} | "
-                     f"{_fmt(b.finals())} | {p_final:.3f} | {_fmt(a.aucs())} | "
-                     f"{_fmt(b.aucs())} | {p_auc:.3f} |")
+                     f"{_fmt(b.finals())} | {_p(p_final)} | {_fmt(a.aucs())} | "
+                     f"{_fmt(b.aucs())} | {_p(p_auc)} |")
     return lines
 
 

@@ -37,7 +37,7 @@ def test_each_comparison_is_a_one_sided_welch_test_and_missing_arms_are_left_out
     assert len(rows) == 3  # header, rule, and A's row: no other cell has both arms
     cells = [c.strip() for c in rows[2].split("|")]
     p = stats.ttest_ind(sdp, base, equal_var=False, alternative="greater").pvalue
-    assert cells[7] == f"{p:.3f}" and cells[4] == "3 / 3"
+    assert p < 1e-3 and cells[7] == f"{p:.0e}" and cells[4] == "3 / 3"  # not "0.000"
     half = 1.96 * np.std(sdp) / np.sqrt(3)
     assert cells[5] == f"{np.mean(sdp):.1f} ± {half:.1f}"
     # The learning AUC sums the evaluations after the random steps only (not the 57).
