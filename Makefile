@@ -20,8 +20,9 @@ $(VENV)/.installed: pyproject.toml
 demo: setup
 	$(PY) recipes/demo.py
 
+# One worker per core (pytest-xdist), each test to whichever worker is free.
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist load
 
 lint: setup
 	$(PY) -m ruff check src tests recipes benchmarks examples experiments
