@@ -20,9 +20,10 @@ $(VENV)/.installed: pyproject.toml
 demo: setup
 	$(PY) recipes/demo.py
 
-# One worker per core (pytest-xdist), each test to whichever worker is free.
+# One pytest-xdist worker per core; a test file stays on one worker (its module fixtures are
+# built once): 9.1 min on 2 idle cores, where per-test distribution took 9.7.
 test: setup
-	$(PY) -m pytest -q -n auto --dist load
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 lint: setup
 	$(PY) -m ruff check src tests recipes benchmarks examples experiments
