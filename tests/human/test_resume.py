@@ -39,6 +39,18 @@ def trainer(run_dir, sdp: bool) -> tuple[HumanInTheLoopTrainer, HumanTeacher]:
                                        eval_episodes=1, progress=False), teacher
 
 
+def run_to_the_end(trainer, teacher) -> tuple[dict, list[list[int]]]:
+    """The restarted run, with a participant answering "second" to everything: its summary
+    and the query ids shown in each session."""
+    person = Participant(teacher, "second")
+    try:
+        summary = trainer.train()
+    finally:
+        person.stop()
+        teacher.close()
+    return summary, person.shown
+
+
 @pytest.mark.parametrize("sdp", [True, False])
 def test_a_crash_in_the_first_session_resumes_and_loses_or_repeats_no_label(tmp_path, sdp):
     first, teacher = trainer(tmp_path, sdp)
@@ -49,14 +61,8 @@ def test_a_crash_in_the_first_session_resumes_and_loses_or_repeats_no_label(tmp_
     teacher.close()
     assert person.shown == [[0, 1]]
     # The restart: only query 1 is asked again, then the run goes on to its second session.
-    again, teacher = trainer(tmp_path, sdp)
-    person = Participant(teacher, "second")
-    try:
-        summary = again.train()
-    finally:
-        person.stop()
-        teacher.close()
-    assert person.shown == [[1], [2, 3]]
+    summary, shown = run_to_the_end(*trainer(tmp_path, sdp))
+    assert shown == [[1], [2, 3]]
     assert summary["steps"] == 300 and summary["labels"] == 4 and summary["sessions"] == 2
     with FeedbackStore(tmp_path / "feedback") as store:
         answers = store.answers()
@@ -88,14 +94,8 @@ def test_a_crash_in_the_second_session_counts_every_session_once(tmp_path):
     person.stop()
     teacher.close()
     assert person.shown == [[0, 1], [2, 3]]
-    again, teacher = make(tmp_path)
-    person = Participant(teacher, "second")
-    try:
-        summary = again.train()
-    finally:
-        person.stop()
-        teacher.close()
-    assert person.shown == [[3], [4, 5]]
+    summary, shown = run_to_the_end(*make(tmp_path))
+    assert shown == [[3], [4, 5]]
     assert summary["sessions"] == 3 and summary["labels"] == 6 and summary["steps"] == 400
     with FeedbackStore(tmp_path / "feedback") as store:
         assert [(s["session"], s["num_queries"], s["num_labels"]) for s in store.sessions()] == [
