@@ -19,25 +19,27 @@ NOT_OPTIONS = {"scale", "note", "actor_betas", "critic_betas", "alpha_betas", "g
 
 
 def _groups():
+    """FeedbackConfig's field groups, as ``(name, dataclass)``."""
     for group in dataclasses.fields(FeedbackConfig):
-        if dataclasses.is_dataclass(group.default_factory if group.default_factory
-                                    is not dataclasses.MISSING else None):
+        if dataclasses.is_dataclass(group.default_factory):
             yield group.name, group.default_factory
+
+
+def _without_row(config) -> list[str]:
+    """The option fields of ``config`` that no table row of the page names."""
+    rows = [line for line in PAGE.read_text().splitlines() if line.startswith("|")]
+    return [f.name for f in dataclasses.fields(config)
+            if f.name not in NOT_OPTIONS and not any(f"`{f.name}`" in row for row in rows)]
 
 
 @pytest.mark.parametrize("name, config", list(_groups()))
 def test_every_feedback_field_has_a_row(name, config):
-    text = PAGE.read_text()
-    rows = [line for line in text.splitlines() if line.startswith("|")]
-    missing = [f.name for f in dataclasses.fields(config)
-               if f.name not in NOT_OPTIONS and not any(f"`{f.name}`" in row for row in rows)]
+    missing = _without_row(config)
     assert not missing, f"docs/configuration.md has no row for fb.{name}.{missing}"
 
 
 def test_every_sac_option_has_a_row():
-    rows = [line for line in PAGE.read_text().splitlines() if line.startswith("|")]
-    missing = [f.name for f in dataclasses.fields(SACConfig)
-               if f.name not in NOT_OPTIONS and not any(f"`{f.name}`" in row for row in rows)]
+    missing = _without_row(SACConfig)
     assert not missing, f"docs/configuration.md has no row for sac.{missing}"
 
 
