@@ -21,7 +21,7 @@ def segment(cos, speed, reward):
 
 
 def test_sessions_count_returns_and_up_and_held_steps(tmp_path):
-    diag = runpy.run_path(str(ROOT / "experiments" / "diagnostics" / "queried_segments.py"),
+    diag = runpy.run_path(str(ROOT / "experiments" / "tools" / "queried_segments.py"),
                           run_name="queried")
     with FeedbackStore(tmp_path / "feedback") as store:
         hanging = segment([-1.0] * 4, [0.0] * 4, [0.0] * 4)

@@ -16,7 +16,7 @@ from sdp_torchrl.rewards import RewardEnsemble
 from sdp_torchrl.training import save_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "experiments" / "diagnostics"))
+sys.path.insert(0, str(ROOT / "experiments" / "tools"))
 import reward_coverage  # noqa: E402
 
 

@@ -1,12 +1,12 @@
-"""Where a cartpole run's agent went, and what its learned reward paid there.
+"""Where a cartpole preference run's agent went, and what its learned reward paid there.
 
-    python experiments/diagnostics/reward_coverage.py runs/.../sdp/seed1 runs/.../base/seed1
+    python experiments/tools/reward_coverage.py <run_dir> [<run_dir> ...]
 
-A diagnostic of issue "The paper's effect, shown". The swing-up plateau is the pole spun
-through the top. This script asks whether the plateau is the learned reward's answer on
-data it was fitted to, or its extrapolation to states that no label and no prior row shows.
-For each run (its last checkpoint: ``checkpoint/state.pt`` and ``checkpoint/buffer``, and
-its feedback store) it gives:
+The swing-up plateau (returns near 130-200) is the pole spun through the top. This tool
+asks whether a run's plateau is the learned reward's answer on data it was fitted to, or
+its extrapolation to states that no label and no prior row shows. For each finished run
+(its last checkpoint: ``checkpoint/state.pt`` and ``checkpoint/buffer``, and its feedback
+store) it prints:
 
 - the angular speeds |ω| each source of the reward's training covers: the r_min-labelled
   prior rows (SDP's sub-optimal data; a baseline has none) and each session's labelled
@@ -21,7 +21,8 @@ its feedback store) it gives:
   learned return under the final model.
 
 The rows and rewards are the run's own; the final model labels every row (the buffer's
-stored labels are the last relabel's, the same model).
+stored labels are the last relabel's, the same model). docs/results.md reads its output
+for the cartpole runs that stayed on the plateau.
 """
 
 from __future__ import annotations
@@ -32,9 +33,27 @@ import sys
 from pathlib import Path
 
 import torch
-from probe_cartpole_reward import load_reward_model
+import yaml
 from queried_segments import is_held, labels_by_session
 from tensordict import TensorDict
+
+from sdp_torchrl.rewards import RewardEnsemble
+from sdp_torchrl.training import load_checkpoint
+
+
+def load_reward_model(run_dir: str | Path) -> RewardEnsemble:
+    """The reward ensemble of a run's last checkpoint (``checkpoint/state.pt``), built with
+    the sizes its ``config.yaml`` records."""
+    run_dir = Path(run_dir)
+    fb = yaml.safe_load((run_dir / "config.yaml").read_text())["resolved_feedback"]
+    reward_model = fb.get("reward_model", fb)  # runs written before FeedbackConfig's groups: flat
+    state = load_checkpoint(run_dir / "checkpoint" / "state.pt")
+    model = RewardEnsemble(5, 1, num_members=reward_model["num_members"],
+                           hidden_sizes=tuple(reward_model["hidden_sizes"]),
+                           output_activation=state["reward_activation"])
+    model.load_state_dict(state["reward_model"])
+    return model
+
 
 WINDOW = 20_000
 PREFERS = {0.0: "σ0", 0.5: "equal", 1.0: "σ1"}  # a preference label: 1 = segment_1 preferred

@@ -1,7 +1,7 @@
 """What the teacher was shown: per session, the true returns of a cartpole run's queried
 segments and how long the pole was up, and held up, in them.
 
-    python experiments/diagnostics/queried_segments.py <run_dir> [<run_dir> ...]
+    python experiments/tools/queried_segments.py <run_dir> [<run_dir> ...]
 
 Reads each run's feedback store (``<run_dir>/feedback``, which keeps every queried segment
 with its true reward, for diagnostics only). An observation of ``dmc:cartpole-swingup`` is
