@@ -8,7 +8,12 @@ from sdp_torchrl import make_env
 from sdp_torchrl.agents import SACAgent, SACConfig
 from sdp_torchrl.data import PRIOR_KEY, collect_suboptimal, make_agent_buffer, pseudo_label
 from sdp_torchrl.rewards import LearnedReward, RewardEnsemble
-from sdp_torchrl.sdp import agent_update_phase, pretrain_reward_model, start_feedback_phase
+from sdp_torchrl.sdp import (
+    agent_update_phase,
+    pretrain_reward_model,
+    start_agent_update,
+    start_feedback_phase,
+)
 
 
 @pytest.fixture(scope="module")
@@ -92,8 +97,9 @@ def test_agent_update_phase(dataset):
         buffer.extend(batch)
         pool.extend(batch)
 
-    metrics = agent_update_phase(agent, env, buffer, model, num_steps=60, store=store,
-                                 reset_updates=5, progress=False)
+    start_agent_update(agent, buffer, model, reset_updates=5)
+    assert agent.num_updates == updates_before + 5
+    metrics = agent_update_phase(agent, env, buffer, num_steps=60, store=store, progress=False)
     assert metrics["train/agent_update_steps"] == 60
     assert agent.num_updates == updates_before + 5 + 60
     assert len(buffer) == len(dataset) + 60
@@ -113,5 +119,6 @@ def test_agent_update_phase_refuses_an_oracle_agent(dataset):
     agent = SACAgent(SACConfig(hidden_sizes=(16,), batch_size=8), 5, env.action_spec)
     buffer = make_agent_buffer(5000, 8, prefill=dataset)
     with pytest.raises(ValueError, match="learned_reward"):
-        agent_update_phase(agent, env, buffer, model, num_steps=4, store=buffer.extend,
-                           progress=False)
+        start_agent_update(agent, buffer, model)
+    with pytest.raises(ValueError, match="learned_reward"):
+        agent_update_phase(agent, env, buffer, num_steps=4, store=buffer.extend, progress=False)

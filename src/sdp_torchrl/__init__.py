@@ -27,7 +27,12 @@ from sdp_torchrl.rewards import (  # noqa: E402
     RewardEnsemble,
     relabel_buffer_,
 )
-from sdp_torchrl.sdp import agent_update_phase, pretrain_reward_model, start_feedback_phase  # noqa: E402
+from sdp_torchrl.sdp import (  # noqa: E402
+    agent_update_phase,
+    pretrain_reward_model,
+    start_agent_update,
+    start_feedback_phase,
+)
 from sdp_torchrl.utils import package_version  # noqa: E402
 
 # pyproject.toml is the one place the version is written; the installed metadata carries it.
@@ -61,5 +66,6 @@ __all__ = [
     "render_frame",
     "sac_preset",
     "save_policy",
+    "start_agent_update",
     "start_feedback_phase",
 ]

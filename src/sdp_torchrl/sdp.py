@@ -4,7 +4,8 @@
    pseudo-labelled ``r_min`` (:func:`pretrain_reward_model`).
 2. **Agent update**: start the agent's buffer with the same data, relabel it with the
    pre-trained model, and let the agent interact and update briefly, so that the first
-   queries cover new behaviour (:func:`agent_update_phase`). Its transitions go to the
+   queries cover new behaviour (:func:`start_agent_update`, then
+   :func:`agent_update_phase`). Its transitions go to the
    agent buffer and to the reward model's query pool at every step; the prior data never
    enters the query pool.
 """
@@ -215,38 +216,76 @@ def start_feedback_phase(reward_model: RewardEnsemble, activation: str) -> None:
         reward_model.set_output_activation(activation, reason="feedback phase")
 
 
+def _check_learned_reward(agent: SACAgent) -> None:
+    if agent.reward_key != "learned_reward":
+        raise ValueError(
+            f"The agent's critic reads {agent.reward_key!r}; a feedback run must train on the "
+            "learned reward: build SACAgent(..., reward_key='learned_reward').")
+
+
+def start_agent_update(
+    agent: SACAgent,
+    buffer: AgentReplayBuffer,
+    reward_model: RewardEnsemble,
+    *,
+    reset_updates: int = 100,
+    freeze_prior: bool = False,
+    prior_value: float | None = None,
+    chunk_size: int = 4_096,
+    update_fn: Callable[[TensorDictBase], TensorDictBase] | None = None,
+) -> TensorDictBase | None:
+    """SDP phase 2's start, as in Algorithm 1 and the authors' code: relabel every stored
+    transition (the prior data included) with the pre-trained model, so that their learned
+    reward becomes r̂(s, a), close to ``r_min``; then reset the critics and take
+    ``reset_updates`` gradient steps on the relabelled buffer.
+
+    Args:
+        agent: the SAC agent; its critic must read ``learned_reward``.
+        buffer: the agent buffer, already prefilled with the pseudo-labelled prior data.
+        reward_model: the pre-trained ensemble.
+        reset_updates: gradient steps right after the reset.
+        freeze_prior: keep the prior rows at their pseudo-label when relabelling (ablation).
+        prior_value: with ``freeze_prior``, the value written to the prior rows (their
+            ``r_min`` pseudo-label); None keeps what they hold, which for rows collected
+            through the env's LearnedReward transform is the untrained model's output.
+        chunk_size: rows per model call when relabelling.
+        update_fn: one gradient step on a sampled batch, returning the loss TensorDict;
+            default ``agent.update``.
+
+    Returns:
+        The last reset update's losses, or None after no update.
+    """
+    _check_learned_reward(agent)
+    update = agent.update if update_fn is None else update_fn
+    relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior,
+                    prior_value=prior_value)
+    agent.reset_critic()
+    out = None
+    for _ in range(reset_updates):
+        out = update(buffer.sample())
+    return out
+
+
 def agent_update_phase(
     agent: SACAgent,
     env: EnvBase,
     buffer: AgentReplayBuffer,
-    reward_model: RewardEnsemble,
     *,
     num_steps: int,
     store: Callable[[TensorDictBase], None],
-    reset_critic: bool = True,
-    reset_updates: int = 100,
-    relabel: bool = True,
-    freeze_prior: bool = False,
-    prior_value: float | None = None,
     frames_per_batch: int = 1,
-    chunk_size: int = 4_096,
     progress: bool = True,
     postproc=None,
     on_batch=None,
-    update_fn=None,
+    update_fn: Callable[[TensorDictBase], TensorDictBase] | None = None,
 ) -> dict[str, Any]:
-    """SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
+    r"""SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
 
-    Steps, as in Algorithm 1 and the authors' code:
-
-    1. relabel every stored transition (the prior data included) with the pre-trained
-       model: their learned reward becomes r̂(s, a), close to ``r_min``;
-    2. optionally reset the critic and take ``reset_updates`` gradient steps (the reference
-       does both at this point);
-    3. for ``num_steps`` env steps (by default the feedback frequency, as the paper's
-       training details say): act, ``store`` each batch (the agent buffer and the query
-       pool, as the fairness table says), and take ``updates_per_step`` SAC updates per env
-       step, after each batch of ``frames_per_batch`` steps.
+    Call :func:`start_agent_update` first (relabel, critic reset). For ``num_steps`` env
+    steps (by default the feedback frequency, as the paper's training details say), the
+    phase acts, ``store``\ s each batch (the agent buffer and the query pool, as the fairness
+    table says), and takes ``updates_per_step`` SAC updates per env step after each batch
+    of ``frames_per_batch`` steps.
 
     Args:
         agent: the SAC agent; its critic must read ``learned_reward``.
@@ -254,23 +293,14 @@ def agent_update_phase(
             so online transitions carry r̂ like the prior data (one built with
             ``per_step=False`` writes zeros: pass a ``postproc`` that applies it to each
             batch, as the trainer does).
-        buffer: the agent buffer, already prefilled with the pseudo-labelled prior data.
-        reward_model: the pre-trained ensemble.
+        buffer: the agent buffer the updates sample from.
         num_steps: env steps of the phase.
         store: writes each collected batch (the trainer's fairness-table store: the
             agent buffer and the query pool).
-        reset_critic: reset the critics before the phase.
-        reset_updates: gradient steps right after the reset.
-        relabel: relabel the buffer with the pre-trained model first.
-        freeze_prior: keep the prior rows at their pseudo-label when relabelling (ablation).
-        prior_value: with ``freeze_prior``, the value written to the prior rows (their
-            ``r_min`` pseudo-label); None keeps what they hold, which for rows collected
-            through the env's LearnedReward transform is the untrained model's output.
         frames_per_batch: env steps per collector batch; updates follow each batch. The
             collector runs the actor on the agent's ``device`` (the CPU for an agent without
             one) and stores its batches there (:func:`~sdp_torchrl.training.make_collector`);
             the env steps on the CPU.
-        chunk_size: rows per model call when relabelling.
         progress: show a progress bar.
         postproc: applied to each collected batch before it is stored (the Collector's
             ``postproc``), e.g. to make trajectory ids unique across phases.
@@ -279,24 +309,12 @@ def agent_update_phase(
             default ``agent.update`` (RUNE passes one that adds its exploration bonus).
 
     Returns:
-        Metrics: ``time/agent_update``, ``train/agent_update_steps`` and the last SAC
-        update's losses under ``train/``.
+        Metrics: the last SAC update's losses under ``train/``,
+        ``train/agent_update_steps`` and ``time/agent_update``.
     """
-    if agent.reward_key != "learned_reward":
-        raise ValueError(
-            f"The agent's critic reads {agent.reward_key!r}; a feedback run must train on the "
-            "learned reward: build SACAgent(..., reward_key='learned_reward').")
+    _check_learned_reward(agent)
     update = agent.update if update_fn is None else update_fn
     with stopwatch() as elapsed:
-        if relabel:
-            relabel_buffer_(buffer, reward_model, chunk_size=chunk_size, freeze_prior=freeze_prior,
-                            prior_value=prior_value)
-        metrics: dict[str, Any] = {}
-        out = None
-        if reset_critic:
-            agent.reset_critic()
-            for _ in range(reset_updates):
-                out = update(buffer.sample())
         collector = make_collector(env, agent.actor, frames_per_batch=frames_per_batch,
                                    total_frames=num_steps, device=getattr(agent, "device", None),
                                    postproc=postproc)
@@ -313,9 +331,9 @@ def agent_update_phase(
             updates_per_step=agent.cfg.updates_per_step, after_batch=after_batch,
             bar=progress_bar(total=num_steps, desc="SDP agent update", unit="step",
                           disable=not progress))
-        out = out if last is None else last
-        if out is not None:
-            metrics.update({f"train/{k}": float(v) for k, v in out.items()})
+        metrics: dict[str, Any] = {}
+        if last is not None:
+            metrics.update({f"train/{k}": float(v) for k, v in last.items()})
         metrics["train/agent_update_steps"] = done
         metrics["time/agent_update"] = elapsed()
         return metrics

@@ -68,6 +68,7 @@ from sdp_torchrl.rewards import relabel_buffer_
 from sdp_torchrl.sdp import (
     agent_update_phase,
     pretrain_reward_model,
+    start_agent_update,
     start_feedback_phase,
 )
 from sdp_torchrl.training import (
@@ -465,15 +466,18 @@ class HumanInTheLoopTrainer:
                     self.total_steps - self.step)
         # Without pre-training the model has learned nothing about the prior rows: they
         # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
-        with stopwatch(self.timings, "agent_update"):
+        with stopwatch(self.timings, "agent_update") as elapsed:
+            start_agent_update(self.agent, self.buffer, self.reward_model,
+                               reset_updates=schedule.reset_updates,
+                               freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
+                               prior_value=self.r_min, update_fn=self.agent_step)
             metrics = agent_update_phase(
-                self.agent, self.env, self.buffer, self.reward_model, num_steps=steps,
-                store=lambda batch: self._store(batch, "agent_update"), reset_critic=True,
-                reset_updates=schedule.reset_updates,
-                freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
-                prior_value=self.r_min, progress=self.progress, postproc=self._postproc,
+                self.agent, self.env, self.buffer, num_steps=steps,
+                store=lambda batch: self._store(batch, "agent_update"),
+                progress=self.progress, postproc=self._postproc,
                 frames_per_batch=self._block(steps),
                 on_batch=self._on_env_batch, update_fn=self.agent_step)
+            metrics["time/agent_update"] = elapsed()  # the relabel and the reset included
             self._end_phase()
         self.logger.log(metrics, self.step)
         return metrics
