@@ -125,11 +125,13 @@ def draw(args: argparse.Namespace, env_id: str, feedback: str, command: str) -> 
     if args.hidden:
         fb = fb.override(reward_model={"hidden_sizes": tuple(args.hidden)})
         sac = sac.override(hidden_sizes=tuple(args.hidden))
-    total = fb.schedule.random_steps + fb.schedule.unsup_steps + fb.schedule.agent_update_steps
+    # The run ends with SDP's agent update phase.
+    fb = fb.override(schedule={"learning_steps": fb.schedule.agent_update_steps})
+    total = fb.run_length()
     logger = RunLogger(out / "run", {}, wandb_mode="disabled")
     # The evaluation schedule is pushed past the run: these figures need no curve.
     trainer = HumanInTheLoopTrainer.build(env_id, sac, fb, out / "run", logger, seed=args.seed,
-                                          total_steps=total, eval_every=total + 1, progress=False)
+                                          eval_every=total + 1, progress=False)
 
     # -- random steps (and exploration): the sub-optimal data, with their true rewards
     trainer.collect_random()

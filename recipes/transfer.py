@@ -188,7 +188,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     target_dir.mkdir(parents=True, exist_ok=True)
     logger = RunLogger(target_dir, resolved, wandb_mode=cfg.wandb.mode, project=cfg.wandb.project)
     parts = build_parts(pair.target_env_id, sac_cfg, fb_cfg, target_dir, seed=cfg.seed,
-                        total_steps=cfg.total_steps, prior_data=prior_data, device=device)
+                        prior_data=prior_data, device=device)
     trainer = HumanInTheLoopTrainer(parts, sac_cfg, fb_cfg, target_dir, logger,
                                     eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes,
                                     progress=cfg.progress)

@@ -22,9 +22,6 @@ scale: cpu
 device: auto
 # Which SAC table applies: preference | scalar | human.
 experiment: ${feedback}
-# Env steps of the run; null: random + exploration + fb.schedule.learning_steps where the preset
-# sets learning steps (cpu scale, DMControl), else the SAC preset's total_steps.
-total_steps: null
 # A policy checkpoint (sdp_torchrl.data.save_policy; experiments/export_policy.py makes one
 # from a recipes/sac.py run) whose fb.schedule.random_steps transitions replace the random steps as
 # the sub-optimal data, collected once into run_dir/prior_data (the high-quality-data
@@ -75,8 +72,10 @@ fb:
   schedule:
     random_steps: null
     unsup_steps: null
-    # env steps after the random steps and the exploration (the learning window); the run
-    # is random + exploration + learning steps long. The cpu preset: 100000 (DMControl).
+    # The run's length: env steps after the random steps and the exploration (the learning
+    # window); the run is random + exploration + learning steps long. The cpu preset:
+    # 100000 (DMControl), 148000 (Meta-World); the paper's: its SAC table's total steps
+    # less the random steps and the exploration.
     learning_steps: null
     feedback_frequency: null
     agent_update_steps: null   # SDP's agent update phase; null: the feedback frequency

@@ -40,8 +40,6 @@ scale: cpu
 # Where the networks, buffers and updates of all stages run: auto (a GPU where torch sees
 # one, else the CPU) | cpu | cuda | cuda:<index>. Envs always step on the CPU.
 device: auto
-# Env steps of the target run; null takes the target's SAC preset.
-total_steps: null
 # Overrides of single SACConfig fields of the prior-task SAC; null keeps the preset's value.
 prior_sac:
   hidden_sizes: null
@@ -68,6 +66,7 @@ fb:
     per_session: null
   schedule:
     unsup_steps: null
+    learning_steps: null  # the target run's length: env steps after its random steps and exploration
     feedback_frequency: null
     agent_update_steps: null
     reset_updates: null

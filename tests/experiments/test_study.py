@@ -111,7 +111,7 @@ def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):
     assert f"commit `{code_commit()}`" in readme and "tree-" not in readme
     # It lists the whole study at the study's seeds, not the smoke call's seeds or schedule.
     listed = [line for line in readme.splitlines() if "--config-name" in line]
-    assert len(listed) == 2 and all("seed=0,1,2" in line and "total_steps=1600" not in line
+    assert len(listed) == 2 and all("seed=0,1,2" in line and "learning_steps=800" not in line
                                     for line in listed)
 
     # A fresh machine: the run folders are gone, only the snapshots remain. The same
@@ -209,15 +209,15 @@ def test_the_snapshots_are_not_ignored_by_git():
 
 def test_a_variant_runs_and_reports_in_its_own_folders():
     study = study_module.load_study("metaworld_preference")
-    variant = study.variant("100k", ["total_steps=100000"])
+    variant = study.variant("100k", ["fb.schedule.learning_steps=48000"])
     assert variant.folder == "metaworld_preference_100k"
     assert variant.out == study_module.RESULTS / "metaworld_preference_100k"
     command = study_module.grid_command(variant, variant.grids[0], [0], [])
-    assert "total_steps=100000" in command
+    assert "fb.schedule.learning_steps=48000" in command
     assert any(o.startswith("run_dir='runs/studies/metaworld_preference_100k/") for o in command)
     # Without a label, other settings would land in the study's own folders: refused.
     with pytest.raises(SystemExit, match="--label"):
-        study_module.main(["metaworld_preference", "--extra", "total_steps=100000"])
+        study_module.main(["metaworld_preference", "--extra", "fb.schedule.learning_steps=48000"])
 
 
 @pytest.mark.parametrize("version, later", [("tree-0123456789ab", True), ("0a75c36", False)])

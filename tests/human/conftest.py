@@ -22,7 +22,7 @@ TINY = HumanTeacherConfig(port=0, clip_size=64, practice_pairs=1, practice_lengt
 
 
 # A run of the pebble recipe's `human` config in seconds: 2 sessions of 1 query, 64 px clips.
-TINY_RUN = ["total_steps=300", "fb.schedule.random_steps=100", "fb.schedule.unsup_steps=50",
+TINY_RUN = ["fb.schedule.learning_steps=150", "fb.schedule.random_steps=100", "fb.schedule.unsup_steps=50",
             "fb.schedule.agent_update_steps=50", "fb.schedule.feedback_frequency=100",
             "fb.queries.per_session=1", "fb.queries.budget=2", "fb.queries.segment_length=5",
             "fb.queries.pool_episodes=1", "fb.sdp.pretrain_max_epochs=1",

@@ -27,15 +27,16 @@ SAC = SACConfig(hidden_sizes=(16, 16), batch_size=16)
 FB = FeedbackConfig(sdp=SDPConfig(pretrain_max_epochs=1),
                     reward_model=RewardModelConfig(max_epochs=2, hidden_sizes=(16,), num_members=1),
                     queries=QueryConfig(budget=4, per_session=2, segment_length=5, pool_episodes=1),
-                    schedule=ScheduleConfig(random_steps=100, unsup_steps=50, agent_update_steps=50,
-                                            feedback_frequency=100, reset_updates=2))
+                    schedule=ScheduleConfig(random_steps=100, unsup_steps=50, learning_steps=150,
+                                            agent_update_steps=50, feedback_frequency=100,
+                                            reset_updates=2))
 
 
 def trainer(run_dir, sdp: bool) -> tuple[HumanInTheLoopTrainer, HumanTeacher]:
     teacher = HumanTeacher(run_dir / "human", ENV_ID, TINY.override(practice_pairs=0))
     logger = RunLogger(run_dir, {}, wandb_mode="disabled")
     return HumanInTheLoopTrainer.build(ENV_ID, SAC, FB.override(sdp={"enabled": sdp}), run_dir, logger,
-                                       teacher=teacher, total_steps=300, eval_every=10_000,
+                                       teacher=teacher, eval_every=10_000,
                                        eval_episodes=1, progress=False), teacher
 
 
@@ -78,14 +79,14 @@ def test_a_crash_in_the_second_session_counts_every_session_once(tmp_path):
     """Killed one answer into session 2: the resumed run holds session 2 (asking only its
     unanswered query), then session 3. The store, the teacher's ``sessions.jsonl`` and the
     run's summary (what ``summary.json`` stores) all count three sessions of two queries."""
-    fb = FB.override(queries={"budget": 6})
+    fb = FB.override(queries={"budget": 6}, schedule={"learning_steps": 250})
 
     def make(run_dir):
         teacher = HumanTeacher(run_dir / "human", ENV_ID, TINY.override(practice_pairs=0))
         logger = RunLogger(run_dir, {}, wandb_mode="disabled")
         return HumanInTheLoopTrainer.build(
             ENV_ID, SAC, fb.override(sdp={"enabled": True}), run_dir, logger, teacher=teacher,
-            total_steps=400, eval_every=10_000, eval_episodes=1, progress=False), teacher
+            eval_every=10_000, eval_episodes=1, progress=False), teacher
 
     first, teacher = make(tmp_path)
     person = Participant(teacher, "first", stop_after=3)

@@ -29,11 +29,11 @@ def _trainer(tmp_path, **switches) -> HumanInTheLoopTrainer:
         sdp=SDPConfig(enabled=True, pretrain_max_epochs=2, **switches),
         reward_model=RewardModelConfig(max_epochs=3, hidden_sizes=(16,), num_members=1),
         queries=QueryConfig(budget=4, per_session=4, segment_length=20),
-        schedule=ScheduleConfig(random_steps=RANDOM, unsup_steps=0, agent_update_steps=UPDATE,
-                                reset_updates=2))
+        schedule=ScheduleConfig(random_steps=RANDOM, unsup_steps=0, learning_steps=2_000 - RANDOM,
+                                agent_update_steps=UPDATE, reset_updates=2))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     return HumanInTheLoopTrainer.build("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
-                                       total_steps=2_000, eval_every=100_000, progress=False)
+                                       eval_every=100_000, progress=False)
 
 
 def _rows(trainer):

@@ -25,7 +25,7 @@ from sdp_torchrl.training import RunLogger
 SAC = SACConfig(hidden_sizes=(16, 16), batch_size=16)
 FB = FeedbackConfig(reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
                     queries=QueryConfig(budget=4, segment_length=60),
-                    schedule=ScheduleConfig(random_steps=200, unsup_steps=0))
+                    schedule=ScheduleConfig(random_steps=200, unsup_steps=0, learning_steps=200))
 
 
 def _tree(root: Path) -> list[tuple[str, int]]:
@@ -58,11 +58,10 @@ class _NoSeams(HumanInTheLoopTrainer):
 @pytest.mark.parametrize("cls", [_NoSeams, RUNETrainer, MRNTrainer, SURFTrainer])
 def test_a_trainer_built_from_parts_touches_no_disk_and_calls_no_seam(tmp_path, monkeypatch,
                                                                        cls):
-    parts = build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path / "built", total_steps=400)
+    parts = build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path / "built")
     if cls is SURFTrainer:
         parts = SURFTrainer.build("dmc:pendulum-swingup", SAC, FB, tmp_path / "built",
-                                  RunLogger(tmp_path, {}, wandb_mode="disabled"),
-                                  total_steps=400).parts
+                                  RunLogger(tmp_path, {}, wandb_mode="disabled")).parts
     logger = RunLogger(tmp_path / "logs", {}, wandb_mode="disabled")
     before = _tree(tmp_path)
     for owner, name in [(builtins, "open"), (os, "open"), (os, "mkdir"), (os, "makedirs"),
@@ -82,10 +81,10 @@ def test_build_parts_makes_the_scratch_buffer_and_the_store_and_one_part_can_be_
         tmp_path):
     (tmp_path / "buffer_storage").mkdir()
     (tmp_path / "buffer_storage" / "stale").write_text("left by a crashed process")
-    parts = build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path, total_steps=400)
+    parts = build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path)
     assert not (tmp_path / "buffer_storage" / "stale").exists()
     assert (tmp_path / "feedback").is_dir() and parts.buffer.storage.max_size == 400
-    other = build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path / "other", total_steps=400)
+    other = build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path / "other")
     swapped = parts.replace(teacher=other.teacher)
     trainer = HumanInTheLoopTrainer(swapped, SAC, FB, tmp_path, RunLogger(
         tmp_path, {}, wandb_mode="disabled"))
@@ -98,16 +97,14 @@ def test_a_method_hands_in_its_own_parts(tmp_path):
     from sdp_torchrl.methods import GreedyRewardAgent, QValueTeacher, SURFLoss
 
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    surf = SURFTrainer.build("dmc:pendulum-swingup", SAC, FB, tmp_path / "surf", logger,
-                             total_steps=400)
+    surf = SURFTrainer.build("dmc:pendulum-swingup", SAC, FB, tmp_path / "surf", logger)
     assert isinstance(surf.reward_loss, SURFLoss)
     scalar = FB.override(queries={"kind": "scalar", "segment_length": 1})
     env = make_env("dmc:pendulum-swingup")
     teacher = QValueTeacher(SACAgent(SAC, 3, env.action_spec))
     tamer = DeepTAMERTrainer.build("dmc:pendulum-swingup", SAC, scalar, tmp_path / "tamer",
-                                   logger, total_steps=400, teacher=teacher)
+                                   logger, teacher=teacher)
     assert isinstance(tamer.agent, GreedyRewardAgent)
     assert tamer.agent.reward_model is tamer.reward_model
     with pytest.raises(TypeError, match="SURFLoss"):
-        SURFTrainer(build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path / "plain",
-                                total_steps=400), SAC, FB, tmp_path, logger)
+        SURFTrainer(build_parts("dmc:pendulum-swingup", SAC, FB, tmp_path / "plain"), SAC, FB, tmp_path, logger)

@@ -7,6 +7,10 @@ pebble recipe; this test reruns the same configs and compares every logged row b
 timings (``time/`` keys and the wall-clock column): the same steps and keys in the same
 order, each value within a relative 1e-4 of the recorded one (the CSV keeps 6 digits).
 
+The fixtures' overrides set the run's length as ``fb.schedule.learning_steps=750`` (3 000 env
+steps in all) since the recipes' top-level ``total_steps`` went; their rows were recorded
+with ``total_steps=3000``, the same run, and were not re-recorded.
+
 The tolerance is for the CPU, not for the code: the same torch build gives other last
 digits on another CPU's kernels (an AMD AVX2 machine logged R-PEBBLE's final return as
 0.349368 where the recording machine logged 0.34937), while a change of behaviour moves
@@ -32,7 +36,8 @@ FIXTURES = Path(__file__).resolve().parent / "fixtures"
 # 2 000 random steps, 250 of exploration, SDP's 250 agent-update steps, then a feedback
 # session every 250 steps; one evaluation episode at the end. Few SAC updates (about 1 000
 # a run, the bulk of the time) keep the two runs within about half a minute.
-COMMON = ["env_id=dmc:cartpole-swingup", "seed=0", "threads=1", "device=cpu", "total_steps=3000",
+COMMON = ["env_id=dmc:cartpole-swingup", "seed=0", "threads=1", "device=cpu",
+          "fb.schedule.learning_steps=750",
           "fb.schedule.random_steps=2000", "fb.schedule.unsup_steps=250",
           "fb.schedule.agent_update_steps=250", "fb.schedule.feedback_frequency=250",
           "fb.queries.per_session=4", "fb.queries.budget=12", "fb.sdp.pretrain_max_epochs=2",

@@ -28,15 +28,32 @@ from sdp_torchrl.training import RunLogger
 def test_run_length_is_random_plus_exploration_plus_learning():
     fb = FeedbackConfig(schedule=ScheduleConfig(random_steps=5_000, unsup_steps=2_000,
                                                 learning_steps=30_000))
-    assert fb.run_length(default=999) == 37_000
+    assert fb.run_length() == 37_000
     # A different data amount leaves the learning window as it is.
-    assert fb.override(schedule={"random_steps": 15_000}).run_length(default=999) == 47_000
-    assert FeedbackConfig().run_length(default=999) == 999  # None: the SAC preset's length
+    assert fb.override(schedule={"random_steps": 15_000}).run_length() == 47_000
 
 
-def test_nonpositive_learning_steps_are_refused():
+@pytest.mark.parametrize("env_id", [*(f"dmc:{t}" for t in ("cartpole-swingup", "walker-walk",
+                                                            "cheetah-run", "quadruped-walk")),
+                                    "metaworld:hammer", "metaworld:door-lock"])
+def test_a_preset_run_is_as_long_as_its_sac_table_says(env_id):
+    """learning_steps is the one length of a feedback run; the presets derive it so that the
+    paper's runs (and Meta-World's cpu runs) are their SAC table's total_steps long."""
+    for scale in ("paper", "cpu"):
+        fb = feedback_preset(env_id, "preference", scale=scale)
+        sac_steps = sac_preset(env_id, "preference", scale).total_steps
+        if scale == "paper" or env_id.startswith("metaworld"):
+            assert fb.run_length() == sac_steps
+        else:  # cpu DMControl: a fixed learning window after the random steps
+            assert fb.schedule.learning_steps == 100_000
+    human = feedback_preset("dmc:cartpole-swingup", "preference", human=True)
+    assert human.run_length() == sac_preset("dmc:cartpole-swingup", "human").total_steps == 300_000
+
+
+@pytest.mark.parametrize("steps", [0, -5, None])
+def test_learning_steps_that_are_not_a_positive_count_are_refused(steps):
     with pytest.raises(ValueError, match="learning_steps must be a positive"):
-        FeedbackConfig(schedule=ScheduleConfig(learning_steps=0))
+        FeedbackConfig(schedule=ScheduleConfig(learning_steps=steps))
 
 
 def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
@@ -48,7 +65,7 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
         assert fb.schedule.unsup_steps == 0 and fb.reward_model.feedback_activation == "tanh"
         # Both arms: results/archive/effect_bisection.md, steps 19-21.
         assert fb.reward_model.input_standardization == "random_steps"
-        assert fb.run_length(default=0) == 150_000
+        assert fb.run_length() == 150_000
         # The budget is spent in the first 40% of the window.
         sessions = math.ceil(fb.queries.budget / fb.queries.per_session)
         assert sessions * fb.schedule.feedback_frequency <= 0.4 * fb.schedule.learning_steps
@@ -73,7 +90,8 @@ def test_the_cpu_cartpole_preset_standardises_the_reward_inputs_and_says_why():
     assert walker.schedule.feedback_frequency == 5_000
     # The paper preset keeps the paper's values.
     paper = feedback_preset("dmc:cartpole-swingup", "preference", sdp=True)
-    assert paper.schedule.learning_steps is None
+    # cartpole's paper run is 500k env steps: 50k random, 9k exploration, 441k learning.
+    assert paper.schedule.learning_steps == 441_000 and paper.run_length() == 500_000
     assert paper.reward_model.feedback_activation == "leaky_relu"
     assert paper.schedule.unsup_steps == 9_000
     assert paper.reward_model.input_standardization == "none"

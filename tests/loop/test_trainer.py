@@ -29,9 +29,9 @@ def _trainer(tmp_path, env_id, prior_data, sdp=True):
     fb = FeedbackConfig(sdp=SDPConfig(enabled=sdp),
                         reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
                         queries=QueryConfig(budget=4),
-                        schedule=ScheduleConfig(random_steps=500, unsup_steps=0))
+                        schedule=ScheduleConfig(random_steps=500, unsup_steps=0, learning_steps=500))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    return HumanInTheLoopTrainer.build(env_id, SAC, fb, tmp_path, logger, total_steps=1_000,
+    return HumanInTheLoopTrainer.build(env_id, SAC, fb, tmp_path, logger,
                                        eval_every=10_000, progress=False, prior_data=prior_data)
 
 
@@ -121,21 +121,21 @@ def _off_device(trainer, device) -> dict[str, str]:
     return {k: str(v.device) for k, v in tensors.items() if v.device != device}
 
 
-def _tiny(tmp_path, device, method="pebble", total_steps=300):
+def _tiny(tmp_path, device, method="pebble"):
     from sdp_torchrl.methods import make_trainer, method_config, method_feedback_config
 
     fb = FeedbackConfig(
         sdp=SDPConfig(enabled=True, pretrain_max_epochs=1),
         reward_model=RewardModelConfig(max_epochs=2, hidden_sizes=(16,), num_members=2),
         queries=QueryConfig(budget=4, per_session=2, segment_length=10, pool_episodes=1),
-        schedule=ScheduleConfig(random_steps=100, unsup_steps=50, agent_update_steps=50,
-                                feedback_frequency=50, reset_updates=2))
+        schedule=ScheduleConfig(random_steps=100, unsup_steps=50, learning_steps=150,
+                                agent_update_steps=50, feedback_frequency=50, reset_updates=2))
     extra = {"mrn": {"meta_steps": 50}, "surf": {"crop_min": 8, "crop_max": 10}}.get(method, {})
     method_cfg = method_config(method, "dmc:pendulum-swingup", "cpu", extra)
     fb = method_feedback_config(method, fb, method_cfg).override(queries={"segment_length": 10})
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     return make_trainer(method, "dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
-                        method_cfg=method_cfg, total_steps=total_steps, eval_every=10_000,
+                        method_cfg=method_cfg, eval_every=10_000,
                         eval_episodes=1, progress=False, device=device)
 
 
@@ -207,11 +207,11 @@ class _AnswerOnlyTeacher:
 def test_a_teacher_without_state_dict_is_refused_before_training(tmp_path):
     fb = FeedbackConfig(reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
                         queries=QueryConfig(budget=4),
-                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0))
+                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=200))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     with pytest.raises(TypeError, match=r"lacks \['state_dict', 'load_state_dict'\]"):
         HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
-                                    total_steps=300, progress=False, teacher=_AnswerOnlyTeacher())
+                                    progress=False, teacher=_AnswerOnlyTeacher())
 
 
 def test_collaborators_handed_in_are_the_ones_trained(tmp_path):
@@ -273,11 +273,12 @@ def test_exploration_rewards_every_sampled_state_with_its_knn_distance(tmp_path,
     fb = FeedbackConfig(sdp=SDPConfig(enabled=False),
                         reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1),
                         queries=QueryConfig(budget=4),
-                        schedule=ScheduleConfig(random_steps=200, unsup_steps=100))
+                        # learning_steps=1: only the random steps and the exploration run here.
+                        schedule=ScheduleConfig(random_steps=200, unsup_steps=100, learning_steps=1))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     buffer = None if capacity is None else make_agent_buffer(capacity, SAC.batch_size)
     trainer = HumanInTheLoopTrainer.build("dmc:cartpole-swingup", SAC, fb, tmp_path, logger,
-                                          total_steps=300, eval_every=10_000, progress=False,
+                                          eval_every=10_000, progress=False,
                                           parts={"buffer": buffer})
     trainer.collect_random()
     seen, searches = [], []

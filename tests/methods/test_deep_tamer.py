@@ -166,12 +166,13 @@ TINY_FB = FeedbackConfig(reward_model=RewardModelConfig(max_epochs=3, hidden_siz
                          queries=QueryConfig(kind="scalar", budget=40, per_session=8,
                                              segment_length=1, pool_episodes=2),
                          schedule=ScheduleConfig(feedback_frequency=200, random_steps=600,
-                                                 unsup_steps=0, reset_updates=5))
+                                                 unsup_steps=0, learning_steps=1000,
+                                                 reset_updates=5))
 
 
 def _trainer(tmp_path, fb=TINY_FB, **kwargs):
     return DeepTAMERTrainer.build(ENV, SAC, fb, tmp_path, RunLogger(tmp_path, {}, wandb_mode="disabled"),
-                                  total_steps=1600, eval_every=800, eval_episodes=1, progress=False,
+                                  eval_every=800, eval_episodes=1, progress=False,
                                   **kwargs)
 
 

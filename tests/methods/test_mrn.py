@@ -204,11 +204,11 @@ def test_smoke_run_does_meta_updates_and_relabels(tmp_path):
     fb_cfg = feedback_preset(ENV_ID, "preference", scale="cpu").override(
         reward_model={"max_epochs": 3, "hidden_sizes": (16, 16)},
         queries={"per_session": 4, "budget": 10},
-        schedule={"random_steps": 600, "unsup_steps": 200, "feedback_frequency": 200,
-                  "reset_updates": 5})
+        schedule={"random_steps": 600, "unsup_steps": 200, "learning_steps": 800,
+                  "feedback_frequency": 200, "reset_updates": 5})
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = MRNTrainer.build(ENV_ID, sac_cfg, fb_cfg, tmp_path, logger, total_steps=1600,
-                               eval_every=800, eval_episodes=1, progress=False,
+    trainer = MRNTrainer.build(ENV_ID, sac_cfg, fb_cfg, tmp_path, logger, eval_every=800,
+                               eval_episodes=1, progress=False,
                                method_cfg=MRNConfig(meta_steps=200))
     summary = trainer.train()
     assert summary["steps"] == 1600 and summary["labels"] == 10

@@ -43,11 +43,11 @@ def test_trainer_updates_on_augmented_copies_only(tmp_path):
     sac = sac_preset("dmc:cartpole-swingup", "preference", "cpu").override(
         hidden_sizes=(16, 16), batch_size=8)
     fb = feedback_preset("dmc:cartpole-swingup", "preference", scale="cpu").override(
-        reward_model={"hidden_sizes": (8,)}, schedule={"random_steps": 50, "unsup_steps": 0})
+        reward_model={"hidden_sizes": (8,)}, schedule={"random_steps": 50, "unsup_steps": 0, "learning_steps": 10})
     trainer = RUNETrainer.build("dmc:cartpole-swingup", sac, fb, tmp_path,
                                 RunLogger(tmp_path, {}, wandb_mode="disabled"),
                                 method_cfg=RUNEConfig(beta_init=0.5, beta_decay=0.0),
-                                total_steps=60, progress=False)
+                                progress=False)
     trainer.collect_random()
     storage = trainer.buffer.storage._storage
     n = len(trainer.buffer)

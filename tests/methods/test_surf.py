@@ -216,15 +216,15 @@ def configs(segment_length: int = 60):
     fb = feedback_preset(ENV, "preference", scale="cpu").override(
         reward_model={"max_epochs": 3, "hidden_sizes": (16, 16)},
         queries={"segment_length": segment_length, "per_session": 4, "budget": 10},
-        schedule={"random_steps": 600, "unsup_steps": 200, "feedback_frequency": 200,
-                  "reset_updates": 5})
+        schedule={"random_steps": 600, "unsup_steps": 200, "learning_steps": 800,
+                  "feedback_frequency": 200, "reset_updates": 5})
     return sac, fb
 
 
 def make_trainer(run_dir, segment_length: int = 60) -> SURFTrainer:
     sac, fb = configs(segment_length)
     return SURFTrainer.build(ENV, sac, fb, run_dir, RunLogger(run_dir, {}, wandb_mode="disabled"),
-                             total_steps=1600, eval_every=800, eval_episodes=1, progress=False,
+                             eval_every=800, eval_episodes=1, progress=False,
                              method_cfg=SURFConfig())
 
 

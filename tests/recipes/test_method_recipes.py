@@ -30,8 +30,11 @@ def oracle_dir(tmp_path_factory):
 
 @pytest.mark.parametrize("sdp", [True, False], ids=["sdp", "base"])
 def test_deep_tamer_recipe_smoke(oracle_dir, sdp, tmp_path):
-    # Deep TAMER has no state-entropy exploration: TINY's unsup_steps would be refused.
-    tiny = [o for o in TINY if not o.startswith("fb.schedule.unsup_steps")]
+    # Deep TAMER has no state-entropy exploration: TINY's unsup_steps would be refused. Its
+    # 200 steps go to the learning window, so that the 5 sessions of 8 ratings fit.
+    tiny = [o for o in TINY if not o.startswith(("fb.schedule.unsup_steps",
+                                                 "fb.schedule.learning_steps"))]
+    tiny.append("fb.schedule.learning_steps=1000")
     cfg = compose_config("deep_tamer", [
         *tiny, f"sdp={str(sdp).lower()}", "fb.queries.budget=40", "fb.queries.per_session=8",
         f"method_args.teacher_checkpoint={oracle_dir}", f"run_dir={tmp_path}"])

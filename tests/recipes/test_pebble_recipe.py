@@ -12,7 +12,7 @@ from sdp_torchrl.training import read_metrics
 from ..conftest import requires_cuda
 from .conftest import RECIPES, assert_fields_of, compose_config, load_recipe
 
-TINY = ["total_steps=1600", "fb.schedule.random_steps=600", "fb.schedule.unsup_steps=200",
+TINY = ["fb.schedule.learning_steps=800", "fb.schedule.random_steps=600", "fb.schedule.unsup_steps=200",
         "fb.schedule.agent_update_steps=200", "fb.schedule.feedback_frequency=200",
         "fb.queries.per_session=4", "fb.queries.budget=10", "fb.sdp.pretrain_max_epochs=2",
         "fb.reward_model.max_epochs=3", "fb.reward_model.hidden_sizes=[16,16]",
@@ -162,7 +162,7 @@ def test_a_run_with_the_settings_of_a_finished_run_copies_it(pebble, tmp_path):
     assert read_metrics(tmp_path / "grid_b" / "sdp")["eval/score"][1].tolist() == \
         read_metrics(tmp_path / "grid_a" / "sdp")["eval/score"][1].tolist()
     assert not (tmp_path / "grid_b" / "sdp" / "checkpoint").exists()  # nothing trained
-    other_seed = compose_config("pebble", [*TINY, "sdp=true", "seed=1", "total_steps=800",
+    other_seed = compose_config("pebble", [*TINY, "sdp=true", "seed=1", "fb.schedule.learning_steps=200",
                                            f"run_dir={tmp_path}/grid_b/seed1", f"reuse={tmp_path}"])
     assert "reused_from" not in pebble.run(other_seed)
 
@@ -183,5 +183,6 @@ def test_a_run_dir_holding_a_run_with_other_settings_is_refused_before_anything_
         pebble.run(other)
     assert (tmp_path / "summary.json").read_bytes() == summary  # the old run is untouched
     # A longer run of the same settings is allowed (finished: skipped, as before).
-    longer = compose_config("pebble", [*TINY, "sdp=true", "total_steps=2000", f"run_dir={tmp_path}"])
+    longer = compose_config("pebble", [*TINY, "sdp=true", "fb.schedule.learning_steps=1200",
+                                           f"run_dir={tmp_path}"])
     assert pebble.run(longer)["final_score"] == json.loads(summary)["final_score"]

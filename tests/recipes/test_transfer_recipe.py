@@ -13,7 +13,7 @@ from sdp_torchrl.training import read_metrics
 from .conftest import RECIPES, assert_fields_of, compose_config, load_recipe
 
 TINY = ["pair=walker", "pairs.walker.prior_steps=300", "pairs.walker.prior_random_steps=100",
-        "num_transitions=300", "total_steps=900", "fb.queries.budget=4",
+        "num_transitions=300", "fb.schedule.learning_steps=500", "fb.queries.budget=4",
         "fb.schedule.feedback_frequency=200", "fb.queries.per_session=2",
         "fb.schedule.unsup_steps=100", "fb.reward_model.max_epochs=2",
         "fb.reward_model.hidden_sizes=[16,16]", "fb.sdp.pretrain_max_epochs=2",
@@ -59,7 +59,7 @@ def test_smoke_run_of_the_meta_world_pair_reports_success_rates(tmp_path):
     # target's transfer preset with disagreement sampling), at the smallest useful size.
     transfer = load_recipe("transfer")
     smaller = {"pair": "drawer", "pairs.drawer.prior_steps": "200", "num_transitions": "200",
-               "total_steps": "600", "eval_every": "600", "run_dir": str(tmp_path)}
+               "fb.schedule.learning_steps": "300", "eval_every": "600", "run_dir": str(tmp_path)}
     tiny = dict(o.replace("pairs.walker.", "pairs.drawer.").split("=", 1) for o in TINY)
     cfg = compose_config("transfer", [f"{k}={v}" for k, v in {**tiny, **smaller}.items()])
     summary = transfer.run(cfg)
@@ -99,7 +99,9 @@ def test_target_data_arm_skips_the_prior_stages_and_takes_random_steps(tmp_path)
     cfg = compose_config("transfer", [*TINY, "data=target", "num_transitions=200",
                                       f"run_dir={tmp_path}"])
     summary = transfer.run(cfg)
-    assert summary["steps"] == 900 and summary["data"] == "target"
+    # 200 random + 100 exploration + the 500 learning steps: fewer random steps than TINY's
+    # 300 shorten the run and leave the learning window as it is.
+    assert summary["steps"] == 800 and summary["data"] == "target"
     assert summary["prior_score"] is None
     for stage in ("prior_sac", "prior_policy.pt", "prior_data"):
         assert not (tmp_path / stage).exists()

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, ClassVar, Literal, get_args, get_origin, get_type_hints
 
+from sdp_torchrl.agents import sac_preset
 from sdp_torchrl.envs import get_task
 from sdp_torchrl.utils import override_fields, with_note
 
@@ -237,10 +238,12 @@ class ScheduleConfig:
             every baseline's seed steps (the paper's fairness rule).
         unsup_steps: PEBBLE's unsupervised state-entropy exploration steps.
         learning_steps: env steps after the random steps and the exploration phase (SDP's
-            agent update phase and the feedback phase, or the baseline's feedback phase);
-            the run is then ``random_steps + unsup_steps + learning_steps`` long, so a
+            agent update phase and the feedback phase, or the baseline's feedback phase):
+            the one setting of a feedback run's length, which is
+            ``random_steps + unsup_steps + learning_steps`` (:meth:`run_length`), so a
             change of the data amount or of the exploration length leaves the learning
-            window as it is. None: the run length is the SAC preset's ``total_steps``.
+            window as it is. The default is the paper's 500k-step DMControl runs
+            (500k - 50k random - 9k exploration); the presets set each task's.
         feedback_frequency: env steps between feedback sessions.
         agent_update_steps: length of SDP's agent update phase; None: the feedback
             frequency (the paper's choice).
@@ -251,22 +254,19 @@ class ScheduleConfig:
 
     random_steps: int = 50_000
     unsup_steps: int = 9_000
-    learning_steps: int | None = None
+    learning_steps: int = 441_000
     feedback_frequency: int = 20_000
     agent_update_steps: int | None = None
     reset_updates: int = 100
 
     def __post_init__(self) -> None:
-        if self.learning_steps is not None and int(self.learning_steps) <= 0:
+        if not isinstance(self.learning_steps, int) or self.learning_steps <= 0:
             raise ValueError(f"schedule.learning_steps must be a positive number of env steps "
-                             f"(or None for the SAC preset's run length), not "
+                             f"(the run is random + exploration + learning steps long), not "
                              f"{self.learning_steps!r}.")
 
-    def run_length(self, default: int) -> int:
-        """Env steps of the whole run: random + exploration + ``learning_steps``, or
-        ``default`` (the SAC preset's ``total_steps``) when ``learning_steps`` is None."""
-        if self.learning_steps is None:
-            return int(default)
+    def run_length(self) -> int:
+        """Env steps of the whole run: random + exploration + ``learning_steps``."""
         return int(self.random_steps) + int(self.unsup_steps) + int(self.learning_steps)
 
     def override(self, **changes: Any) -> ScheduleConfig:
@@ -316,9 +316,9 @@ class FeedbackConfig:
                                 f"override({name}={{...}}).")
         _check_choices(self)
 
-    def run_length(self, default: int) -> int:
+    def run_length(self) -> int:
         """Env steps of the whole run (:meth:`ScheduleConfig.run_length`)."""
-        return self.schedule.run_length(default)
+        return self.schedule.run_length()
 
     def override(self, **changes: Any) -> FeedbackConfig:
         """A copy with some fields changed, group by group.
@@ -489,7 +489,8 @@ def feedback_preset(
     cfg = FeedbackConfig(
         sdp=SDPConfig(enabled=sdp, unsup_as_suboptimal=unsup_sub),
         reward_model=RewardModelConfig(feedback_activation=activation),
-        queries=QueryConfig(kind=feedback, budget=budget, per_session=per_session))
+        queries=QueryConfig(kind=feedback, budget=budget, per_session=per_session),
+        schedule=_paper_schedule(env_id, "human" if human else feedback))
     if scale == "paper":
         return with_note(cfg, "; ".join(notes))
     if scale != "cpu":
@@ -565,7 +566,7 @@ def _metaworld_preset(
         queries=QueryConfig(kind="preference", budget=row.budget,
                             per_session=row.queries_per_session, segment_length=50,
                             sampling="disagreement"),
-        schedule=ScheduleConfig(feedback_frequency=row.feedback_frequency))
+        schedule=_paper_schedule(env_id, "preference", feedback_frequency=row.feedback_frequency))
     if scale == "paper":
         return with_note(cfg, "; ".join(notes))
     if scale != "cpu":
@@ -574,8 +575,22 @@ def _metaworld_preset(
     notes.append(
         "cpu scale: feedback every {feedback_frequency} env steps (paper "
         f"{row.feedback_frequency}), so the paper's budget is (nearly) spent within the cpu SAC "
-        "preset's run; {unsup_steps} unsupervised exploration steps (paper 9000); budget "
+        "preset's run ({learning_steps} learning steps after the random steps and the "
+        "exploration); {unsup_steps} unsupervised exploration steps (paper 9000); budget "
         "{budget}, {per_session} queries per session, {max_epochs} epochs, {sampling} sampling, "
         "the reward model and the {random_steps} random steps as the paper")
-    return with_note(cfg.override(schedule={"feedback_frequency": frequency, "unsup_steps": 2_000},
+    schedule = ScheduleConfig(feedback_frequency=frequency, unsup_steps=2_000)
+    # The run as long as the cpu SAC preset's (200k env steps in all).
+    learning = (sac_preset(env_id, "preference", "cpu").total_steps - schedule.random_steps
+                - schedule.unsup_steps)
+    return with_note(cfg.override(schedule=schedule.override(learning_steps=learning),
                                   scale="cpu"), "; ".join(notes))
+
+
+def _paper_schedule(env_id: str, experiment: str, **fields: Any) -> ScheduleConfig:
+    """The paper's schedule: its runs are the SAC table's ``total_steps`` long in all, so the
+    learning window is what the random steps and the exploration leave of them."""
+    schedule = ScheduleConfig(**fields)
+    total = sac_preset(env_id, experiment, "paper").total_steps
+    return schedule.override(
+        learning_steps=total - schedule.random_steps - schedule.unsup_steps)

@@ -51,7 +51,7 @@ class TrainerParts:
         reward_model: r̂(s, a).
         agent: the policy learner (a :class:`~sdp_torchrl.agents.SACAgent` unless a method
             builds its own); its critic reads the learned reward.
-        buffer: the agent replay buffer, holding ``total_steps`` rows.
+        buffer: the agent replay buffer, holding the run's ``fb_cfg.run_length()`` rows.
         pool: the query pool.
         store: the feedback store.
         teacher: who answers the queries.
@@ -59,7 +59,6 @@ class TrainerParts:
         reward_optim: the reward model's optimiser, kept across sessions.
         kind: the feedback kind (``fb_cfg.queries.kind``).
         seed: the seed the parts were built with (the trainer's generators start from it).
-        total_steps: env steps of the run.
         device: where the agent, the reward model and the buffer live.
         prior_data: an external sub-optimal dataset in place of the random steps, or None.
     """
@@ -77,7 +76,6 @@ class TrainerParts:
     reward_optim: torch.optim.Optimizer
     kind: FeedbackKind
     seed: int
-    total_steps: int
     device: torch.device
     prior_data: SuboptimalDataset | None = None
 
@@ -117,7 +115,6 @@ def build_parts(
     *,
     seed: int = 0,
     teacher: Teacher | None = None,
-    total_steps: int | None = None,
     prior_data: SuboptimalDataset | None = None,
     device: str | torch.device | None = None,
     reward_model: RewardEnsemble | None = None,
@@ -137,15 +134,13 @@ def build_parts(
 
     Args:
         env_id: the task.
-        sac_cfg: SAC hyperparameters (its ``total_steps`` is the run length unless
-            ``total_steps`` or ``fb_cfg.schedule.learning_steps`` is given).
-        fb_cfg: the reward-model schedule.
+        sac_cfg: SAC hyperparameters.
+        fb_cfg: the reward-model schedule; the run is ``fb_cfg.run_length()`` env steps
+            long (random + exploration + ``schedule.learning_steps``).
         run_dir: the run's folder.
         seed: seeds envs, networks and the teacher.
         teacher: a teacher object (e.g. a human teacher); by default the scripted preset
             ``fb_cfg.queries.teacher`` (preference) or the scalar oracle.
-        total_steps: env steps of the run; None: ``fb_cfg.run_length`` (random +
-            exploration + ``learning_steps``, or the SAC preset's ``total_steps``).
         prior_data: an external sub-optimal dataset (the transfer experiment's data of
             another task of the same robot), checked against the env here.
         device: where the agent, the reward model and the agent buffer live
@@ -153,7 +148,7 @@ def build_parts(
             The envs, the query pool and the feedback store stay on the CPU.
         reward_model, agent, buffer, pool, store: parts to use instead of the ones built
             from the configs. Each must match the env and the configs: the reward model
-            reads the env's observation and action, the buffer holds ``total_steps`` rows,
+            reads the env's observation and action, the buffer holds ``fb_cfg.run_length()`` rows,
             the pool draws ``fb_cfg.queries.segment_length`` segments.
         make_agent: builds the agent when none is given,
             ``(sac_cfg, obs_dim, action_spec, reward_model, device) -> agent`` (Deep
@@ -168,8 +163,10 @@ def build_parts(
         >>> import tempfile
         >>> from sdp_torchrl.agents import SACConfig
         >>> from sdp_torchrl.loop import FeedbackConfig, build_parts
-        >>> parts = build_parts("dmc:pendulum-swingup", SACConfig(hidden_sizes=(8,)),
-        ...                     FeedbackConfig(), tempfile.mkdtemp(), total_steps=1000)
+        >>> fb = FeedbackConfig().override(
+        ...     schedule={"random_steps": 500, "unsup_steps": 0, "learning_steps": 500})
+        >>> parts = build_parts("dmc:pendulum-swingup", SACConfig(hidden_sizes=(8,)), fb,
+        ...                     tempfile.mkdtemp())
         >>> parts.buffer.storage.max_size, parts.kind.name
         (1000, 'preference')
     """
@@ -177,7 +174,7 @@ def build_parts(
     device = resolve_device(device)
     torch.manual_seed(seed)
     run_dir = Path(run_dir)
-    total_steps = int(total_steps or fb_cfg.run_length(sac_cfg.total_steps))
+    total_steps = fb_cfg.run_length()
     env = make_env(env_id, seed=seed)
     eval_env = make_env(env_id, seed=seed + 10_000)
     if prior_data is not None:
@@ -218,5 +215,5 @@ def build_parts(
     return TrainerParts(env=env, eval_env=eval_env, labeller=labeller,
                         reward_model=reward_model, agent=agent, buffer=buffer, pool=pool,
                         store=store, teacher=teacher, reward_loss=reward_loss,
-                        reward_optim=reward_optim, kind=kind, seed=seed,
-                        total_steps=total_steps, device=device, prior_data=prior_data)
+                        reward_optim=reward_optim, kind=kind, seed=seed, device=device,
+                        prior_data=prior_data)

@@ -92,11 +92,12 @@ class HumanInTheLoopTrainer:
 
     Args:
         parts: the envs, networks, buffers, store and teacher
-            (:func:`~sdp_torchrl.loop.build_parts`; its ``total_steps`` is the run length,
-            its ``seed`` seeds the trainer's generators).
+            (:func:`~sdp_torchrl.loop.build_parts`; its ``seed`` seeds the trainer's
+            generators).
         sac_cfg: SAC hyperparameters (its ``frames_per_batch`` is the collection block of
             every phase that runs the policy).
-        fb_cfg: the reward-model schedule.
+        fb_cfg: the reward-model schedule; the run is ``fb_cfg.run_length()`` env steps
+            long (random + exploration + ``schedule.learning_steps``).
         run_dir: where checkpoints go.
         logger: the run's logger.
         eval_every: env steps between evaluations (paper: 10 000).
@@ -128,7 +129,8 @@ class HumanInTheLoopTrainer:
         self.cfg, self.sac_cfg = fb_cfg, sac_cfg
         self.run_dir = Path(run_dir)
         self.logger = logger
-        self.device, self.seed, self.total_steps = parts.device, parts.seed, parts.total_steps
+        self.device, self.seed = parts.device, parts.seed
+        self.total_steps = fb_cfg.run_length()
         self.env, self.eval_env, self.labeller = parts.env, parts.eval_env, parts.labeller
         self.task = self.env.task
         self.prior_data = parts.prior_data
@@ -166,7 +168,6 @@ class HumanInTheLoopTrainer:
         *,
         seed: int = 0,
         teacher: Teacher | None = None,
-        total_steps: int | None = None,
         prior_data: SuboptimalDataset | None = None,
         device: str | torch.device | None = None,
         eval_every: int = 10_000,
@@ -179,8 +180,8 @@ class HumanInTheLoopTrainer:
         """:func:`~sdp_torchrl.loop.build_parts`, then the trainer on those parts.
 
         Args:
-            env_id, sac_cfg, fb_cfg, run_dir, seed, teacher, total_steps, prior_data,
-                device: as :func:`~sdp_torchrl.loop.build_parts`.
+            env_id, sac_cfg, fb_cfg, run_dir, seed, teacher, prior_data, device: as
+                :func:`~sdp_torchrl.loop.build_parts`.
             logger, eval_every, eval_episodes, checkpoint_every, progress: as the class.
             parts: further :func:`~sdp_torchrl.loop.build_parts` arguments (``agent=``,
                 ``store=``, ``make_reward_loss=``...).
@@ -193,14 +194,16 @@ class HumanInTheLoopTrainer:
             >>> from sdp_torchrl.loop import FeedbackConfig, HumanInTheLoopTrainer
             >>> from sdp_torchrl.training import RunLogger
             >>> run_dir = tempfile.mkdtemp()
+            >>> fb = FeedbackConfig().override(
+            ...     schedule={"random_steps": 500, "unsup_steps": 0, "learning_steps": 500})
             >>> trainer = HumanInTheLoopTrainer.build(
-            ...     "dmc:pendulum-swingup", SACConfig(hidden_sizes=(8,)), FeedbackConfig(),
-            ...     run_dir, RunLogger(run_dir, {}, wandb_mode="disabled"), total_steps=1000)
+            ...     "dmc:pendulum-swingup", SACConfig(hidden_sizes=(8,)), fb, run_dir,
+            ...     RunLogger(run_dir, {}, wandb_mode="disabled"))
             >>> trainer.total_steps
             1000
         """
         built = build_parts(env_id, sac_cfg, fb_cfg, run_dir, seed=seed, teacher=teacher,
-                            total_steps=total_steps, prior_data=prior_data, device=device,
+                            prior_data=prior_data, device=device,
                             **(parts or {}))
         return cls(built, sac_cfg, fb_cfg, run_dir, logger, eval_every=eval_every,
                    eval_episodes=eval_episodes, checkpoint_every=checkpoint_every,

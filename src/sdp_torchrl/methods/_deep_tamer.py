@@ -50,7 +50,8 @@ def deep_tamer_feedback(fb_cfg: FeedbackConfig, segment_size: int = 50) -> Feedb
     TAMER has no unsupervised exploration (that is PEBBLE's component; the paper gives
     every baseline the sub-optimal data, i.e. the random steps, not PEBBLE's exploration),
     and the greedy actor cannot follow a state-only intrinsic reward anyway, so
-    ``schedule.unsup_steps = 0``.
+    ``schedule.unsup_steps = 0``. The learning window (``schedule.learning_steps``) is kept,
+    so its run is the exploration's steps shorter than the baselines'.
 
     Args:
         fb_cfg: the scalar schedule of the other baselines.

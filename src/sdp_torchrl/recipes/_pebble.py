@@ -155,7 +155,7 @@ def run_pebble(cfg: DictConfig, *, page: LabelServer | None = None) -> dict[str,
         prior_data = make_prior_data(cfg, fb_cfg.schedule.random_steps, run_dir)
         trainer = make_trainer(
             cfg.method, cfg.env_id, sac_cfg, fb_cfg, run_dir, logger, method_cfg=method_cfg,
-            teacher=teacher, seed=cfg.seed, total_steps=cfg.total_steps,
+            teacher=teacher, seed=cfg.seed,
             eval_every=cfg.eval_every, eval_episodes=cfg.eval_episodes, progress=cfg.progress,
             prior_data=prior_data, device=device)
         summary = trainer.train()
