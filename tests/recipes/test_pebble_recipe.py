@@ -186,3 +186,18 @@ def test_a_run_dir_holding_a_run_with_other_settings_is_refused_before_anything_
     longer = compose_config("pebble", [*TINY, "sdp=true", "fb.schedule.learning_steps=1200",
                                            f"run_dir={tmp_path}"])
     assert pebble.run(longer)["final_score"] == json.loads(summary)["final_score"]
+
+
+@pytest.mark.parametrize("name", ["pebble", "rune", "surf", "mrn", "deep_tamer", "human",
+                                  "transfer"])
+def test_a_feedback_run_has_one_length_setting(name):
+    """fb.schedule.learning_steps alone sets a feedback run's length: no recipe config has a
+    total_steps, and the builders take none."""
+    import inspect
+
+    from sdp_torchrl.loop import HumanInTheLoopTrainer, build_parts
+
+    assert "total_steps" not in compose_config(name, [])
+    assert "learning_steps" in compose_config(name, []).fb.schedule
+    for builder in (build_parts, HumanInTheLoopTrainer.build):
+        assert "total_steps" not in inspect.signature(builder).parameters
