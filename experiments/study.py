@@ -262,9 +262,17 @@ def report(study: Study, grid: Grid) -> None:
         print(f"[study] {grid.grid}: no finished run at {scale} scale yet; no report", flush=True)
         return
     join = ["--join", *grid.join] if grid.join else []
-    subprocess.run([sys.executable, str(ROOT / "experiments" / "report.py"), grid.grid,
-                    "--scale", scale, "--runs", os.path.relpath(runs, ROOT),
-                    "--out", os.path.relpath(study.out, ROOT), *join], cwd=ROOT, check=True)
+    import report as reporting  # experiments/report.py, beside this file
+
+    # In this process (a report's own process would import torch and matplotlib again),
+    # from the checkout's root: the report records its command with these relative paths.
+    here = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        reporting.main([grid.grid, "--scale", scale, "--runs", os.path.relpath(runs, ROOT),
+                        "--out", os.path.relpath(study.out, ROOT), *join])
+    finally:
+        os.chdir(here)
 
 
 def _shown(command: list[str]) -> str:

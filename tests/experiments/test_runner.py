@@ -16,12 +16,12 @@ ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted(p.stem for p in (ROOT / "experiments").glob("*.yaml"))
 
 
-def _grid(tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
+def _grid(tmp_path: Path, *extra: str, jobs: int = 2) -> subprocess.CompletedProcess:
     cmd = [sys.executable, str(ROOT / "recipes" / "pebble.py"), "--config-dir",
            str(ROOT / "experiments"), "--config-name", "preference_dmcontrol", "-m",
            "method=pebble", "sdp=true,false", "env_id=dmc:cartpole-swingup", "seed=0",
            "scale=cpu", *TINY, f"run_dir={tmp_path}/runs/sdp_${{sdp}}", *extra]
-    env = {**os.environ, "SDP_JOBS": "2", "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, "SDP_JOBS": str(jobs), "OMP_NUM_THREADS": "1"}
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path,
                           timeout=900)
 
@@ -33,7 +33,7 @@ def test_grid_runs_in_parallel_skips_finished_and_reports(tmp_path):
         assert (tmp_path / "runs" / arm / "summary.json").exists()
     # The config's own sweep folder (its ${hydra.job.config_name} resolves in the sweeper).
     assert (tmp_path / "runs" / "experiments" / "preference_dmcontrol" / "hydra" / "multirun.yaml").exists()
-    again = _grid(tmp_path)
+    again = _grid(tmp_path, jobs=1)  # nothing to train: no pool to start
     assert again.returncode == 0, again.stderr[-3000:]
     assert again.stdout.count("already finished") == 2
     sys.path.insert(0, str(ROOT / "experiments"))

@@ -80,7 +80,9 @@ def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):
         "title: smoke\nseeds: [0, 1, 2]\ngrids:\n"
         "  - {grid: ablation_zero_init, overrides: [scale=cpu, task=cartpole_scalar]}\n"
         "  - {grid: ablation_no_relabel, overrides: [scale=cpu, task=cartpole_scalar]}\n")
-    cmd = [sys.executable, "experiments/study.py", "smoke", "--seeds", "0", "--jobs", "2",
+    # One job: the runs go one after the other in the multirun's own process (the process
+    # pool is tested by test_runner.py), which spares each call two pool workers' start-up.
+    cmd = [sys.executable, "experiments/study.py", "smoke", "--seeds", "0", "--jobs", "1",
            "--workdir", str(tmp_path), "--studies", str(studies), "--results", str(results),
            "--extra", *TINY, "variant=sdp,baseline"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=590)

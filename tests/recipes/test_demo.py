@@ -10,7 +10,7 @@ def test_the_demo_runs_both_arms_and_reports_the_gap(tmp_path, capsys):
     demo = runpy.run_path(str(ROOT / "recipes" / "demo.py"), run_name="demo")
     result = demo["main"](["--random-steps", "200", "--learning-steps", "200",
                            "--out", str(tmp_path), "sac.hidden_sizes=[16,16]",
-                           "fb.reward_model.hidden_sizes=[16]"])
+                           "fb.reward_model.hidden_sizes=[16]", "eval_episodes=1"])
     assert result["gap"] == result["SDP + PEBBLE"] - result["PEBBLE"]
     out = capsys.readouterr().out
     assert f"gap (SDP + PEBBLE minus PEBBLE): {result['gap']:+.1f}" in out
