@@ -3,13 +3,17 @@
     python recipes/demo.py                                  # what `make demo` runs
     python recipes/demo.py --seed 1 --learning-steps 100000  # the cpu preset's window
     python recipes/demo.py fb.queries.teacher=mistake        # extra overrides, both arms
+    python recipes/demo.py --cell a --learning-steps 100000  # cell A of the gain study
 
 Each arm is ``recipes/pebble.py`` in its own process with one torch thread (two cores, two
 runs), on ``dmc:cartpole-swingup`` with the scripted oracle teacher and the paper's 48
 preferences. A progress bar per arm follows its ``metrics.csv``. At the end it prints both
 final returns and the gap, and draws ``<out>/comparison.png``: both learning curves and the
 labels each arm had received, with the SAC oracle's committed curve behind them; it prints
-where the plot and each arm's offline wandb run are. Re-running the same command resumes unfinished arms and skips
+where the plot and each arm's offline wandb run are. ``--cell a`` runs both arms with the
+``fb.`` and ``sac.`` settings of ``experiments/studies/gain_cell_a.yaml`` (the reference
+loop's settings, where the library's SDP + PEBBLE leaves the plateau and PEBBLE does not;
+docs/results.md, "What carries SDP's gain") instead of the cpu preset's, in their own folder. Re-running the same command resumes unfinished arms and skips
 finished ones (the recipe's own behaviour); a failed arm's log tail is printed.
 """
 
@@ -31,6 +35,21 @@ ARMS = {"SDP + PEBBLE": "true", "PEBBLE": "false"}
 # The SAC oracle's committed curve at the same schedule (50k random + 100k learning steps,
 # cpu preset, true reward): how far the true reward gets SAC, drawn behind the two arms.
 ORACLE = ROOT / "results" / "archive" / "sac_oracle" / "sac_oracle_cartpole-swingup_learning.json"
+STUDIES = ROOT / "experiments" / "studies"
+
+
+def cell_overrides(cell: str, studies: Path = STUDIES) -> list[str]:
+    """The run settings (``fb.`` and ``sac.`` overrides) of a cell of the gain study,
+    read from ``experiments/studies/gain_cell_<cell>.yaml``: the study file is their one
+    home."""
+    import yaml
+
+    path = studies / f"gain_cell_{cell}.yaml"
+    if not path.exists():
+        cells = sorted(p.stem.removeprefix("gain_cell_") for p in studies.glob("gain_cell_*.yaml"))
+        raise SystemExit(f"No cell {cell!r}: the gain study's cells are {cells}.")
+    overrides = yaml.safe_load(path.read_text())["grids"][0]["overrides"]
+    return [o for o in overrides if o.startswith(("fb.", "sac."))]
 
 
 def oracle_curve(seed: int, path: Path = ORACLE) -> tuple[str, list, list] | None:
@@ -68,9 +87,15 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     # its 48 labels are spent by 30k learning steps.
     parser.add_argument("--feedback-frequency", type=int, default=5_000,
                         help="env steps between feedback sessions (the cpu preset: 5000)")
-    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "demo")
+    parser.add_argument("--cell", default=None,
+                        help="a cell of the gain study (a: the reference loop's settings) "
+                             "instead of the cpu preset; default out: runs/demo/cell_<cell>")
+    parser.add_argument("--out", type=Path, default=None, help="default: runs/demo")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for both arms")
     args = parser.parse_args(argv)
+    settings = cell_overrides(args.cell) if args.cell else []
+    if args.out is None:
+        args.out = ROOT / "runs" / "demo" / (f"cell_{args.cell}" if args.cell else "")
     total = args.random_steps + args.learning_steps
     runs, procs, bars = {}, {}, {}
     for position, (name, sdp) in enumerate(ARMS.items()):
@@ -83,7 +108,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
                f"fb.schedule.learning_steps={args.learning_steps}",
                f"fb.schedule.feedback_frequency={args.feedback_frequency}", "eval_every=10000",
                "eval_episodes=5", "threads=1", "progress=false", f"run_dir={run_dir}",
-               *args.overrides]
+               *settings, *args.overrides]
         log = open(run_dir / "demo.log", "a")  # noqa: SIM115 - closed with the process
         procs[name] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
         runs[name] = run_dir
@@ -112,7 +137,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
               for name, run_dir in runs.items()}
     plot = plot_runs_with_labels(
         runs, args.out / f"comparison_seed{args.seed}.png",
-        title=f"cartpole-swingup, 48 preferences, seed {args.seed}",
+        title=f"cartpole-swingup, 48 preferences, seed {args.seed}"
+              + (f", cell {args.cell}" if args.cell else ""),
         reference=oracle_curve(args.seed))
     gap = finals["SDP + PEBBLE"] - finals["PEBBLE"]
     for name, final in finals.items():

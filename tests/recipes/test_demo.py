@@ -38,3 +38,16 @@ def test_the_demo_draws_the_committed_sac_oracle_curve_behind_the_arms(tmp_path,
     assert max(scores) > 700  # the oracle balances the pole: the curve the arms aim for
     assert demo["oracle_curve"](0, tmp_path / "missing.json") is None
     assert "no SAC oracle curve" in capsys.readouterr().out
+
+
+def test_a_cell_of_the_gain_study_gives_both_arms_its_run_settings(tmp_path):
+    demo = runpy.run_path(str(ROOT / "recipes" / "demo.py"), run_name="demo")
+    settings = demo["cell_overrides"]("a")
+    # The study file's fb. and sac. overrides, and nothing the demo sets itself.
+    assert "sac.activation=tanh" in settings and "fb.reward_model.input_standardization=none" in settings
+    assert all(o.startswith(("fb.", "sac.")) for o in settings)
+    import pytest
+
+    (tmp_path / "gain_cell_a.yaml").write_text("grids: [{overrides: [seed=0]}]\n")
+    with pytest.raises(SystemExit, match=r"No cell 'z': the gain study's cells are \['a'\]"):
+        demo["cell_overrides"]("z", tmp_path)

@@ -17,7 +17,8 @@ TINY = ["fb.schedule.learning_steps=800", "fb.schedule.random_steps=600", "fb.sc
         "fb.queries.per_session=4", "fb.queries.budget=10", "fb.sdp.pretrain_max_epochs=2",
         "fb.reward_model.max_epochs=3", "fb.reward_model.hidden_sizes=[16,16]",
         "fb.schedule.reset_updates=5", "sac.hidden_sizes=[16,16]", "sac.batch_size=16",
-        "eval_every=800", "eval_episodes=1", "wandb.mode=disabled", "progress=false", "plot=false"]
+        # One evaluation, at the end: a cartpole episode is 1000 steps, a TINY run 1600.
+        "eval_every=1600", "eval_episodes=1", "wandb.mode=disabled", "progress=false", "plot=false"]
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +34,8 @@ def pebble():
     ["sdp=false", "feedback=scalar"],
 ])
 def test_smoke_run_of_every_variant(pebble, tmp_path, variant, capsys):
-    cfg = compose_config("pebble", [*TINY, *variant, f"run_dir={tmp_path}"])
+    # Evaluations every 800 steps: the schedule's grid is checked below.
+    cfg = compose_config("pebble", [*TINY, *variant, "eval_every=800", f"run_dir={tmp_path}"])
     summary = pebble.run(cfg)
     assert summary["steps"] == 1600
     # The preset's note names its own budget; the run says the command replaced it.
