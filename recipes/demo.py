@@ -95,7 +95,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     args = parser.parse_args(argv)
     settings = cell_overrides(args.cell) if args.cell else []
     if args.out is None:
-        args.out = ROOT / "runs" / "demo" / (f"cell_{args.cell}" if args.cell else "")
+        args.out = ROOT / "runs" / "demo"
+        if args.cell:
+            args.out = args.out / f"cell_{args.cell}"
     total = args.random_steps + args.learning_steps
     runs, procs, bars = {}, {}, {}
     for position, (name, sdp) in enumerate(ARMS.items()):

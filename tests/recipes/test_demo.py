@@ -3,6 +3,8 @@
 import runpy
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -46,8 +48,6 @@ def test_a_cell_of_the_gain_study_gives_both_arms_its_run_settings(tmp_path):
     # The study file's fb. and sac. overrides, and nothing the demo sets itself.
     assert "sac.activation=tanh" in settings and "fb.reward_model.input_standardization=none" in settings
     assert all(o.startswith(("fb.", "sac.")) for o in settings)
-    import pytest
-
     (tmp_path / "gain_cell_a.yaml").write_text("grids: [{overrides: [seed=0]}]\n")
     with pytest.raises(SystemExit, match=r"No cell 'z': the gain study's cells are \['a'\]"):
         demo["cell_overrides"]("z", tmp_path)
