@@ -310,8 +310,22 @@ def report(result: dict) -> str:
                   + ", ".join(f"{r['reference']:.1f}" for r in e2e["pairs"]) + " |", "",
                   "The pair's commands:", "", *[f"    {c}" for c in e2e["commands"]]]
         if "command" in e2e:
-            lines += ["", f"Measured by `{e2e['command']}`."]
+            when = f" ({e2e['date']})" if "date" in e2e else ""
+            lines += ["", f"Measured by `{e2e['command']}`{when}."]
     return "\n".join(lines) + "\n"
+
+
+READING = "\n## Reading\n"
+
+
+def write_report(path: Path, text: str) -> str:
+    """Write the generated ``text`` to ``path``, keeping the hand-written ``## Reading``
+    section of the file it replaces: the numbers are regenerated, what they mean is not."""
+    old = path.read_text() if path.is_file() else ""
+    if READING in old:
+        text = text.rstrip("\n") + "\n" + old[old.index(READING):]
+    path.write_text(text)
+    return text
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -350,10 +364,9 @@ def main(argv: list[str] | None = None) -> dict:
             sys.exit("--only-end-to-end needs --reference PATH (the reference loop).")
         result = json.loads(args.out.with_suffix(".json").read_text())
         result["end_to_end"] = end_to_end(args.reference, args.e2e_pairs, args.env_id)
-        result["end_to_end"]["command"] = command
+        result["end_to_end"].update(command=command, date=time.strftime("%Y-%m-%d %H:%M"))
         args.out.with_suffix(".json").write_text(json.dumps(result, indent=2))
-        text = report(result)
-        args.out.with_suffix(".md").write_text(text)
+        text = write_report(args.out.with_suffix(".md"), report(result))
         print(text)
         return result
     runs = [measure(t, args) for t in args.threads]
@@ -366,10 +379,10 @@ def main(argv: list[str] | None = None) -> dict:
               "runs": runs}
     if args.reference is not None:
         result["end_to_end"] = end_to_end(args.reference, args.e2e_pairs, args.env_id)
+        result["end_to_end"]["date"] = result["date"]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps(result, indent=2))
-    text = report(result)
-    args.out.with_suffix(".md").write_text(text)
+    text = write_report(args.out.with_suffix(".md"), report(result))
     print(text)
     return result
 

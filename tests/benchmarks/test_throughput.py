@@ -47,3 +47,13 @@ def test_the_end_to_end_rates_read_the_same_learning_steps_from_both_loops(bench
         {"pretrain_epochs": 1, "t": 5.0}, {"step": 10_000, "t": 200.0},
         {"step": 20_000, "t": 360.0}]}) + "\n")
     assert bench["_reference_rate"](tmp_path / "ref.jsonl", 10_000, 20_000) == pytest.approx(62.5)
+
+
+def test_a_regenerated_report_keeps_its_hand_written_reading(bench, tmp_path):
+    path = tmp_path / "throughput.md"
+    bench["write_report"](path, "# Throughput\n\nold table\n")
+    assert path.read_text() == "# Throughput\n\nold table\n"  # nothing to keep yet
+    path.write_text(path.read_text() + "\n## Reading\n\n- what the numbers mean\n")
+    text = bench["write_report"](path, "# Throughput\n\nnew table\n")
+    assert text == path.read_text()
+    assert text == "# Throughput\n\nnew table\n\n## Reading\n\n- what the numbers mean\n"
