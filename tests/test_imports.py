@@ -271,3 +271,16 @@ def test_no_module_of_the_package_imports_a_script():
                     assert spec is not None and not any(
                         ROOT / folder in origin for folder in SCRIPT_FOLDERS), \
                         f"{path} imports the script {name}"
+
+
+def test_starting_a_recipe_imports_no_statistics_or_plotting_library():
+    """scipy.stats and matplotlib load where a test or a plot runs: every recipe process (a
+    study starts several) would otherwise pay their import at start-up."""
+    import subprocess
+    import sys
+
+    code = ("import sys, sdp_torchrl.recipes; "
+            "print(sorted(m for m in ('scipy.stats', 'matplotlib.pyplot') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

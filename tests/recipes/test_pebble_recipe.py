@@ -1,6 +1,7 @@
 import inspect
 import json
 import re
+import shutil
 
 import pytest
 import yaml
@@ -24,6 +25,15 @@ TINY = ["fb.schedule.learning_steps=800", "fb.schedule.random_steps=600", "fb.sc
 @pytest.fixture(scope="module")
 def pebble():
     return load_recipe("pebble")
+
+
+@pytest.fixture(scope="module")
+def finished_sdp_run(pebble, tmp_path_factory):
+    """One finished TINY SDP + PEBBLE run and its summary, trained once for the tests that
+    read one or build on one; a test that writes into it works on a copy."""
+    run_dir = tmp_path_factory.mktemp("finished_sdp")
+    summary = pebble.run(compose_config("pebble", [*TINY, "sdp=true", f"run_dir={run_dir}"]))
+    return run_dir, summary
 
 
 @pytest.mark.parametrize("variant", [
@@ -57,13 +67,13 @@ def test_smoke_run_of_every_variant(pebble, tmp_path, variant, capsys):
     assert pebble.run(cfg)["steps"] == 1600
 
 
-def test_sdp_pseudo_labels_never_reach_the_store_or_the_budget(pebble, tmp_path):
-    cfg = compose_config("pebble", [*TINY, "sdp=true", "fb.queries.budget=4",
-                                    f"run_dir={tmp_path}"])
-    pebble.run(cfg)
-    store = FeedbackStore(tmp_path / "feedback")
-    # 600 + 200 pseudo-labelled transitions went into pre-training; only teacher labels here.
-    assert store.num_labels() == 4 and store.num_queries == 4
+def test_sdp_pseudo_labels_never_reach_the_store_or_the_budget(finished_sdp_run):
+    run_dir, summary = finished_sdp_run
+    store = FeedbackStore(run_dir / "feedback")
+    # 600 + 200 pseudo-labelled transitions went into pre-training; only the budget's 10
+    # teacher labels here.
+    assert summary["labels"] == 10
+    assert store.num_labels() == 10 and store.num_queries == 10
     answers = store.answers()
     assert {a["teacher"] for a in answers} == {"oracle"}
     assert all(a["label"] in (0.0, 0.5, 1.0) for a in answers)
@@ -153,9 +163,11 @@ def test_smoke_run_on_cuda(pebble, tmp_path):
     assert {v.device.type for v in pairs.values(True, True)} == {"cpu"}
 
 
-def test_a_run_with_the_settings_of_a_finished_run_copies_it(pebble, tmp_path):
-    first = compose_config("pebble", [*TINY, "sdp=true", f"run_dir={tmp_path}/grid_a/sdp"])
-    trained = pebble.run(first)
+def test_a_run_with_the_settings_of_a_finished_run_copies_it(pebble, finished_sdp_run,
+                                                            tmp_path):
+    # The finished run, as if it had trained in grid_a (run_dir is not a setting).
+    shutil.copytree(finished_sdp_run[0], tmp_path / "grid_a" / "sdp")
+    trained = finished_sdp_run[1]
     again = compose_config("pebble", [*TINY, "sdp=true", f"run_dir={tmp_path}/grid_b/sdp",
                                       f"reuse={tmp_path}", "plot=true"])  # not a setting
     copied = pebble.run(again)
@@ -176,9 +188,8 @@ def test_reuse_must_name_a_folder(pebble, tmp_path):
 
 
 def test_a_run_dir_holding_a_run_with_other_settings_is_refused_before_anything_runs(
-        pebble, tmp_path):
-    first = compose_config("pebble", [*TINY, "sdp=true", f"run_dir={tmp_path}"])
-    pebble.run(first)
+        pebble, finished_sdp_run, tmp_path):
+    shutil.copytree(finished_sdp_run[0], tmp_path, dirs_exist_ok=True)
     summary = (tmp_path / "summary.json").read_bytes()
     other = compose_config("pebble", [*TINY, "sdp=true", "sac.batch_size=32", f"run_dir={tmp_path}"])
     with pytest.raises(SystemExit, match=r"resolved_sac.batch_size: 16 -> 32"):

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
-from scipy import stats
 
 Alternative = Literal["greater", "two-sided", "less"]
 
@@ -85,6 +84,9 @@ def welch_test(treatment: Sequence[float], baseline: Sequence[float],
 
     Use ``alternative="two-sided"`` for the symmetric test, and say which one a table uses.
     """
+    from scipy import stats  # here, not at the top: a training run (which plots its curve)
+    # never tests, and scipy.stats is about a sixth of a recipe's start-up.
+
     return float(stats.ttest_ind(np.asarray(treatment, float), np.asarray(baseline, float),
                                  equal_var=False, alternative=alternative).pvalue)
 
@@ -111,6 +113,8 @@ def welch_from_ci_rows(mean_t: float, ci_t: float, mean_b: float, ci_b: float, n
 
     def sample_std(ci: float, size: int) -> float:
         return ci * math.sqrt(size) / 1.96 * math.sqrt(size / (size - 1))
+
+    from scipy import stats
 
     return float(stats.ttest_ind_from_stats(mean_t, sample_std(ci_t, n), n, mean_b,
                                             sample_std(ci_b, n_b), n_b, equal_var=False,
@@ -143,4 +147,6 @@ def paired_test(treatment: Sequence[float], baseline: Sequence[float],
                          f"{len(t)} and {len(b)}.")
     if len(t) < 2:
         return float("nan")
+    from scipy import stats
+
     return float(stats.ttest_rel(t, b, alternative=alternative).pvalue)
