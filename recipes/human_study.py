@@ -88,7 +88,7 @@ def run(cfg: DictConfig,
             # Only the position is printed: the console may be in the participant's view.
             print(f"[study] {plan.participant}: {name.replace('_', ' ')} ({number} of "
                   f"{len(runs)})", flush=True)
-            page.part = (number, len(runs))
+            page.next_part(number, len(runs))
             run_one(run_cfg, page=page)
         page.run_done = True  # the final screen, also if the last budget was not spent
         if form is not None and not form.submitted:

@@ -260,3 +260,39 @@ def test_a_wildcard_host_warns_and_prints_a_usable_url(tmp_path, host):
     finally:
         app.close()
         journal.close()
+
+
+def test_between_a_studys_runs_the_page_says_the_next_part_is_coming_not_done(tmp_path):
+    """A two-run study: from the first run's last label until the second run is served, the
+    phase is ``between`` with the first part's number; only the last run's end is ``done``."""
+    def served(name):
+        clips = tmp_path / name / "clips"
+        clips.mkdir(parents=True)
+        return clips, AnswerJournal(tmp_path / name / "answers.jsonl")
+
+    def state():
+        return json.loads(request(app, "GET", "/api/state?token=tok")[1])
+
+    app = LabelServer(None, None, study_texts("dmc:cartpole-swingup"), "dmc:cartpole-swingup",
+                      port=0, token="tok", log_file=tmp_path / "server.log")
+    app.start()
+    try:
+        journals = []
+        for part in (1, 2):
+            app.next_part(part, 2)
+            if part == 2:  # the first run is over and the second not yet served
+                assert state()["phase"] == "between" and state()["part"] == [1, 2], state()
+            clips, journal = served(f"run{part}")
+            journals.append(journal)
+            app.attach(clips, journal)
+            assert state()["part"] == [part, 2] and state()["phase"] == "waiting"
+            app.progress = {"session": 1, "sessions": 1, "budget": 1}
+            app.open_session(1, [(0, ("q0_0.mp4", "q0_1.mp4"))])
+            assert post(app, {"query_id": 0, "choice": "first", "time_taken_s": 1.0}) == 200
+            app.detach()
+            assert state()["phase"] == ("between" if part == 1 else "done"), (part, state())
+            assert state()["part"] == [part, 2]
+    finally:
+        app.close()
+        for journal in journals:
+            journal.close()

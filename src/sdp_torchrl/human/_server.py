@@ -287,6 +287,7 @@ class LabelServer(_LocalApp):
         # so far are counted from the journal. None: not known (the page shows less).
         self.progress: dict[str, int] | None = None
         self.part: tuple[int, int] | None = None  # (this run, runs): a study's position
+        self._next_part: tuple[int, int] | None = None  # the part the next attach starts
         self.next_session_at: float | None = None  # a guess, from the last wait
         self.run_done = False  # the run asks nothing more
         self.survey: Any = None  # a ParticipantForm, shown on the final screen
@@ -344,6 +345,19 @@ class LabelServer(_LocalApp):
             self.log_file = Path(log_file) if log_file else clips_dir.parent / "server.log"
             self.practice, self.preparing, self.progress = [], None, None
             self.next_session_at, self.run_done, self._session = None, False, None
+            if self._next_part is not None:
+                self.part, self._next_part = self._next_part, None
+
+    def next_part(self, number: int, parts: int) -> None:
+        """Says that the next run to :meth:`attach` is part ``number`` of a ``parts``-run study.
+
+        The part changes at the attach, not here: until the next run is served, the page
+        goes on saying that the last part is done and the next one is coming (setting
+        :attr:`part` at once would make the finished run look like the study's last one,
+        and the page would show its final screen for good).
+        """
+        with self._lock:
+            self._next_part = (int(number), int(parts))
 
     def detach(self) -> None:
         """Stops serving the run (it ended); the page says the run is done. The server and
