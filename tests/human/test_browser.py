@@ -290,7 +290,17 @@ def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
                             "seed": 0, "salt": "sdp-human-study", "form": True,
                             "study_dir": str(tmp_path / "p01"),
                             "overrides": [*TINY_RUN, f"human.port={port}"]})
-    thread, result = in_thread("plan", human_study.run, cfg)
+    # Run B waits until the test has seen the screen between the parts: on a fast machine the
+    # page's once-a-second poll could otherwise fall on either side of that moment.
+    between_seen, started = threading.Event(), []
+
+    def run_one(run_cfg, page):
+        started.append(run_cfg)
+        if len(started) == 2:
+            between_seen.wait(60)
+        return human_study.run_pebble(run_cfg, page=page)
+
+    thread, result = in_thread("plan", human_study.run, cfg, run_one)
     alive = thread.is_alive
     wait_until(lambda: serving(port), alive, "run A's page")
     # Another program tries the port all along, between the two runs too.
@@ -327,6 +337,7 @@ def test_a_two_run_study_runs_both_arms_in_one_open_tab(browser, tmp_path):
             if session == 2:
                 wait_until(lambda: "Part 1 of 2 is done" in text(page, "wait-text"), alive,
                            "the screen between the parts")
+                between_seen.set()
     # The last query of the last run: the final screen, with the survey, for good.
     wait_until(lambda: page.evaluate("mode === 'done'"), alive, "the final screen")
     visible(page, "screen-done")
