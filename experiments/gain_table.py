@@ -122,11 +122,17 @@ def _seeds(arms: dict[tuple[str, bool], Arm], cell: str) -> str:
 
 
 def _p(p: float) -> str:
-    """A p-value to 3 decimals, or to one significant digit below 0.001 (never "0.000")."""
+    """A p-value to 3 decimals, or to one significant digit below 0.001 (never "0.000");
+    "-" where an arm has one seed (no test)."""
+    if np.isnan(p):
+        return "-"
     return f"{p:.3f}" if not p < 1e-3 else f"{p:.0e}"
 
 
 def _fmt(values: list[float]) -> str:
+    """mean ± the 95% half-width; one seed has no interval (its value alone)."""
+    if len(values) < 2:
+        return f"{np.mean(values):.1f} (one seed)"
     return f"{np.mean(values):.1f} ± {ci95(values):.1f}"
 
 

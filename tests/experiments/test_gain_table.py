@@ -43,3 +43,10 @@ def test_each_comparison_is_a_one_sided_welch_test_and_missing_arms_are_left_out
     # The learning AUC sums the evaluations after the random steps only (not the 57).
     auc = [f / 2 + f for f in sdp]
     assert cells[8] == f"{np.mean(auc):.1f} ± {1.96 * np.std(auc) / np.sqrt(3):.1f}"
+
+
+def test_an_arm_of_one_seed_shows_its_value_and_no_interval_nor_p():
+    rows = gain_table.table({("A", True): _arm([534.0, 542.0]), ("C1", True): _arm([136.1])})
+    cells = [c.strip() for c in rows[2].split("|")]
+    assert cells[4] == "2 / 1" and cells[6] == "136.1 (one seed)"
+    assert cells[7] == "-" and cells[10] == "-"
