@@ -154,8 +154,15 @@ def table(arms: dict[tuple[str, bool], Arm]) -> list[str]:
     return lines
 
 
+def _mean_curve(arm: Arm) -> tuple[np.ndarray, np.ndarray]:
+    """The arm's evaluation steps and mean score, over the steps every seed reached."""
+    length = min(len(s) for s in arm.scores)
+    return arm.steps[0][:length], np.mean([s[:length] for s in arm.scores], axis=0)
+
+
 def figure(arms: dict[tuple[str, bool], Arm], path: Path) -> Path:
-    """Every cell's curves on one page: each seed thin, the arm's mean thick."""
+    """Every cell's curves on one page: each seed thin, the arm's mean thick, and behind
+    every other cell's, cell A's two means dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -174,10 +181,15 @@ def figure(arms: dict[tuple[str, bool], Arm], path: Path) -> Path:
                 continue
             for st, sc in zip(arm.steps, arm.scores, strict=True):
                 ax.plot(st / 1000, sc, color=color, alpha=0.25, lw=0.8)
-            length = min(len(s) for s in arm.scores)
-            mean = np.mean([s[:length] for s in arm.scores], axis=0)
-            ax.plot(arm.steps[0][:length] / 1000, mean, color=color, lw=2,
+            steps, mean = _mean_curve(arm)
+            ax.plot(steps / 1000, mean, color=color, lw=2,
                     label=f"{'SDP + PEBBLE' if sdp else 'PEBBLE'} (n={len(arm.seeds)})")
+        if cell not in ("ref", "A"):  # cell A's means behind, the arms each cell is read against
+            for sdp, color in ((True, "tab:blue"), (False, "tab:orange")):
+                if ("A", sdp) in arms:
+                    steps, mean = _mean_curve(arms[("A", sdp)])
+                    ax.plot(steps / 1000, mean, color=color, lw=1, ls="--", alpha=0.7,
+                            label=f"cell A's {'SDP + PEBBLE' if sdp else 'PEBBLE'}")
         ax.axvline(LEARNING_START / 1000, color="grey", lw=0.5, ls=":")
         ax.set_title(f"{'reference' if cell == 'ref' else 'cell ' + cell}: {changes[cell]}",
                      fontsize=8, wrap=True)
