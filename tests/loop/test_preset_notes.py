@@ -113,13 +113,23 @@ def _check_sac(cfg) -> int:
     return checked
 
 
-@pytest.mark.parametrize("env_id", sorted(TASKS))
-@pytest.mark.parametrize("experiment", ["preference", "scalar", "human"])
+def _buildable_cpu_sac():
+    """Every (env_id, experiment) that has a cpu SAC preset."""
+    for env_id, experiment in itertools.product(sorted(TASKS), ("preference", "scalar", "human")):
+        try:
+            sac_preset(env_id, experiment, "cpu")
+        except ValueError:
+            continue
+        yield env_id, experiment
+
+
+def test_some_cpu_sac_presets_exist():
+    assert len(list(_buildable_cpu_sac())) >= len(TASKS)
+
+
+@pytest.mark.parametrize(("env_id", "experiment"), list(_buildable_cpu_sac()))
 def test_every_cpu_sac_note_states_its_own_fields(env_id, experiment):
-    try:
-        cfg = sac_preset(env_id, experiment, "cpu")
-    except ValueError:
-        pytest.skip("no such preset")
+    cfg = sac_preset(env_id, experiment, "cpu")
     assert _check_sac(cfg) == 11
     changed = cfg.override(batch_size=96, hidden_sizes=[64, 64, 64], total_steps=77_000,
                            frames_per_batch=500, updates_per_step=2, actor_lr=1e-3)
