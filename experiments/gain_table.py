@@ -47,6 +47,7 @@ CELLS = (
     Cell("D", "ReLU SAC networks (the paper's)"),
     Cell("D2", "the l2 TD loss (the paper's)"),
     Cell("E", "reward inputs standardised by the random steps"),
+    Cell("F", "PEBBLE without its critic reset after the first session"),
 )
 # (first arm, second arm, what the comparison asks); an arm is (cell, sdp), "ref" the
 # reference loop's own runs.
@@ -62,6 +63,7 @@ COMPARISONS = (
     (("D", True), ("D", False), "D: SDP + PEBBLE > PEBBLE with ReLU SAC"),
     (("D2", True), ("D2", False), "D2: SDP + PEBBLE > PEBBLE with the l2 TD loss"),
     (("E", True), ("E", False), "E: SDP + PEBBLE > PEBBLE with standardised inputs"),
+    (("F", False), ("A", False), "F: PEBBLE without its critic reset > PEBBLE"),
 )
 
 

@@ -80,6 +80,7 @@ fb:
     feedback_frequency: null
     agent_update_steps: null   # SDP's agent update phase; null: the feedback frequency
     reset_updates: null
+    critic_reset: null         # true: the critic is reset after PEBBLE's first session | false: kept
 # The browser page of fb.queries.teacher=human (sdp_torchrl.human.HumanTeacherConfig); unused otherwise.
 human:
   participant: anonymous   # a pseudonym, written into every answer line

@@ -337,3 +337,29 @@ def test_one_optimizer_carries_the_pretraining_adam_into_the_sessions(tmp_path, 
         assert int(state[first]["step"]) == 8
     else:
         assert not state  # pre-training stepped an Adam of its own
+
+
+@pytest.mark.parametrize("critic_reset", [True, False])
+def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_path, monkeypatch,
+                                                                        critic_reset):
+    fb = FeedbackConfig(sdp=SDPConfig(enabled=False),
+                        reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1,
+                                                       max_epochs=1),
+                        queries=QueryConfig(budget=4, per_session=2, segment_length=10,
+                                            pool_episodes=1),
+                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=200,
+                                                feedback_frequency=100, reset_updates=3,
+                                                critic_reset=critic_reset))
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                                          eval_every=10_000, eval_episodes=1, progress=False)
+    resets, updates = [], []
+    reset, step = trainer.agent.reset_critic, trainer.agent_step
+    monkeypatch.setattr(trainer.agent, "reset_critic", lambda: (resets.append(len(updates)),
+                                                                reset())[1])
+    monkeypatch.setattr(trainer, "agent_step", lambda batch: (updates.append(1), step(batch))[1])
+    trainer.train()
+    assert trainer.sessions == 2
+    # One reset, right after the first session and before any update; then its 3 updates.
+    assert resets == ([0] if critic_reset else [])
+    assert len(updates) == 200 + (3 if critic_reset else 0)

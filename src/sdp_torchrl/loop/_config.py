@@ -248,6 +248,8 @@ class ScheduleConfig:
         agent_update_steps: length of SDP's agent update phase; None: the feedback
             frequency (the paper's choice).
         reset_updates: gradient steps after PEBBLE's critic reset.
+        critic_reset: reset the critic after PEBBLE's first session (PEBBLE's rule); False
+            keeps what it learned before, as a loop that never resets it does.
     """
 
     group: ClassVar[str] = "schedule"
@@ -258,6 +260,7 @@ class ScheduleConfig:
     feedback_frequency: int = 20_000
     agent_update_steps: int | None = None
     reset_updates: int = 100
+    critic_reset: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.learning_steps, int) or self.learning_steps <= 0:

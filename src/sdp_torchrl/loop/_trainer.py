@@ -689,7 +689,8 @@ class HumanInTheLoopTrainer:
         critic reset, then a checkpoint of the feedback phase."""
         if self.sessions == 0:
             self.feedback_session()
-        if not (self.cfg.sdp.enabled and self.cfg.sdp.agent_update):
+        sdp_reset_it = self.cfg.sdp.enabled and self.cfg.sdp.agent_update
+        if self.cfg.schedule.critic_reset and not sdp_reset_it:
             # PEBBLE: first session at the end of exploration (or of SDP's pre-training, when
             # its agent update phase is ablated), then critic reset. (SDP's agent update
             # phase reset the critic already.)
