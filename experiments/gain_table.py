@@ -61,6 +61,7 @@ COMPARISONS = (
     (("A", True), ("C2", True), "C2: the agent update phase adds to SDP"),
     (("C2", True), ("A", False), "C2: SDP without the agent update phase > PEBBLE"),
     (("D", True), ("D", False), "D: SDP + PEBBLE > PEBBLE with ReLU SAC"),
+    (("A", True), ("D", True), "D: tanh SAC networks add to SDP"),
     (("D2", True), ("D2", False), "D2: SDP + PEBBLE > PEBBLE with the l2 TD loss"),
     (("E", True), ("E", False), "E: SDP + PEBBLE > PEBBLE with standardised inputs"),
     (("F", False), ("A", False), "F: PEBBLE without its critic reset > PEBBLE"),
