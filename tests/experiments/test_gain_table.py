@@ -50,3 +50,17 @@ def test_an_arm_of_one_seed_shows_its_value_and_no_interval_nor_p():
     cells = [c.strip() for c in rows[2].split("|")]
     assert cells[4] == "2 / 1" and cells[6] == "136.1 (one seed)"
     assert cells[7] == "-" and cells[10] == "-"
+
+
+def test_the_reference_loops_rerun_rounds_to_its_published_evaluations():
+    """The reference loop's runs in the table are its published (rounded) evaluations; the
+    rerun kept beside them must agree with them at every evaluation of every rerun seed."""
+    folder = ROOT / "results" / "studies" / "gain_reference"
+    published = gain_table.reference_arms(folder / "runs.jsonl")
+    rerun = gain_table.reference_arms(folder / "rerun.jsonl")
+    assert len(rerun[("ref", True)].seeds) >= 1 and len(rerun[("ref", False)].seeds) >= 1
+    for key, arm in rerun.items():
+        for seed, steps, scores in zip(arm.seeds, arm.steps, arm.scores, strict=True):
+            i = published[key].seeds.index(seed)
+            assert steps.tolist() == published[key].steps[i].tolist()
+            assert np.round(scores).tolist() == published[key].scores[i].tolist(), (key, seed)
