@@ -2,7 +2,7 @@
 # Every cell is cell A with one difference; docs/results.md holds the table and figure.
 title: "Cell F: PEBBLE without its critic reset"
 note: >
-  PEBBLE keeps its critic after its first session (the reference loop never resets it; SDP's agent update phase has no reset after it). Cell A is the reference loop's settings in the library (raw reward inputs, tanh
+  PEBBLE keeps its critic after its first session (the reference loop's reset line puts the critic's own parameters back, so it never resets it; an SDP run has no reset after its first session either). Cell A is the reference loop's settings in the library (raw reward inputs, tanh
   SAC networks, Huber TD loss, pre-training until a full-data MSE below 1e-4 within 20
   epochs, one reward Adam across phases, tanh reward output, no exploration); the rest is
   the cpu preset: 50k random steps, 100k learning steps in blocks of 1000 env steps and 1000

@@ -353,11 +353,19 @@ def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_pat
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
                                           eval_every=10_000, eval_episodes=1, progress=False)
-    resets, updates = [], []
+    resets, updates = [], []  # resets: the number of updates made before each reset
     reset, step = trainer.agent.reset_critic, trainer.agent_step
-    monkeypatch.setattr(trainer.agent, "reset_critic", lambda: (resets.append(len(updates)),
-                                                                reset())[1])
-    monkeypatch.setattr(trainer, "agent_step", lambda batch: (updates.append(1), step(batch))[1])
+
+    def counted_reset():
+        resets.append(len(updates))
+        return reset()
+
+    def counted_step(batch):
+        updates.append(1)
+        return step(batch)
+
+    monkeypatch.setattr(trainer.agent, "reset_critic", counted_reset)
+    monkeypatch.setattr(trainer, "agent_step", counted_step)
     trainer.train()
     assert trainer.sessions == 2
     # One reset, right after the first session and before any update; then its 3 updates.
