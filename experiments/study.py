@@ -8,7 +8,9 @@
 
 A study is ``experiments/studies/<name>.yaml``: a title, its seeds, and the grids it runs,
 each an experiment config (``experiments/<grid>.yaml``) with the Hydra overrides that pick
-the study's slice of it (``scale=cpu method=pebble env_id=dmc:cartpole-swingup``). Each grid
+the study's slice of it (``scale=cpu method=pebble env_id=dmc:cartpole-swingup``). A study
+that is another with a few settings changed names it as its ``base`` and lists only the
+changed ``overrides`` (:func:`on_base`). Each grid
 is one Hydra multirun of the grid's recipe (``recipes/pebble.py``, ``sac.py`` or
 ``transfer.py``) on the joblib pool, ``SDP_JOBS`` processes with one torch thread each.
 
@@ -110,8 +112,10 @@ def study_names(studies: Path = STUDIES) -> list[str]:
     return sorted(p.stem for p in studies.glob("*.yaml"))
 
 
-def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS) -> Study:
+def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS,
+               chain: tuple[str, ...] = ()) -> Study:
     """Reads and checks ``<studies>/<name>.yaml``; its results go to ``<results>/<name>``.
+    ``chain``: the studies built on this one, when it is read as their base.
 
     Raises:
         SystemExit: naming the problem and the fix, for an unknown study, an unknown key or
@@ -121,20 +125,22 @@ def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS) -> S
     if not path.exists():
         sys.exit(f"No study {name!r}: {studies} holds {study_names(studies)}.")
     raw = yaml.safe_load(path.read_text()) or {}
-    unknown = set(raw) - {"title", "seeds", "grids", "note", "exports"}
+    unknown = set(raw) - {"title", "seeds", "grids", "note", "exports", "base", "overrides"}
     if unknown:
         sys.exit(f"{path}: unknown keys {sorted(unknown)}; a study has title, seeds, grids, "
-                 "note and exports.")
+                 "note and exports, or a base and its overrides.")
+    if "base" in raw:
+        return on_base(name, raw, path, studies, results, chain)
+    if "overrides" in raw:
+        sys.exit(f"{path}: top-level `overrides` change a `base` study; without a base, give "
+                 "each grid its overrides under `grids`.")
     grids = []
     for entry in raw.get("grids") or []:
         grid = Grid(grid=entry["grid"], overrides=tuple(entry.get("overrides") or ()),
                     join=tuple(entry.get("join") or ()))
         if not (ROOT / "experiments" / f"{grid.grid}.yaml").exists():
             sys.exit(f"{path}: grid {grid.grid!r} has no experiments/{grid.grid}.yaml.")
-        for option in grid.overrides:
-            if option.split("=", 1)[0] in ("seed", "run_dir", "reuse", "prior_dir"):
-                sys.exit(f"{path}: {grid.grid}'s override {option!r} sets what the study "
-                         "sets itself (seeds: the study's `seeds`; folders: runs/studies/).")
+        _check_overrides(path, grid.grid, grid.overrides)
         grids.append(grid)
     if not grids:
         sys.exit(f"{path}: a study needs at least one grid under `grids`.")
@@ -143,6 +149,60 @@ def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS) -> S
                  out=Path(results) / name, note=str(raw.get("note", "")).strip(),
                  exports=tuple(Export(**e) for e in raw.get("exports") or ()))
 
+
+
+def _check_overrides(path: Path, grid: str, overrides: tuple[str, ...]) -> None:
+    for option in overrides:
+        if _key(option) in ("seed", "run_dir", "reuse", "prior_dir"):
+            sys.exit(f"{path}: {grid}'s override {option!r} sets what the study "
+                     "sets itself (seeds: the study's `seeds`; folders: runs/studies/).")
+
+
+def _key(option: str) -> str:
+    return option.split("=", 1)[0]
+
+
+def merge_overrides(base: tuple[str, ...], changed: list[str]) -> tuple[str, ...]:
+    """``base`` with each override of ``changed`` in place of the one that sets the same
+    key, and the changed keys ``base`` does not set after them."""
+    new = {_key(option): option for option in changed}
+    kept = [new.pop(_key(option), option) for option in base]
+    return (*kept, *new.values())
+
+
+def on_base(name: str, raw: dict, path: Path, studies: Path, results: Path,
+            chain: tuple[str, ...] = ()) -> Study:
+    """The study ``raw`` (read from ``path``) written as its ``base`` study with a few
+    settings changed: ``overrides`` replace the base's override of the same key in every
+    grid, or join them; ``note`` goes before the base's note; ``seeds`` and ``exports`` are
+    the base's unless given.
+
+    Raises:
+        SystemExit: for a base that does not exist or leads back to the study, or a study
+            that gives both a base and its own grids.
+    """
+    base_name = str(raw["base"])
+    if "grids" in raw:
+        sys.exit(f"{path}: a study with a `base` runs the base's grids; list only the "
+                 "settings it changes, under `overrides`.")
+    if base_name in (*chain, name):
+        sys.exit(f"{path}: base {base_name!r} leads back to {name!r} "
+                 f"({' -> '.join((*chain, name, base_name))}).")
+    if not (studies / f"{base_name}.yaml").exists():
+        sys.exit(f"{path}: base {base_name!r} is not a study: {studies} holds "
+                 f"{study_names(studies)}.")
+    base = load_study(base_name, studies, results, (*chain, name))
+    changed = [str(option) for option in raw.get("overrides") or ()]
+    grids = tuple(dataclasses.replace(grid, overrides=merge_overrides(grid.overrides, changed))
+                  for grid in base.grids)
+    for grid in grids:
+        _check_overrides(path, grid.grid, grid.overrides)
+    note = " ".join(part for part in (str(raw.get("note", "")).strip(), base.note) if part)
+    return Study(name=name, title=str(raw.get("title", name)),
+                 seeds=tuple(int(s) for s in raw.get("seeds", base.seeds)), grids=grids,
+                 out=Path(results) / name, note=note,
+                 exports=(tuple(Export(**e) for e in raw["exports"] or ()) if "exports" in raw
+                          else base.exports))
 
 def _grid_config(grid: str) -> dict:
     return yaml.safe_load((ROOT / "experiments" / f"{grid}.yaml").read_text())

@@ -40,15 +40,17 @@ STUDIES = ROOT / "experiments" / "studies"
 
 def cell_overrides(cell: str, studies: Path = STUDIES) -> list[str]:
     """The run settings (``fb.`` and ``sac.`` overrides) of a cell of the gain study,
-    read from ``experiments/studies/gain_cell_<cell>.yaml``: the study file is their one
-    home."""
-    import yaml
+    read from ``experiments/studies/gain_cell_<cell>.yaml`` by the study runner (a cell
+    written on cell A as its base gets A's settings with its own change): the study file is
+    their one home."""
+    import runpy
 
     path = studies / f"gain_cell_{cell}.yaml"
     if not path.exists():
         cells = sorted(p.stem.removeprefix("gain_cell_") for p in studies.glob("gain_cell_*.yaml"))
         raise SystemExit(f"No cell {cell!r}: the gain study's cells are {cells}.")
-    overrides = yaml.safe_load(path.read_text())["grids"][0]["overrides"]
+    load_study = runpy.run_path(str(ROOT / "experiments" / "study.py"))["load_study"]
+    overrides = load_study(path.stem, studies).grids[0].overrides
     return [o for o in overrides if o.startswith(("fb.", "sac."))]
 
 

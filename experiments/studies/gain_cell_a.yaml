@@ -1,8 +1,9 @@
 # "What carries SDP's gain", cell A: the reference loop's settings
-# Every cell is cell A with one difference; docs/results.md holds the table and figure.
+# Every other cell is this study with one difference (`base: gain_cell_a`); docs/results.md
+# holds the table and figure.
 title: "Cell A: the reference loop's settings, SDP + PEBBLE vs PEBBLE"
 note: >
-  The reference loop's settings. Cell A is the reference loop's settings in the library (raw reward inputs, tanh
+  Cell A is the reference loop's settings in the library (raw reward inputs, tanh
   SAC networks, Huber TD loss, pre-training until a full-data MSE below 1e-4 within 20
   epochs, one reward Adam across phases, tanh reward output, no exploration); the rest is
   the cpu preset: 50k random steps, 100k learning steps in blocks of 1000 env steps and 1000

@@ -72,6 +72,51 @@ def test_a_bad_study_file_is_a_clear_error(tmp_path):
         study_module.load_study("nothing", tmp_path)
 
 
+
+def test_a_study_on_a_base_changes_only_the_keys_it_names(tmp_path):
+    (tmp_path / "base.yaml").write_text(
+        "title: base\nnote: The base.\nseeds: [0, 1, 2]\ngrids:\n"
+        "  - grid: preference_dmcontrol\n    overrides: [scale=cpu, sac.activation=tanh, sdp=true]\n"
+        "  - grid: scalar_dmcontrol\n    overrides: [sac.activation=tanh]\n")
+    (tmp_path / "cell.yaml").write_text(
+        "base: base\ntitle: cell\nnote: One change.\n"
+        "overrides: [sac.activation=relu, fb.sdp.pretrain=false]\n")
+    (tmp_path / "cell_of_cell.yaml").write_text("base: cell\ntitle: x\nseeds: [4]\n"
+                                               "overrides: [sdp=false]\n")
+    cell = study_module.load_study("cell", tmp_path, tmp_path / "results")
+    # The changed key in place, the new key after the base's, every grid; the base's seeds.
+    assert [g.overrides for g in cell.grids] == [
+        ("scale=cpu", "sac.activation=relu", "sdp=true", "fb.sdp.pretrain=false"),
+        ("sac.activation=relu", "fb.sdp.pretrain=false")]
+    assert [g.grid for g in cell.grids] == ["preference_dmcontrol", "scalar_dmcontrol"]
+    assert cell.note == "One change. The base." and cell.seeds == (0, 1, 2)
+    assert cell.title == "cell" and cell.out == tmp_path / "results" / "cell"
+    deeper = study_module.load_study("cell_of_cell", tmp_path)
+    assert deeper.grids[0].overrides == ("scale=cpu", "sac.activation=relu", "sdp=false",
+                                         "fb.sdp.pretrain=false")
+    assert deeper.seeds == (4,) and deeper.note == "One change. The base."
+
+
+@pytest.mark.parametrize("text, error", [
+    ("base: nothing\n", "base 'nothing' is not a study"),
+    ("base: loop\n", r"base 'loop' leads back to 'loop' \(loop -> loop\)"),
+    ("base: base\ngrids: [{grid: preference_dmcontrol}]\n", "list only the settings it changes"),
+    ("base: base\noverrides: [seed=3]\n", "sets what the study sets itself"),
+    ("overrides: [sdp=false]\n", "top-level `overrides` change a `base` study"),
+])
+def test_a_bad_base_is_a_clear_error(tmp_path, text, error):
+    (tmp_path / "base.yaml").write_text("grids: [{grid: preference_dmcontrol}]\n")
+    (tmp_path / "loop.yaml").write_text(text)
+    with pytest.raises(SystemExit, match=error):
+        study_module.load_study("loop", tmp_path)
+
+
+def test_a_base_that_leads_back_through_another_study_names_the_circle(tmp_path):
+    (tmp_path / "one.yaml").write_text("base: two\n")
+    (tmp_path / "two.yaml").write_text("base: one\n")
+    with pytest.raises(SystemExit, match=r"base 'one' leads back to 'two' \(one -> two -> one\)"):
+        study_module.load_study("one", tmp_path)
+
 @pytest.mark.timeout(600)
 def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):
     studies, results = tmp_path / "studies", tmp_path / "results"
