@@ -63,6 +63,7 @@ COMPARISONS = (
     (("D", True), ("D", False), "D: SDP + PEBBLE > PEBBLE with ReLU SAC"),
     (("A", True), ("D", True), "D: tanh SAC networks add to SDP"),
     (("D2", True), ("D2", False), "D2: SDP + PEBBLE > PEBBLE with the l2 TD loss"),
+    (("A", True), ("D2", True), "D2: the Huber TD loss adds to SDP"),
     (("E", True), ("E", False), "E: SDP + PEBBLE > PEBBLE with standardised inputs"),
     (("F", False), ("A", False), "F: PEBBLE without its critic reset > PEBBLE"),
 )
