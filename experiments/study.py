@@ -51,6 +51,7 @@ from pathlib import Path
 import yaml
 
 from sdp_torchrl.envs import get_task
+from sdp_torchrl.recipes import merge_overrides
 from sdp_torchrl.training import busy_warning, machine_load, phase_steps
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -153,21 +154,9 @@ def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS,
 
 def _check_overrides(path: Path, grid: str, overrides: tuple[str, ...]) -> None:
     for option in overrides:
-        if _key(option) in ("seed", "run_dir", "reuse", "prior_dir"):
+        if option.split("=", 1)[0] in ("seed", "run_dir", "reuse", "prior_dir"):
             sys.exit(f"{path}: {grid}'s override {option!r} sets what the study "
                      "sets itself (seeds: the study's `seeds`; folders: runs/studies/).")
-
-
-def _key(option: str) -> str:
-    return option.split("=", 1)[0]
-
-
-def merge_overrides(base: tuple[str, ...], changed: list[str]) -> tuple[str, ...]:
-    """``base`` with each override of ``changed`` in place of the one that sets the same
-    key, and the changed keys ``base`` does not set after them."""
-    new = {_key(option): option for option in changed}
-    kept = [new.pop(_key(option), option) for option in base]
-    return (*kept, *new.values())
 
 
 def on_base(name: str, raw: dict, path: Path, studies: Path, results: Path,

@@ -28,6 +28,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from sdp_torchrl.analysis import plot_runs_with_labels
+from sdp_torchrl.recipes import merge_overrides
 from sdp_torchrl.training import read_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,18 +41,23 @@ STUDIES = ROOT / "experiments" / "studies"
 
 def cell_overrides(cell: str, studies: Path = STUDIES) -> list[str]:
     """The run settings (``fb.`` and ``sac.`` overrides) of a cell of the gain study,
-    read from ``experiments/studies/gain_cell_<cell>.yaml`` by the study runner (a cell
-    written on cell A as its base gets A's settings with its own change): the study file is
-    their one home."""
-    import runpy
-
+    read from ``experiments/studies/gain_cell_<cell>.yaml`` (a cell written on cell A as its
+    ``base`` gets A's settings with its own changes): the study file is their one home."""
     path = studies / f"gain_cell_{cell}.yaml"
     if not path.exists():
         cells = sorted(p.stem.removeprefix("gain_cell_") for p in studies.glob("gain_cell_*.yaml"))
         raise SystemExit(f"No cell {cell!r}: the gain study's cells are {cells}.")
-    load_study = runpy.run_path(str(ROOT / "experiments" / "study.py"))["load_study"]
-    overrides = load_study(path.stem, studies).grids[0].overrides
-    return [o for o in overrides if o.startswith(("fb.", "sac."))]
+    return [o for o in _study_overrides(path.stem, studies) if o.startswith(("fb.", "sac."))]
+
+
+def _study_overrides(name: str, studies: Path) -> tuple[str, ...]:
+    """A study's first grid's overrides, its base's merged in (experiments/study.py's rule)."""
+    import yaml
+
+    raw = yaml.safe_load((studies / f"{name}.yaml").read_text()) or {}
+    if "base" in raw:
+        return merge_overrides(_study_overrides(raw["base"], studies), raw.get("overrides") or [])
+    return tuple(raw["grids"][0]["overrides"])
 
 
 def oracle_curve(seed: int, path: Path = ORACLE) -> tuple[str, list, list] | None:

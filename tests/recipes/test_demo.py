@@ -48,6 +48,9 @@ def test_a_cell_of_the_gain_study_gives_both_arms_its_run_settings(tmp_path):
     # The study file's fb. and sac. overrides, and nothing the demo sets itself.
     assert "sac.activation=tanh" in settings and "fb.reward_model.input_standardization=none" in settings
     assert all(o.startswith(("fb.", "sac.")) for o in settings)
+    # A cell written on cell A as its base: A's settings with the cell's one change.
+    relu = demo["cell_overrides"]("d")
+    assert relu == [o.replace("activation=tanh", "activation=relu") for o in settings]
     (tmp_path / "gain_cell_a.yaml").write_text("grids: [{overrides: [seed=0]}]\n")
     with pytest.raises(SystemExit, match=r"No cell 'z': the gain study's cells are \['a'\]"):
         demo["cell_overrides"]("z", tmp_path)

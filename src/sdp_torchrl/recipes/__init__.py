@@ -4,13 +4,14 @@
 :func:`run_pebble`; ``recipes/sac.py`` runs :func:`run_sac`, which the transfer recipe also
 uses for its prior-task policy. The scripts stay thin Hydra entry points, so a recipe is
 reused by importing it from here, never by loading another script. Besides: the resolvers
-the YAML uses, composing a config in-process, the overridden fields of a section, the
-and the printed preset notes. Grids of runs go through Hydra's multirun
+the YAML uses, composing a config in-process, the overridden fields of a section, a base
+study's overrides with some changed (:func:`merge_overrides`), and the printed preset notes. Grids of runs go through Hydra's multirun
 (``experiments/``), studies of grids through ``experiments/study.py``.
 """
 
 from sdp_torchrl.recipes._config import (
     compose_config,
+    merge_overrides,
     print_config_notes,
     register_resolvers,
     resolved_config,
@@ -32,6 +33,7 @@ __all__ = [
     "human_teacher_config",
     "make_human_teacher",
     "make_prior_data",
+    "merge_overrides",
     "print_config_notes",
     "register_resolvers",
     "resolve_pebble_config",
