@@ -175,8 +175,9 @@ def on_base(name: str, raw: dict, path: Path, studies: Path, results: Path,
         sys.exit(f"{path}: a study with a `base` runs the base's grids; list only the "
                  "settings it changes, under `overrides`.")
     if base_name in (*chain, name):
-        sys.exit(f"{path}: base {base_name!r} leads back to {name!r} "
-                 f"({' -> '.join((*chain, name, base_name))}).")
+        sys.exit(f"{path}: base {base_name!r} closes a circle of bases "
+                 f"({' -> '.join((*chain, name, base_name))}); a base must lead to a study "
+                 "with its own grids.")
     if not (studies / f"{base_name}.yaml").exists():
         sys.exit(f"{path}: base {base_name!r} is not a study: {studies} holds "
                  f"{study_names(studies)}.")
@@ -192,6 +193,7 @@ def on_base(name: str, raw: dict, path: Path, studies: Path, results: Path,
                  out=Path(results) / name, note=note,
                  exports=(tuple(Export(**e) for e in raw["exports"] or ()) if "exports" in raw
                           else base.exports))
+
 
 def _grid_config(grid: str) -> dict:
     return yaml.safe_load((ROOT / "experiments" / f"{grid}.yaml").read_text())

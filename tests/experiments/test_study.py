@@ -99,7 +99,7 @@ def test_a_study_on_a_base_changes_only_the_keys_it_names(tmp_path):
 
 @pytest.mark.parametrize("text, error", [
     ("base: nothing\n", "base 'nothing' is not a study"),
-    ("base: loop\n", r"base 'loop' leads back to 'loop' \(loop -> loop\)"),
+    ("base: loop\n", r"base 'loop' closes a circle of bases \(loop -> loop\)"),
     ("base: base\ngrids: [{grid: preference_dmcontrol}]\n", "list only the settings it changes"),
     ("base: base\noverrides: [seed=3]\n", "sets what the study sets itself"),
     ("overrides: [sdp=false]\n", "top-level `overrides` change a `base` study"),
@@ -114,7 +114,7 @@ def test_a_bad_base_is_a_clear_error(tmp_path, text, error):
 def test_a_base_that_leads_back_through_another_study_names_the_circle(tmp_path):
     (tmp_path / "one.yaml").write_text("base: two\n")
     (tmp_path / "two.yaml").write_text("base: one\n")
-    with pytest.raises(SystemExit, match=r"base 'one' leads back to 'two' \(one -> two -> one\)"):
+    with pytest.raises(SystemExit, match=r"base 'one' closes a circle of bases \(one -> two -> one\)"):
         study_module.load_study("one", tmp_path)
 
 @pytest.mark.timeout(600)
