@@ -21,7 +21,7 @@ demo: setup
 	$(PY) recipes/demo.py
 
 # One pytest-xdist worker per core; a test file stays on one worker (its module fixtures are
-# built once): median 5.5 min on 2 idle cores (5.2-6.8) (per-test distribution rebuilds them: 9.7 min when tried).
+# built once): median 5.7 min on 2 idle cores (5.2-6.8, four runs) (per-test distribution rebuilds them: 9.7 min when tried).
 test: setup
 	$(PY) -m pytest -q -n auto --dist loadfile
 
