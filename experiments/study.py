@@ -10,9 +10,9 @@ A study is ``experiments/studies/<name>.yaml``: a title, its seeds, and the grid
 each an experiment config (``experiments/<grid>.yaml``) with the Hydra overrides that pick
 the study's slice of it (``scale=cpu method=pebble env_id=dmc:cartpole-swingup``). A study
 that is another with a few settings changed names it as its ``base`` and lists only the
-changed ``overrides`` (:func:`on_base`). Each grid
-is one Hydra multirun of the grid's recipe (``recipes/pebble.py``, ``sac.py`` or
-``transfer.py``) on the joblib pool, ``SDP_JOBS`` processes with one torch thread each.
+changed ``overrides`` (:func:`on_base`). Each grid is one Hydra multirun of the grid's
+recipe (``recipes/pebble.py``, ``sac.py`` or ``transfer.py``) on the joblib pool,
+``SDP_JOBS`` processes with one torch thread each.
 
 Runs go to ``runs/studies/<name>/<grid>/...`` (the grid's own folder layout), so two studies
 that slice one grid differently never share a run folder. Re-running a study skips finished
@@ -51,7 +51,7 @@ from pathlib import Path
 import yaml
 
 from sdp_torchrl.envs import get_task
-from sdp_torchrl.recipes import merge_overrides
+from sdp_torchrl.recipes import merge_overrides, study_chain
 from sdp_torchrl.training import busy_warning, machine_load, phase_steps
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,25 +113,32 @@ def study_names(studies: Path = STUDIES) -> list[str]:
     return sorted(p.stem for p in studies.glob("*.yaml"))
 
 
-def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS,
-               chain: tuple[str, ...] = ()) -> Study:
-    """Reads and checks ``<studies>/<name>.yaml``; its results go to ``<results>/<name>``.
-    ``chain``: the studies built on this one, when it is read as their base.
+def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS) -> Study:
+    """Reads and checks ``<studies>/<name>.yaml`` and the studies it is written on
+    (:func:`sdp_torchrl.recipes.study_chain`); its results go to ``<results>/<name>``.
 
     Raises:
-        SystemExit: naming the problem and the fix, for an unknown study, an unknown key or
-            a grid without its experiment config.
+        SystemExit: naming the problem and the fix, for an unknown study or base, a circle
+            of bases, an unknown key or a grid without its experiment config.
     """
-    path = studies / f"{name}.yaml"
-    if not path.exists():
-        sys.exit(f"No study {name!r}: {studies} holds {study_names(studies)}.")
-    raw = yaml.safe_load(path.read_text()) or {}
-    unknown = set(raw) - {"title", "seeds", "grids", "note", "exports", "base", "overrides"}
-    if unknown:
-        sys.exit(f"{path}: unknown keys {sorted(unknown)}; a study has title, seeds, grids, "
-                 "note and exports, or a base and its overrides.")
-    if "base" in raw:
-        return on_base(name, raw, path, studies, results, chain)
+    try:
+        chain = study_chain(name, studies)
+    except ValueError as err:
+        sys.exit(str(err))
+    for path, raw in chain:
+        unknown = set(raw) - {"title", "seeds", "grids", "note", "exports", "base", "overrides"}
+        if unknown:
+            sys.exit(f"{path}: unknown keys {sorted(unknown)}; a study has title, seeds, grids, "
+                     "note and exports, or a base and its overrides.")
+    path, raw = chain[-1]
+    study = own_grids(path.stem, raw, path, results)
+    for path, raw in reversed(chain[:-1]):
+        study = on_base(study, path.stem, raw, path, results)
+    return study
+
+
+def own_grids(name: str, raw: dict, path: Path, results: Path) -> Study:
+    """The study ``raw`` (read from ``path``) that lists its own grids."""
     if "overrides" in raw:
         sys.exit(f"{path}: top-level `overrides` change a `base` study; without a base, give "
                  "each grid its overrides under `grids`.")
@@ -151,7 +158,6 @@ def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS,
                  exports=tuple(Export(**e) for e in raw.get("exports") or ()))
 
 
-
 def _check_overrides(path: Path, grid: str, overrides: tuple[str, ...]) -> None:
     for option in overrides:
         if option.split("=", 1)[0] in ("seed", "run_dir", "reuse", "prior_dir"):
@@ -159,29 +165,18 @@ def _check_overrides(path: Path, grid: str, overrides: tuple[str, ...]) -> None:
                      "sets itself (seeds: the study's `seeds`; folders: runs/studies/).")
 
 
-def on_base(name: str, raw: dict, path: Path, studies: Path, results: Path,
-            chain: tuple[str, ...] = ()) -> Study:
+def on_base(base: Study, name: str, raw: dict, path: Path, results: Path) -> Study:
     """The study ``raw`` (read from ``path``) written as its ``base`` study with a few
     settings changed: ``overrides`` replace the base's override of the same key in every
-    grid, or join them; ``note`` goes before the base's note; ``seeds`` and ``exports`` are
-    the base's unless given.
+    grid, or join them (:func:`sdp_torchrl.recipes.merge_overrides`); ``note`` goes before
+    the base's note; ``seeds`` and ``exports`` are the base's unless given.
 
     Raises:
-        SystemExit: for a base that does not exist or leads back to the study, or a study
-            that gives both a base and its own grids.
+        SystemExit: for a study that gives both a base and its own grids.
     """
-    base_name = str(raw["base"])
     if "grids" in raw:
         sys.exit(f"{path}: a study with a `base` runs the base's grids; list only the "
                  "settings it changes, under `overrides`.")
-    if base_name in (*chain, name):
-        sys.exit(f"{path}: base {base_name!r} closes a circle of bases "
-                 f"({' -> '.join((*chain, name, base_name))}); a base must lead to a study "
-                 "with its own grids.")
-    if not (studies / f"{base_name}.yaml").exists():
-        sys.exit(f"{path}: base {base_name!r} is not a study: {studies} holds "
-                 f"{study_names(studies)}.")
-    base = load_study(base_name, studies, results, (*chain, name))
     changed = [str(option) for option in raw.get("overrides") or ()]
     grids = tuple(dataclasses.replace(grid, overrides=merge_overrides(grid.overrides, changed))
                   for grid in base.grids)

@@ -28,7 +28,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from sdp_torchrl.analysis import plot_runs_with_labels
-from sdp_torchrl.recipes import merge_overrides
+from sdp_torchrl.recipes import study_overrides
 from sdp_torchrl.training import read_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,17 +47,7 @@ def cell_overrides(cell: str, studies: Path = STUDIES) -> list[str]:
     if not path.exists():
         cells = sorted(p.stem.removeprefix("gain_cell_") for p in studies.glob("gain_cell_*.yaml"))
         raise SystemExit(f"No cell {cell!r}: the gain study's cells are {cells}.")
-    return [o for o in _study_overrides(path.stem, studies) if o.startswith(("fb.", "sac."))]
-
-
-def _study_overrides(name: str, studies: Path) -> tuple[str, ...]:
-    """A study's first grid's overrides, its base's merged in (experiments/study.py's rule)."""
-    import yaml
-
-    raw = yaml.safe_load((studies / f"{name}.yaml").read_text()) or {}
-    if "base" in raw:
-        return merge_overrides(_study_overrides(raw["base"], studies), raw.get("overrides") or [])
-    return tuple(raw["grids"][0]["overrides"])
+    return [o for o in study_overrides(path.stem, studies) if o.startswith(("fb.", "sac."))]
 
 
 def oracle_curve(seed: int, path: Path = ORACLE) -> tuple[str, list, list] | None:

@@ -15,7 +15,7 @@ import yaml
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 
-from sdp_torchrl.recipes import register_resolvers
+from sdp_torchrl.recipes import register_resolvers, study_chain, study_overrides
 
 from ..recipes.test_pebble_recipe import TINY
 
@@ -23,6 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "experiments"))
 import study as study_module  # noqa: E402  (experiments/ is a folder of scripts)
 
+STUDIES = ROOT / "experiments" / "studies"
 SEARCH = f"hydra.searchpath=[file://{ROOT / 'recipes' / 'configs'}]"
 
 
@@ -116,6 +117,17 @@ def test_a_base_that_leads_back_through_another_study_names_the_circle(tmp_path)
     (tmp_path / "two.yaml").write_text("base: one\n")
     with pytest.raises(SystemExit, match=r"base 'one' closes a circle of bases \(one -> two -> one\)"):
         study_module.load_study("one", tmp_path)
+
+
+@pytest.mark.parametrize("name", [n for n in study_module.study_names()
+                                  if "base" in yaml.safe_load((STUDIES / f"{n}.yaml").read_text())])
+def test_the_package_reads_a_study_on_a_base_as_the_runner_runs_it(name):
+    # recipes/demo.py --cell reads the cells through study_overrides: it must give the
+    # first grid's overrides the runner would run.
+    assert study_overrides(name, STUDIES) == study_module.load_study(name).grids[0].overrides
+    chain = study_chain(name, STUDIES)
+    assert chain[0][0].stem == name and "grids" in chain[-1][1] and len(chain) >= 2
+
 
 @pytest.mark.timeout(600)
 def test_a_study_runs_shares_arms_snapshots_reports_and_resumes(tmp_path):

@@ -4,14 +4,14 @@
 :func:`run_pebble`; ``recipes/sac.py`` runs :func:`run_sac`, which the transfer recipe also
 uses for its prior-task policy. The scripts stay thin Hydra entry points, so a recipe is
 reused by importing it from here, never by loading another script. Besides: the resolvers
-the YAML uses, composing a config in-process, the overridden fields of a section, a base
-study's overrides with some changed (:func:`merge_overrides`), and the printed preset notes. Grids of runs go through Hydra's multirun
-(``experiments/``), studies of grids through ``experiments/study.py``.
+the YAML uses, composing a config in-process, the overridden fields of a section, a study
+file and the studies it is written on (:func:`study_chain`, :func:`study_overrides`,
+:func:`merge_overrides`), and the printed preset notes. Grids of runs go through Hydra's
+multirun (``experiments/``), studies of grids through ``experiments/study.py``.
 """
 
 from sdp_torchrl.recipes._config import (
     compose_config,
-    merge_overrides,
     print_config_notes,
     register_resolvers,
     resolved_config,
@@ -27,6 +27,7 @@ from sdp_torchrl.recipes._pebble import (
     run_pebble,
 )
 from sdp_torchrl.recipes._sac import run_sac
+from sdp_torchrl.recipes._studies import merge_overrides, study_chain, study_overrides
 
 __all__ = [
     "compose_config",
@@ -43,4 +44,6 @@ __all__ = [
     "sdp_name",
     "set_fields",
     "slug",
+    "study_chain",
+    "study_overrides",
 ]

@@ -76,19 +76,6 @@ def compose_config(config_dir: str | Path, name: str, overrides: list[str]) -> D
         return compose(name, overrides=overrides)
 
 
-
-def merge_overrides(base: tuple[str, ...] | list[str], changed: list[str]) -> tuple[str, ...]:
-    """Hydra overrides ``base`` with each of ``changed`` in place of the one that sets the
-    same key, and the changed keys ``base`` does not set after them: how a study written
-    on a base study (``base:`` and its ``overrides``) gets its settings.
-
-    >>> merge_overrides(["scale=cpu", "sac.activation=tanh"], ["sac.activation=relu", "sdp=false"])
-    ('scale=cpu', 'sac.activation=relu', 'sdp=false')
-    """
-    new = {option.split("=", 1)[0]: option for option in changed}
-    kept = [new.pop(option.split("=", 1)[0], option) for option in base]
-    return (*kept, *new.values())
-
 def set_fields(section: DictConfig) -> dict[str, Any]:
     """The fields a recipe's config section sets: its entries that are not ``None``, at
     every depth.
