@@ -47,7 +47,11 @@ def cell_overrides(cell: str, studies: Path = STUDIES) -> list[str]:
     if not path.exists():
         cells = sorted(p.stem.removeprefix("gain_cell_") for p in studies.glob("gain_cell_*.yaml"))
         raise SystemExit(f"No cell {cell!r}: the gain study's cells are {cells}.")
-    return [o for o in study_overrides(path.stem, studies) if o.startswith(("fb.", "sac."))]
+    try:
+        overrides = study_overrides(path.stem, studies)
+    except ValueError as err:  # a base that is missing or leads back: the file's own words
+        raise SystemExit(str(err)) from None
+    return [o for o in overrides if o.startswith(("fb.", "sac."))]
 
 
 def oracle_curve(seed: int, path: Path = ORACLE) -> tuple[str, list, list] | None:

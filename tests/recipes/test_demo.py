@@ -54,3 +54,6 @@ def test_a_cell_of_the_gain_study_gives_both_arms_its_run_settings(tmp_path):
     (tmp_path / "gain_cell_a.yaml").write_text("grids: [{overrides: [seed=0]}]\n")
     with pytest.raises(SystemExit, match=r"No cell 'z': the gain study's cells are \['a'\]"):
         demo["cell_overrides"]("z", tmp_path)
+    (tmp_path / "gain_cell_b.yaml").write_text("base: gain_cell_x\n")
+    with pytest.raises(SystemExit, match=r"gain_cell_b.yaml: base 'gain_cell_x' is not a study"):
+        demo["cell_overrides"]("b", tmp_path)
