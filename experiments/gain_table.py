@@ -65,6 +65,8 @@ COMPARISONS = (
     (("D2", True), ("D2", False), "D2: SDP + PEBBLE > PEBBLE with the l2 TD loss"),
     (("A", True), ("D2", True), "D2: the Huber TD loss adds to SDP"),
     (("E", True), ("E", False), "E: SDP + PEBBLE > PEBBLE with standardised inputs"),
+    (("E", False), ("A", False), "E: standardised inputs help PEBBLE"),
+    (("E", True), ("A", True), "E: standardised inputs help SDP + PEBBLE"),
     (("F", False), ("A", False), "F: PEBBLE without its critic reset > PEBBLE"),
 )
 
