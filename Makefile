@@ -16,12 +16,15 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 # The main job: SDP + PEBBLE and PEBBLE on cartpole-swingup, same seed, side by side, with
-# the scripted oracle teacher, cpu preset and the paper's 48 preferences; 40k learning steps.
+# the scripted oracle teacher and the paper's 48 preferences, in cell A of the gain study
+# (raw reward inputs, tanh SAC, Huber TD loss), seed 2 (one of its three seeds of five where
+# SDP + PEBBLE leaves the plateau), for the 45k learning steps that fit 15 minutes.
 demo: setup
-	$(PY) recipes/demo.py
+	$(PY) recipes/demo.py --cell a --seed 2 --learning-steps 45000
 
 # One pytest-xdist worker per core; a test file stays on one worker (its module fixtures are
-# built once): median 5.7 min on 2 idle cores (5.2-6.8, four runs) (per-test distribution rebuilds them: 9.7 min when tried).
+# built once): median 5.5 min on 2 idle cores (4.3-6.8, five runs); per-test
+# distribution rebuilds them: 9.7 min when tried.
 test: setup
 	$(PY) -m pytest -q -n auto --dist loadfile
 

@@ -1,20 +1,21 @@
 """The demo: SDP + PEBBLE and PEBBLE on the same seed, side by side, one plot for both.
 
-    python recipes/demo.py                                  # what `make demo` runs
+    python recipes/demo.py --cell a --seed 2 --learning-steps 45000  # what `make demo` runs
+    python recipes/demo.py --cell a --learning-steps 100000  # cell A's whole window
     python recipes/demo.py --seed 1 --learning-steps 100000  # the cpu preset's window
     python recipes/demo.py fb.queries.teacher=mistake        # extra overrides, both arms
-    python recipes/demo.py --cell a --learning-steps 100000  # cell A of the gain study
 
 Each arm is ``recipes/pebble.py`` in its own process with one torch thread (two cores, two
 runs), on ``dmc:cartpole-swingup`` with the scripted oracle teacher and the paper's 48
 preferences. A progress bar per arm follows its ``metrics.csv``. At the end it prints both
-final returns and the gap, and draws ``<out>/comparison.png``: both learning curves and the
-labels each arm had received, with the SAC oracle's committed curve behind them; it prints
-where the plot and each arm's offline wandb run are. ``--cell a`` runs both arms with the
+final returns and the gap, and draws ``<out>/comparison_seed<seed>.png``: both learning
+curves and the labels each arm had received, with the SAC oracle's committed curve behind
+them; it prints where the plot and each arm's offline wandb run are. ``--cell a`` runs both arms with the
 ``fb.`` and ``sac.`` settings of ``experiments/studies/gain_cell_a.yaml`` (the reference
 loop's settings, where the library's SDP + PEBBLE leaves the plateau and PEBBLE does not;
-docs/results.md, "What carries SDP's gain") instead of the cpu preset's, in their own folder. Re-running the same command resumes unfinished arms and skips
-finished ones (the recipe's own behaviour); a failed arm's log tail is printed.
+docs/results.md, "What carries SDP's gain") instead of the cpu preset's, in their own
+folder. Re-running the same command resumes unfinished arms and skips finished ones (the
+recipe's own behaviour); a failed arm's log tail is printed.
 """
 
 from __future__ import annotations
