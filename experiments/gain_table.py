@@ -68,6 +68,7 @@ COMPARISONS = (
     (("E", False), ("A", False), "E: standardised inputs help PEBBLE"),
     (("E", True), ("A", True), "E: standardised inputs help SDP + PEBBLE"),
     (("F", False), ("A", False), "F: PEBBLE without its critic reset > PEBBLE"),
+    (("A", True), ("F", False), "F: SDP + PEBBLE > PEBBLE without its critic reset"),
 )
 
 
