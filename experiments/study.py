@@ -51,7 +51,7 @@ from pathlib import Path
 import yaml
 
 from sdp_torchrl.envs import get_task
-from sdp_torchrl.recipes import merge_overrides, study_chain
+from sdp_torchrl.recipes import merged_grid_overrides, study_chain
 from sdp_torchrl.training import busy_warning, machine_load, phase_steps
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -134,7 +134,9 @@ def load_study(name: str, studies: Path = STUDIES, results: Path = RESULTS) -> S
     study = own_grids(path.stem, raw, path, results)
     for path, raw in reversed(chain[:-1]):
         study = on_base(study, path.stem, raw, path, results)
-    return study
+    grids = tuple(dataclasses.replace(grid, overrides=overrides)
+                  for grid, overrides in zip(study.grids, merged_grid_overrides(chain), strict=True))
+    return dataclasses.replace(study, grids=grids)
 
 
 def own_grids(name: str, raw: dict, path: Path, results: Path) -> Study:
@@ -166,25 +168,23 @@ def _check_overrides(path: Path, grid: str, overrides: tuple[str, ...]) -> None:
 
 
 def on_base(base: Study, name: str, raw: dict, path: Path, results: Path) -> Study:
-    """The study ``raw`` (read from ``path``) written as its ``base`` study with a few
-    settings changed: ``overrides`` replace the base's override of the same key in every
-    grid, or join them (:func:`sdp_torchrl.recipes.merge_overrides`); ``note`` goes before
-    the base's note; ``seeds`` and ``exports`` are the base's unless given.
+    """The study ``raw`` (read from ``path``) written as its ``base`` study: its grids
+    (their overrides merged by :func:`load_study`, through
+    :func:`sdp_torchrl.recipes.merged_grid_overrides`), ``note`` before the base's note,
+    ``seeds`` and ``exports`` the base's unless given.
 
     Raises:
-        SystemExit: for a study that gives both a base and its own grids.
+        SystemExit: for a study that gives both a base and its own grids, or an override
+            of what the study sets itself.
     """
     if "grids" in raw:
         sys.exit(f"{path}: a study with a `base` runs the base's grids; list only the "
                  "settings it changes, under `overrides`.")
-    changed = [str(option) for option in raw.get("overrides") or ()]
-    grids = tuple(dataclasses.replace(grid, overrides=merge_overrides(grid.overrides, changed))
-                  for grid in base.grids)
-    for grid in grids:
-        _check_overrides(path, grid.grid, grid.overrides)
+    for grid in base.grids:
+        _check_overrides(path, grid.grid, tuple(str(o) for o in raw.get("overrides") or ()))
     note = " ".join(part for part in (str(raw.get("note", "")).strip(), base.note) if part)
     return Study(name=name, title=str(raw.get("title", name)),
-                 seeds=tuple(int(s) for s in raw.get("seeds", base.seeds)), grids=grids,
+                 seeds=tuple(int(s) for s in raw.get("seeds", base.seeds)), grids=base.grids,
                  out=Path(results) / name, note=note,
                  exports=(tuple(Export(**e) for e in raw["exports"] or ()) if "exports" in raw
                           else base.exports))

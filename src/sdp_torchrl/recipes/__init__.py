@@ -6,8 +6,9 @@ uses for its prior-task policy. The scripts stay thin Hydra entry points, so a r
 reused by importing it from here, never by loading another script. Besides: the resolvers
 the YAML uses, composing a config in-process, the overridden fields of a section, a study
 file and the studies it is written on (:func:`study_chain`, :func:`study_overrides`,
-:func:`merge_overrides`), and the printed preset notes. Grids of runs go through Hydra's
-multirun (``experiments/``), studies of grids through ``experiments/study.py``.
+:func:`merged_grid_overrides`, :func:`merge_overrides`), and the printed preset notes. Grids
+of runs go through Hydra's multirun (``experiments/``), studies of grids through
+``experiments/study.py``.
 """
 
 from sdp_torchrl.recipes._config import (
@@ -27,7 +28,12 @@ from sdp_torchrl.recipes._pebble import (
     run_pebble,
 )
 from sdp_torchrl.recipes._sac import run_sac
-from sdp_torchrl.recipes._studies import merge_overrides, study_chain, study_overrides
+from sdp_torchrl.recipes._studies import (
+    merge_overrides,
+    merged_grid_overrides,
+    study_chain,
+    study_overrides,
+)
 
 __all__ = [
     "compose_config",
@@ -35,6 +41,7 @@ __all__ = [
     "make_human_teacher",
     "make_prior_data",
     "merge_overrides",
+    "merged_grid_overrides",
     "print_config_notes",
     "register_resolvers",
     "resolve_pebble_config",

@@ -49,18 +49,27 @@ def study_chain(name: str, studies: Path) -> list[tuple[Path, dict]]:
                              "with its own grids.")
 
 
-def study_overrides(name: str, studies: Path) -> tuple[str, ...]:
-    """The overrides of study ``name``'s first grid, each base's changes merged in order
-    (:func:`merge_overrides`).
+def merged_grid_overrides(chain: list[tuple[Path, dict]]) -> tuple[tuple[str, ...], ...]:
+    """Every grid's overrides of the study a :func:`study_chain` starts with: the last
+    study's grids, each base's changes merged in from the bottom up (:func:`merge_overrides`).
 
     Raises:
-        ValueError: as :func:`study_chain` does, or for a chain's last study without grids.
+        ValueError: for a chain whose last study has no grids.
     """
-    chain = study_chain(name, studies)
     path, root = chain[-1]
     if not root.get("grids"):
         raise ValueError(f"{path}: a study needs at least one grid under `grids`.")
-    overrides = tuple(str(o) for o in root["grids"][0].get("overrides") or ())
+    grids = [tuple(str(o) for o in grid.get("overrides") or ()) for grid in root["grids"]]
     for _, raw in reversed(chain[:-1]):
-        overrides = merge_overrides(overrides, [str(o) for o in raw.get("overrides") or ()])
-    return overrides
+        changed = [str(o) for o in raw.get("overrides") or ()]
+        grids = [merge_overrides(grid, changed) for grid in grids]
+    return tuple(grids)
+
+
+def study_overrides(name: str, studies: Path) -> tuple[str, ...]:
+    """The overrides of study ``name``'s first grid, its bases' changes merged in.
+
+    Raises:
+        ValueError: as :func:`study_chain` and :func:`merged_grid_overrides` do.
+    """
+    return merged_grid_overrides(study_chain(name, studies))[0]
