@@ -48,6 +48,7 @@ CELLS = (
     Cell("D2", "the l2 TD loss (the paper's)"),
     Cell("E", "reward inputs standardised by the random steps"),
     Cell("F", "PEBBLE without its critic reset after the first session"),
+    Cell("G", "PEBBLE learns 5000 steps on its untrained reward before its first session"),
 )
 # (first arm, second arm, what the comparison asks); an arm is (cell, sdp), "ref" the
 # reference loop's own runs.
@@ -69,6 +70,8 @@ COMPARISONS = (
     (("E", True), ("A", True), "E: standardised inputs help SDP + PEBBLE"),
     (("F", False), ("A", False), "F: PEBBLE without its critic reset > PEBBLE"),
     (("A", True), ("F", False), "F: SDP + PEBBLE > PEBBLE without its critic reset"),
+    (("G", False), ("A", False), "G: learning before the first session helps PEBBLE"),
+    (("A", True), ("G", False), "G: SDP + PEBBLE > PEBBLE that learns before its first session"),
 )
 
 

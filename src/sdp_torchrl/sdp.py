@@ -278,6 +278,7 @@ def agent_update_phase(
     postproc=None,
     on_batch=None,
     update_fn: Callable[[TensorDictBase], TensorDictBase] | None = None,
+    desc: str = "SDP agent update",
 ) -> dict[str, Any]:
     r"""SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
 
@@ -307,6 +308,7 @@ def agent_update_phase(
         on_batch: called with each batch after the updates (evaluation, logging).
         update_fn: one gradient step on a sampled batch, returning the loss TensorDict;
             default ``agent.update`` (RUNE passes one that adds its exploration bonus).
+        desc: the progress bar's label (the trainer's baseline warm-up runs this phase too).
 
     Returns:
         Metrics: the last SAC update's losses under ``train/``,
@@ -329,7 +331,7 @@ def agent_update_phase(
         last = collect_and_update(
             collector, store=store, update=lambda: update(buffer.sample()),
             updates_per_step=agent.cfg.updates_per_step, after_batch=after_batch,
-            bar=progress_bar(total=num_steps, desc="SDP agent update", unit="step",
+            bar=progress_bar(total=num_steps, desc=desc, unit="step",
                           disable=not progress))
         metrics: dict[str, Any] = {}
         if last is not None:

@@ -25,13 +25,15 @@ from sdp_torchrl.training import RunLogger
 RANDOM, EXPLORATION, AGENT_UPDATE, LEARNING = 200, 100, 200, 400
 
 
-def test_the_table_covers_every_phase_of_every_arm_but_the_baselines_agent_update():
+def test_the_table_covers_every_phase_of_every_arm_but_each_arms_own_learning_phase():
     assert {(p, a) for p in PHASES for a in ARMS} ^ set(FAIRNESS) == {
-        ("agent_update", "baseline"), ("agent_update", "baseline_online")}
+        ("agent_update", "baseline"), ("agent_update", "baseline_online"), ("warmup", "sdp")}
     with pytest.raises(ValueError, match="only SDP runs it"):
         destination("agent_update", sdp=False)
-    with pytest.raises(ValueError, match="Unknown phase"):
+    with pytest.raises(ValueError, match="only the baselines run it"):
         destination("warmup", sdp=True)
+    with pytest.raises(ValueError, match="Unknown phase"):
+        destination("warm_start", sdp=True)
     with pytest.raises(ValueError, match="Unknown baseline_pool"):
         destination("random", sdp=False, baseline_pool="none")
 
@@ -41,6 +43,7 @@ def test_the_online_pool_variant_keeps_the_baselines_seed_steps_from_its_teacher
         assert destination(phase, sdp=False, baseline_pool="online") == Destination(
             query_pool=False, prior=False)  # still in the agent buffer, never r_min
     assert destination("feedback", sdp=False, baseline_pool="online") == Destination(True, False)
+    assert destination("warmup", sdp=False, baseline_pool="online") == Destination(True, False)
     # SDP's pool never held them: the variant leaves SDP as it is.
     for phase in ("random", "exploration", "agent_update", "feedback"):
         assert destination(phase, sdp=True, baseline_pool="online") == destination(
@@ -65,15 +68,21 @@ def _phases(cfg: FeedbackConfig) -> list[tuple[str, int]]:
     phases = [("random", RANDOM), ("exploration", EXPLORATION)]
     if cfg.sdp.enabled and cfg.sdp.agent_update:
         return [*phases, ("agent_update", AGENT_UPDATE), ("feedback", LEARNING - AGENT_UPDATE)]
+    if cfg.schedule.warmup_steps:
+        return [*phases, ("warmup", AGENT_UPDATE), ("feedback", LEARNING - AGENT_UPDATE)]
     return [*phases, ("feedback", LEARNING)]
 
 
-@pytest.mark.parametrize(("arm", "baseline_pool"), [
-    ({"enabled": True}, "paper"), ({"enabled": False}, "paper"),
-    ({"enabled": True, "agent_update": False}, "paper"),
-    ({"enabled": True, "unsup_as_suboptimal": False}, "paper"), ({"enabled": False}, "online")],
-    ids=["sdp", "baseline", "sdp-no-agent-update", "sdp-exploration-online", "baseline-online"])
-def test_each_phases_transitions_land_where_the_table_says(arm, baseline_pool, tmp_path):
+@pytest.mark.parametrize(("arm", "baseline_pool", "warmup"), [
+    ({"enabled": True}, "paper", 0), ({"enabled": False}, "paper", 0),
+    ({"enabled": True, "agent_update": False}, "paper", 0),
+    ({"enabled": True, "unsup_as_suboptimal": False}, "paper", 0),
+    ({"enabled": False}, "online", 0), ({"enabled": False}, "paper", AGENT_UPDATE),
+    ({"enabled": False}, "online", AGENT_UPDATE)],
+    ids=["sdp", "baseline", "sdp-no-agent-update", "sdp-exploration-online", "baseline-online",
+         "baseline-warmup", "baseline-online-warmup"])
+def test_each_phases_transitions_land_where_the_table_says(arm, baseline_pool, warmup,
+                                                           tmp_path):
     sac = SACConfig(hidden_sizes=(16, 16), batch_size=16, frames_per_batch=100)
     fb = FeedbackConfig(
         sdp=SDPConfig(pretrain_max_epochs=1, **arm),
@@ -82,7 +91,7 @@ def test_each_phases_transitions_land_where_the_table_says(arm, baseline_pool, t
                             baseline_pool=baseline_pool),
         schedule=ScheduleConfig(random_steps=RANDOM, unsup_steps=EXPLORATION,
                                 learning_steps=LEARNING, feedback_frequency=AGENT_UPDATE,
-                                reset_updates=2))
+                                reset_updates=2, warmup_steps=warmup))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
                                           eval_every=10_000, eval_episodes=1, progress=False)

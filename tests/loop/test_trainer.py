@@ -371,3 +371,48 @@ def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_pat
     # One reset, right after the first session and before any update; then its 3 updates.
     assert resets == ([0] if critic_reset else [])
     assert len(updates) == 200 + (3 if critic_reset else 0)
+
+
+def test_a_baselines_warmup_learns_on_the_untrained_model_before_its_first_session(
+        tmp_path, monkeypatch):
+    fb = FeedbackConfig(sdp=SDPConfig(enabled=False),
+                        reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1,
+                                                       max_epochs=1),
+                        queries=QueryConfig(budget=4, per_session=2, segment_length=10,
+                                            pool_episodes=1),
+                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=300,
+                                                feedback_frequency=100, reset_updates=3,
+                                                critic_reset=False, warmup_steps=100))
+    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
+    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
+                                          eval_every=10_000, eval_episodes=1, progress=False)
+    untrained = {k: v.clone() for k, v in trainer.reward_model.state_dict().items()}
+    sessions, updates = [], []  # sessions: (env step, updates before it, model still untrained)
+    session, step = trainer.feedback_session, trainer.agent_step
+
+    def counted_session():
+        same = all(torch.equal(v, untrained[k])
+                   for k, v in trainer.reward_model.state_dict().items())
+        sessions.append((trainer.step, len(updates), same))
+        return session()
+
+    def counted_step(batch):
+        updates.append(1)
+        return step(batch)
+
+    monkeypatch.setattr(trainer, "feedback_session", counted_session)
+    monkeypatch.setattr(trainer, "agent_step", counted_step)
+    trainer.train()
+    # The first session comes after the 100 random and the 100 warm-up steps, one update per
+    # warm-up step on the untrained model; the next a feedback period later.
+    assert sessions[:2] == [(200, 100, True), (300, 200, False)]
+    assert len(updates) == 300  # no reset updates: the critic is kept
+    assert len(trainer.pool) == 400  # the random, warm-up and feedback steps (paper pool)
+    assert trainer.timings["warmup"] > 0
+
+
+def test_warmup_steps_belong_to_the_baselines():
+    with pytest.raises(ValueError, match="schedule.agent_update_steps"):
+        FeedbackConfig(sdp=SDPConfig(enabled=True), schedule=ScheduleConfig(warmup_steps=10))
+    with pytest.raises(ValueError, match="warmup_steps must be"):
+        ScheduleConfig(warmup_steps=-1)

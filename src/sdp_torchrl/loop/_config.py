@@ -250,6 +250,12 @@ class ScheduleConfig:
         reset_updates: gradient steps after PEBBLE's critic reset.
         critic_reset: reset the critic after PEBBLE's first session (PEBBLE's rule); False
             keeps what it learned before, as a loop that never resets it does.
+        warmup_steps: baselines only: env steps of SAC on the still untrained reward model
+            before the first session, their transitions in the query pool. It gives a
+            baseline the shape of SDP's agent update phase (learning, then the first
+            queries drawn from the agent's own steps) without its pre-training and
+            pseudo-labels; 0 (the paper's baselines) holds the first session right after
+            exploration. The steps count in ``learning_steps``.
     """
 
     group: ClassVar[str] = "schedule"
@@ -261,8 +267,12 @@ class ScheduleConfig:
     agent_update_steps: int | None = None
     reset_updates: int = 100
     critic_reset: bool = True
+    warmup_steps: int = 0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.warmup_steps, int) or self.warmup_steps < 0:
+            raise ValueError(f"schedule.warmup_steps must be a number of env steps >= 0, not "
+                             f"{self.warmup_steps!r}.")
         if not isinstance(self.learning_steps, int) or self.learning_steps <= 0:
             raise ValueError(f"schedule.learning_steps must be a positive number of env steps "
                              f"(the run is random + exploration + learning steps long), not "
@@ -318,6 +328,10 @@ class FeedbackConfig:
                                 f"{getattr(self, name)!r}; change single fields with "
                                 f"override({name}={{...}}).")
         _check_choices(self)
+        if self.sdp.enabled and self.schedule.warmup_steps:
+            raise ValueError("schedule.warmup_steps is a baseline's stand-in for SDP's agent "
+                             "update phase; an SDP run sets that phase's length with "
+                             "schedule.agent_update_steps (set schedule.warmup_steps=0).")
 
     def run_length(self) -> int:
         """Env steps of the whole run (:meth:`ScheduleConfig.run_length`)."""

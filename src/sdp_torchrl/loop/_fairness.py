@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-Phase = Literal["random", "prior_data", "exploration", "agent_update", "feedback"]
-PHASES: tuple[str, ...] = ("random", "prior_data", "exploration", "agent_update", "feedback")
+Phase = Literal["random", "prior_data", "exploration", "agent_update", "warmup", "feedback"]
+PHASES: tuple[str, ...] = ("random", "prior_data", "exploration", "agent_update", "warmup",
+                           "feedback")
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,9 @@ _AGENT_ONLY = Destination(False, False)
 #: random steps and exploration stay in its agent buffer but out of its query pool, as SDP's
 #: do (not a paper setting). ``prior_data`` is the transfer experiment's dataset of another
 #: task, taking the random steps' place: its true rewards are the source task's, so no
-#: teacher rates it in any arm.
+#: teacher rates it in any arm. ``warmup`` (``schedule.warmup_steps``) is a baseline's
+#: learning before its first session, in the place of SDP's agent update phase and, like
+#: it, in the query pool (not a paper setting).
 FAIRNESS: dict[tuple[str, str], Destination] = {
     ("random", "sdp"): _PRIOR_ONLY,
     ("random", "baseline"): _TO_POOL,
@@ -48,10 +51,12 @@ FAIRNESS: dict[tuple[str, str], Destination] = {
     ("exploration", "baseline"): _TO_POOL,
     ("agent_update", "sdp"): _TO_POOL,
     ("feedback", "sdp"): _TO_POOL,
+    ("warmup", "baseline"): _TO_POOL,
     ("feedback", "baseline"): _TO_POOL,
     ("random", "baseline_online"): _AGENT_ONLY,
     ("prior_data", "baseline_online"): _PRIOR_ONLY,
     ("exploration", "baseline_online"): _AGENT_ONLY,
+    ("warmup", "baseline_online"): _TO_POOL,
     ("feedback", "baseline_online"): _TO_POOL,
 }
 ARMS: tuple[str, ...] = ("sdp", "baseline", "baseline_online")
@@ -83,7 +88,9 @@ def destination(phase: Phase, *, sdp: bool, agent_update_phase: bool = True,
         raise ValueError(f"Unknown baseline_pool {baseline_pool!r}; choose 'paper' or 'online'.")
     arm = "sdp" if sdp else "baseline" if baseline_pool == "paper" else "baseline_online"
     if (phase, arm) not in FAIRNESS:
-        raise ValueError(f"The baseline has no {phase!r} phase; only SDP runs it.")
+        owner = "the baselines run" if sdp else "SDP runs"
+        raise ValueError(f"The {'SDP' if sdp else 'baseline'} arm has no {phase!r} phase; "
+                         f"only {owner} it.")
     out = FAIRNESS[(phase, arm)]
     if sdp and phase == "exploration" and not exploration_as_suboptimal:
         out = _TO_POOL

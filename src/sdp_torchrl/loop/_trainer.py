@@ -18,8 +18,9 @@ method, so curves line up):
    queries, ask the teacher, persist, train the reward model, relabel the whole buffer.
    Baselines have their first session right after exploration (with
    ``queries.baseline_pool="online"``, after one episode of the untrained actor: their
-   pool holds no earlier step), then PEBBLE's critic reset and reset updates; SDP's agent
-   update phase already reset the critic.
+   pool holds no earlier step; with ``schedule.warmup_steps``, after that many steps of
+   SAC on the untrained reward model, in the pool), then PEBBLE's critic reset and reset
+   updates; SDP's agent update phase already reset the critic.
 
 The trainer runs phases on parts built beforehand (:func:`~sdp_torchrl.loop.build_parts`:
 the policy learner and the reward loss are parts, so Deep TAMER hands in its greedy actor and
@@ -419,6 +420,28 @@ class HumanInTheLoopTrainer:
                                after_batch=self._advance, bar=self._bar(steps, "first episode"))
             self._end_phase()
 
+    def warmup(self) -> dict[str, Any]:
+        """A baseline's learning before its first session (``schedule.warmup_steps``): SAC
+        on the untrained reward model, its transitions in the query pool, as SDP's agent
+        update phase without the pre-training and the ``r_min`` labels before it."""
+        steps = min(self.cfg.schedule.warmup_steps, self.total_steps - self.step)
+        if steps <= 0:
+            return {}
+        with stopwatch(self.timings, "warmup") as elapsed:
+            self._relabel()  # rows stored before a standardisation hold stale rewards
+            metrics = agent_update_phase(
+                self.agent, self.env, self.buffer, num_steps=steps,
+                store=lambda batch: self._store(batch, "warmup"),
+                progress=self.progress, postproc=self._postproc,
+                frames_per_batch=self._block(steps),
+                on_batch=self._on_env_batch, update_fn=self.agent_step, desc="warm-up")
+            metrics = {k: v for k, v in metrics.items() if k.startswith("train/")
+                       and k != "train/agent_update_steps"}
+            metrics.update({"train/warmup_steps": steps, "time/warmup": elapsed()})
+            self._end_phase()
+        self.logger.log(metrics, self.step)
+        return metrics
+
     def pretraining_inputs(self) -> TensorDictBase:
         """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
         ``sdp.suboptimal_source="fake"`` as many N(0, 1) observations and actions
@@ -677,6 +700,8 @@ class HumanInTheLoopTrainer:
         if self.cfg.sdp.enabled:
             self.pretrain_reward()  # SDP phase 1: r̂ -> r_min on the sub-optimal data
             self.agent_update()  # SDP phase 2: the agent learns on them
+        elif self.cfg.schedule.warmup_steps:
+            self.warmup()  # a baseline learns before its first session, as SDP's phase 2
         elif self.cfg.queries.baseline_pool == "online":
             self.collect_first_episode()  # the pool's first episode, for the first session
         # A person may take long over the first session, or stop to label offline: with a
