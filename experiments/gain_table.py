@@ -3,7 +3,8 @@
     python experiments/gain_table.py [--reference results/studies/gain_reference/runs.jsonl]
 
 Each cell is a study, ``experiments/studies/gain_cell_<x>.yaml``: cell A runs the reference
-loop's settings in the library, every other cell changes one thing of A. This script reads
+loop's settings in the library, every other cell changes one thing of A (G one thing of F,
+itself A's PEBBLE without its critic reset). This script reads
 the cells' committed snapshots (``results/studies/gain_cell_<x>/runs/``), compares each
 cell's arms with the comparison the cell exists for, and writes
 ``results/studies/gain_cells.md`` (the table) and ``gain_cells.png`` (every cell's curves on
@@ -48,7 +49,7 @@ CELLS = (
     Cell("D2", "the l2 TD loss (the paper's)"),
     Cell("E", "reward inputs standardised by the random steps"),
     Cell("F", "PEBBLE without its critic reset after the first session"),
-    Cell("G", "PEBBLE learns 5000 steps on its untrained reward before its first session"),
+    Cell("G", "F's PEBBLE with SDP's agent update phase, on its untrained reward model"),
 )
 # (first arm, second arm, what the comparison asks); an arm is (cell, sdp), "ref" the
 # reference loop's own runs.
@@ -70,8 +71,9 @@ COMPARISONS = (
     (("E", True), ("A", True), "E: standardised inputs help SDP + PEBBLE"),
     (("F", False), ("A", False), "F: PEBBLE without its critic reset > PEBBLE"),
     (("A", True), ("F", False), "F: SDP + PEBBLE > PEBBLE without its critic reset"),
-    (("G", False), ("A", False), "G: learning before the first session helps PEBBLE"),
-    (("A", True), ("G", False), "G: SDP + PEBBLE > PEBBLE that learns before its first session"),
+    (("G", False), ("F", False), "G: the agent update phase helps PEBBLE (no critic reset)"),
+    (("G", False), ("A", False), "G: PEBBLE with the agent update phase > PEBBLE"),
+    (("A", True), ("G", False), "G: SDP + PEBBLE > PEBBLE with the agent update phase"),
 )
 
 

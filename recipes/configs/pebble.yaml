@@ -81,7 +81,7 @@ fb:
     agent_update_steps: null   # SDP's agent update phase; null: the feedback frequency
     reset_updates: null
     critic_reset: null         # true: the critic is reset after PEBBLE's first session | false: kept
-    warmup_steps: null         # baselines: SAC on the untrained reward model before the first session
+    warmup_steps: null         # baselines: SDP's agent update phase on the untrained reward model
 # The browser page of fb.queries.teacher=human (sdp_torchrl.human.HumanTeacherConfig); unused otherwise.
 human:
   participant: anonymous   # a pseudonym, written into every answer line

@@ -282,7 +282,8 @@ def agent_update_phase(
 ) -> dict[str, Any]:
     r"""SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
 
-    Call :func:`start_agent_update` first (relabel, critic reset). For ``num_steps`` env
+    Call :func:`start_agent_update` first (relabel, critic reset; the trainer's baseline
+    warm-up does the same). For ``num_steps`` env
     steps (by default the feedback frequency, as the paper's training details say), the
     phase acts, ``store``\ s each batch (the agent buffer and the query pool, as the fairness
     table says), and takes ``updates_per_step`` SAC updates per env step after each batch

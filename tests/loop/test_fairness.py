@@ -20,7 +20,7 @@ from sdp_torchrl.loop import (
     SDPConfig,
     destination,
 )
-from sdp_torchrl.training import RunLogger
+from sdp_torchrl.training import RunLogger, phase_steps
 
 RANDOM, EXPLORATION, AGENT_UPDATE, LEARNING = 200, 100, 200, 400
 
@@ -96,6 +96,14 @@ def test_each_phases_transitions_land_where_the_table_says(arm, baseline_pool, w
     trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", sac, fb, tmp_path, logger,
                                           eval_every=10_000, eval_episodes=1, progress=False)
     trainer.train()
+    # The phase before the first session ran, and no other one.
+    first_episode = not fb.sdp.enabled and baseline_pool == "online" and not warmup
+    assert ("warmup" in trainer.timings) == bool(warmup)
+    assert ("first_episode" in trainer.timings) == first_episode
+    # The run-speed record counts the same phases (it reads a finished run's config).
+    counted = phase_steps(fb.to_dict(), trainer.total_steps, trainer.task.episode_length)
+    timed = {"random", "unsup", "agent_update", "warmup", "first_episode"} & set(trainer.timings)
+    assert set(counted) - {"feedback_phase"} == timed
     rows = trainer.buffer.rows()
     pool_ids = set(trainer.pool._buffer.storage[:len(trainer.pool)].get(TRAJ_KEY).tolist())
     assert len(rows) == RANDOM + EXPLORATION + LEARNING  # every transition in the buffer

@@ -373,7 +373,7 @@ def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_pat
     assert len(updates) == 200 + (3 if critic_reset else 0)
 
 
-def test_a_baselines_warmup_learns_on_the_untrained_model_before_its_first_session(
+def test_a_baselines_warmup_resets_the_critic_and_learns_before_its_first_session(
         tmp_path, monkeypatch):
     fb = FeedbackConfig(sdp=SDPConfig(enabled=False),
                         reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1,
@@ -386,15 +386,16 @@ def test_a_baselines_warmup_learns_on_the_untrained_model_before_its_first_sessi
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
                                           eval_every=10_000, eval_episodes=1, progress=False)
-    untrained = {k: v.clone() for k, v in trainer.reward_model.state_dict().items()}
-    sessions, updates = [], []  # sessions: (env step, updates before it, model still untrained)
-    session, step = trainer.feedback_session, trainer.agent_step
+    sessions, updates, resets = [], [], []  # the env step and the updates before each
+    session, step, reset = trainer.feedback_session, trainer.agent_step, trainer.agent.reset_critic
 
     def counted_session():
-        same = all(torch.equal(v, untrained[k])
-                   for k, v in trainer.reward_model.state_dict().items())
-        sessions.append((trainer.step, len(updates), same))
+        sessions.append((trainer.step, len(updates)))
         return session()
+
+    def counted_reset():
+        resets.append(len(updates))
+        return reset()
 
     def counted_step(batch):
         updates.append(1)
@@ -402,11 +403,14 @@ def test_a_baselines_warmup_learns_on_the_untrained_model_before_its_first_sessi
 
     monkeypatch.setattr(trainer, "feedback_session", counted_session)
     monkeypatch.setattr(trainer, "agent_step", counted_step)
+    monkeypatch.setattr(trainer.agent, "reset_critic", counted_reset)
     trainer.train()
-    # The first session comes after the 100 random and the 100 warm-up steps, one update per
-    # warm-up step on the untrained model; the next a feedback period later.
-    assert sessions[:2] == [(200, 100, True), (300, 200, False)]
-    assert len(updates) == 300  # no reset updates: the critic is kept
+    # One reset before any update, as SDP's phase starts, and its 3 updates; then one update
+    # per warm-up step, the first session after the 100 random and 100 warm-up steps, the
+    # next a feedback period later, and no reset after the first session (critic_reset).
+    assert resets == [0]
+    assert sessions[:2] == [(200, 103), (300, 203)]
+    assert len(updates) == 303
     assert len(trainer.pool) == 400  # the random, warm-up and feedback steps (paper pool)
     assert trainer.timings["warmup"] > 0
 
@@ -416,3 +420,8 @@ def test_warmup_steps_belong_to_the_baselines():
         FeedbackConfig(sdp=SDPConfig(enabled=True), schedule=ScheduleConfig(warmup_steps=10))
     with pytest.raises(ValueError, match="warmup_steps must be"):
         ScheduleConfig(warmup_steps=-1)
+    with pytest.raises(ValueError, match="whole learning window"):
+        ScheduleConfig(learning_steps=5000, warmup_steps=5000)
+    with pytest.raises(ValueError, match="at least one segment"):
+        FeedbackConfig(queries=QueryConfig(baseline_pool="online", segment_length=50),
+                       schedule=ScheduleConfig(warmup_steps=20))

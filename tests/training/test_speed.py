@@ -19,6 +19,9 @@ def test_phase_steps_add_up_to_the_run_for_every_arm():
                                                            "feedback_phase": 100_000}
     assert phase_steps(online.to_dict(), 150_000, 1000) == {
         "random": 50_000, "first_episode": 1000, "feedback_phase": 99_000}
+    for warm in (base, online):  # the warm-up fills the online pool: no first episode
+        assert phase_steps(warm.override(schedule={"warmup_steps": 5000}).to_dict(), 150_000,
+                           1000) == {"random": 50_000, "warmup": 5000, "feedback_phase": 95_000}
     assert phase_steps(walker.to_dict(), 152_000, 1000) == {
         "random": 50_000, "unsup": 2000, "feedback_phase": 100_000}
 

@@ -238,7 +238,8 @@ class ScheduleConfig:
             every baseline's seed steps (the paper's fairness rule).
         unsup_steps: PEBBLE's unsupervised state-entropy exploration steps.
         learning_steps: env steps after the random steps and the exploration phase (SDP's
-            agent update phase and the feedback phase, or the baseline's feedback phase):
+            agent update phase and the feedback phase, or the baseline's warm-up and
+            feedback phase):
             the one setting of a feedback run's length, which is
             ``random_steps + unsup_steps + learning_steps`` (:meth:`run_length`), so a
             change of the data amount or of the exploration length leaves the learning
@@ -250,12 +251,14 @@ class ScheduleConfig:
         reset_updates: gradient steps after PEBBLE's critic reset.
         critic_reset: reset the critic after PEBBLE's first session (PEBBLE's rule); False
             keeps what it learned before, as a loop that never resets it does.
-        warmup_steps: baselines only: env steps of SAC on the still untrained reward model
-            before the first session, their transitions in the query pool. It gives a
-            baseline the shape of SDP's agent update phase (learning, then the first
-            queries drawn from the agent's own steps) without its pre-training and
-            pseudo-labels; 0 (the paper's baselines) holds the first session right after
-            exploration. The steps count in ``learning_steps``.
+        warmup_steps: baselines only: SDP's agent update phase without SDP's pre-training
+            and pseudo-labels. The critic is reset (with ``reset_updates`` steps), then SAC
+            learns this many env steps on the still untrained reward model, their
+            transitions in the query pool (with ``queries.baseline_pool="online"`` they
+            are its first episodes), before the first session; ``critic_reset`` still
+            says whether the critic is reset after that session (SDP's is not). 0 (the
+            paper's baselines) holds the first session right after exploration. The
+            steps count in ``learning_steps``.
     """
 
     group: ClassVar[str] = "schedule"
@@ -277,6 +280,10 @@ class ScheduleConfig:
             raise ValueError(f"schedule.learning_steps must be a positive number of env steps "
                              f"(the run is random + exploration + learning steps long), not "
                              f"{self.learning_steps!r}.")
+        if self.warmup_steps >= self.learning_steps:
+            raise ValueError(f"schedule.warmup_steps ({self.warmup_steps}) takes the whole "
+                             f"learning window (learning_steps={self.learning_steps}): no "
+                             "feedback would follow it; make it shorter.")
 
     def run_length(self) -> int:
         """Env steps of the whole run: random + exploration + ``learning_steps``."""
@@ -332,6 +339,12 @@ class FeedbackConfig:
             raise ValueError("schedule.warmup_steps is a baseline's stand-in for SDP's agent "
                              "update phase; an SDP run sets that phase's length with "
                              "schedule.agent_update_steps (set schedule.warmup_steps=0).")
+        if (self.queries.baseline_pool == "online"
+                and 0 < self.schedule.warmup_steps < self.queries.segment_length):
+            raise ValueError(f"With queries.baseline_pool='online' the warm-up's steps are the "
+                             f"first session's whole pool: schedule.warmup_steps "
+                             f"({self.schedule.warmup_steps}) must be at least one segment "
+                             f"(queries.segment_length={self.queries.segment_length}).")
 
     def run_length(self) -> int:
         """Env steps of the whole run (:meth:`ScheduleConfig.run_length`)."""

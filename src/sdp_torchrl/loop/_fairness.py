@@ -79,8 +79,8 @@ def destination(phase: Phase, *, sdp: bool, agent_update_phase: bool = True,
             ignores it.
 
     Raises:
-        ValueError: for an unknown phase or baseline pool, or the agent update phase of the
-            baseline (it has none).
+        ValueError: for an unknown phase or baseline pool, the agent update phase of a
+            baseline, or the warm-up of SDP (each arm has only its own).
     """
     if phase not in PHASES:
         raise ValueError(f"Unknown phase {phase!r}; choose one of {PHASES}.")

@@ -18,9 +18,10 @@ method, so curves line up):
    queries, ask the teacher, persist, train the reward model, relabel the whole buffer.
    Baselines have their first session right after exploration (with
    ``queries.baseline_pool="online"``, after one episode of the untrained actor: their
-   pool holds no earlier step; with ``schedule.warmup_steps``, after that many steps of
-   SAC on the untrained reward model, in the pool), then PEBBLE's critic reset and reset
-   updates; SDP's agent update phase already reset the critic.
+   pool holds no earlier step; with ``schedule.warmup_steps``, after a warm-up in the place
+   of SDP's agent update phase, on the untrained reward model, whose steps fill the pool in
+   place of that first episode), then PEBBLE's critic reset and reset updates; SDP's agent
+   update phase already reset the critic.
 
 The trainer runs phases on parts built beforehand (:func:`~sdp_torchrl.loop.build_parts`:
 the policy learner and the reward loss are parts, so Deep TAMER hands in its greedy actor and
@@ -420,28 +421,6 @@ class HumanInTheLoopTrainer:
                                after_batch=self._advance, bar=self._bar(steps, "first episode"))
             self._end_phase()
 
-    def warmup(self) -> dict[str, Any]:
-        """A baseline's learning before its first session (``schedule.warmup_steps``): SAC
-        on the untrained reward model, its transitions in the query pool, as SDP's agent
-        update phase without the pre-training and the ``r_min`` labels before it."""
-        steps = min(self.cfg.schedule.warmup_steps, self.total_steps - self.step)
-        if steps <= 0:
-            return {}
-        with stopwatch(self.timings, "warmup") as elapsed:
-            self._relabel()  # rows stored before a standardisation hold stale rewards
-            metrics = agent_update_phase(
-                self.agent, self.env, self.buffer, num_steps=steps,
-                store=lambda batch: self._store(batch, "warmup"),
-                progress=self.progress, postproc=self._postproc,
-                frames_per_batch=self._block(steps),
-                on_batch=self._on_env_batch, update_fn=self.agent_step, desc="warm-up")
-            metrics = {k: v for k, v in metrics.items() if k.startswith("train/")
-                       and k != "train/agent_update_steps"}
-            metrics.update({"train/warmup_steps": steps, "time/warmup": elapsed()})
-            self._end_phase()
-        self.logger.log(metrics, self.step)
-        return metrics
-
     def pretraining_inputs(self) -> TensorDictBase:
         """The inputs of SDP's pre-training: the prior rows of the agent buffer, or with
         ``sdp.suboptimal_source="fake"`` as many N(0, 1) observations and actions
@@ -488,22 +467,44 @@ class HumanInTheLoopTrainer:
         sdp, schedule = self.cfg.sdp, self.cfg.schedule
         if not sdp.agent_update:
             return {}
-        steps = min(schedule.agent_update_steps or schedule.feedback_frequency,
-                    self.total_steps - self.step)
+        steps = schedule.agent_update_steps or schedule.feedback_frequency
         # Without pre-training the model has learned nothing about the prior rows: they
         # keep their r_min pseudo-label (Algorithm 1's D_agent <- D_sub).
-        with stopwatch(self.timings, "agent_update") as elapsed:
+        return self._learn_before_feedback(
+            "agent_update", steps, freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
+            desc="SDP agent update")
+
+    def warmup(self) -> dict[str, Any]:
+        """A baseline's warm-up (``schedule.warmup_steps``): SDP's agent update phase on
+        the untrained reward model, its transitions in the query pool, without the
+        pre-training and the ``r_min`` labels before it."""
+        return self._learn_before_feedback(
+            "warmup", self.cfg.schedule.warmup_steps,
+            freeze_prior=not self.cfg.sdp.relabel_prior, desc="warm-up")
+
+    def _learn_before_feedback(self, phase: str, steps: int, *, freeze_prior: bool,
+                               desc: str) -> dict[str, Any]:
+        """SDP's agent update phase, or a baseline's warm-up (``phase``): relabel the buffer
+        and reset the critic (:func:`~sdp_torchrl.sdp.start_agent_update`), then ``steps``
+        env steps of SAC on r̂, stored as ``phase``."""
+        steps = min(steps, self.total_steps - self.step)
+        if steps <= 0:
+            return {}
+        with stopwatch(self.timings, phase) as elapsed:
             start_agent_update(self.agent, self.buffer, self.reward_model,
-                               reset_updates=schedule.reset_updates,
-                               freeze_prior=not (sdp.relabel_prior and sdp.pretrain),
-                               prior_value=self.r_min, update_fn=self.agent_step)
+                               reset_updates=self.cfg.schedule.reset_updates,
+                               freeze_prior=freeze_prior, prior_value=self.r_min,
+                               update_fn=self.agent_step)
             metrics = agent_update_phase(
                 self.agent, self.env, self.buffer, num_steps=steps,
-                store=lambda batch: self._store(batch, "agent_update"),
+                store=lambda batch: self._store(batch, phase),
                 progress=self.progress, postproc=self._postproc,
                 frames_per_batch=self._block(steps),
-                on_batch=self._on_env_batch, update_fn=self.agent_step)
-            metrics["time/agent_update"] = elapsed()  # the relabel and the reset included
+                on_batch=self._on_env_batch, update_fn=self.agent_step, desc=desc)
+            if phase != "agent_update":  # the metrics' names are the phase's own
+                metrics[f"train/{phase}_steps"] = metrics.pop("train/agent_update_steps")
+                metrics.pop("time/agent_update")
+            metrics[f"time/{phase}"] = elapsed()  # the relabel and the reset included
             self._end_phase()
         self.logger.log(metrics, self.step)
         return metrics
@@ -716,8 +717,8 @@ class HumanInTheLoopTrainer:
             self.feedback_session()
         sdp_reset_it = self.cfg.sdp.enabled and self.cfg.sdp.agent_update
         if self.cfg.schedule.critic_reset and not sdp_reset_it:
-            # PEBBLE: first session at the end of exploration (or of SDP's pre-training, when
-            # its agent update phase is ablated), then critic reset. (SDP's agent update
+            # PEBBLE: first session at the end of exploration or of the warm-up (or of SDP's
+            # pre-training, when its agent update phase is ablated), then critic reset. (SDP's agent update
             # phase reset the critic already.)
             self.agent.reset_critic()
             for _ in range(self.cfg.schedule.reset_updates):

@@ -28,7 +28,7 @@ def phase_steps(feedback: Mapping[str, Any], total_steps: int,
             ``resolved_feedback``), so finished runs are read the same way.
         total_steps: env steps of the whole run.
         episode_length: the task's episode length (a baseline with an online-only query
-            pool collects one episode before its first session).
+            pool and no warm-up collects one episode before its first session).
 
     Examples:
         >>> from sdp_torchrl.loop import feedback_preset
@@ -42,6 +42,8 @@ def phase_steps(feedback: Mapping[str, Any], total_steps: int,
     if sdp["enabled"] and sdp["agent_update"]:
         steps["agent_update"] = int(schedule["agent_update_steps"]
                                     or schedule["feedback_frequency"])
+    elif not sdp["enabled"] and schedule.get("warmup_steps"):
+        steps["warmup"] = int(schedule["warmup_steps"])
     elif not sdp["enabled"] and feedback["queries"].get("baseline_pool") == "online":
         steps["first_episode"] = int(episode_length)
     steps["feedback_phase"] = total_steps - sum(steps.values())
