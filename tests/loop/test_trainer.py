@@ -339,22 +339,22 @@ def test_one_optimizer_carries_the_pretraining_adam_into_the_sessions(tmp_path, 
         assert not state  # pre-training stepped an Adam of its own
 
 
-@pytest.mark.parametrize("critic_reset", [True, False])
-def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_path, monkeypatch,
-                                                                        critic_reset):
+def _counted_baseline(tmp_path, monkeypatch, **schedule):
+    """A small PEBBLE run whose critic resets, updates and sessions are counted: the
+    updates made before each reset, and (env step, updates made) at each session."""
     fb = FeedbackConfig(sdp=SDPConfig(enabled=False),
                         reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1,
                                                        max_epochs=1),
                         queries=QueryConfig(budget=4, per_session=2, segment_length=10,
                                             pool_episodes=1),
-                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=200,
+                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0,
                                                 feedback_frequency=100, reset_updates=3,
-                                                critic_reset=critic_reset))
+                                                **schedule))
     logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
     trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
                                           eval_every=10_000, eval_episodes=1, progress=False)
-    resets, updates = [], []  # resets: the number of updates made before each reset
-    reset, step = trainer.agent.reset_critic, trainer.agent_step
+    resets, updates, sessions = [], [], []
+    reset, step, session = trainer.agent.reset_critic, trainer.agent_step, trainer.feedback_session
 
     def counted_reset():
         resets.append(len(updates))
@@ -364,8 +364,21 @@ def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_pat
         updates.append(1)
         return step(batch)
 
+    def counted_session():
+        sessions.append((trainer.step, len(updates)))
+        return session()
+
     monkeypatch.setattr(trainer.agent, "reset_critic", counted_reset)
     monkeypatch.setattr(trainer, "agent_step", counted_step)
+    monkeypatch.setattr(trainer, "feedback_session", counted_session)
+    return trainer, resets, updates, sessions
+
+
+@pytest.mark.parametrize("critic_reset", [True, False])
+def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_path, monkeypatch,
+                                                                        critic_reset):
+    trainer, resets, updates, _ = _counted_baseline(tmp_path, monkeypatch, learning_steps=200,
+                                                    critic_reset=critic_reset)
     trainer.train()
     assert trainer.sessions == 2
     # One reset, right after the first session and before any update; then its 3 updates.
@@ -375,35 +388,8 @@ def test_pebbles_critic_is_reset_after_its_first_session_only_when_asked(tmp_pat
 
 def test_a_baselines_warmup_resets_the_critic_and_learns_before_its_first_session(
         tmp_path, monkeypatch):
-    fb = FeedbackConfig(sdp=SDPConfig(enabled=False),
-                        reward_model=RewardModelConfig(hidden_sizes=(16,), num_members=1,
-                                                       max_epochs=1),
-                        queries=QueryConfig(budget=4, per_session=2, segment_length=10,
-                                            pool_episodes=1),
-                        schedule=ScheduleConfig(random_steps=100, unsup_steps=0, learning_steps=300,
-                                                feedback_frequency=100, reset_updates=3,
-                                                critic_reset=False, warmup_steps=100))
-    logger = RunLogger(tmp_path, {}, wandb_mode="disabled")
-    trainer = HumanInTheLoopTrainer.build("dmc:pendulum-swingup", SAC, fb, tmp_path, logger,
-                                          eval_every=10_000, eval_episodes=1, progress=False)
-    sessions, updates, resets = [], [], []  # the env step and the updates before each
-    session, step, reset = trainer.feedback_session, trainer.agent_step, trainer.agent.reset_critic
-
-    def counted_session():
-        sessions.append((trainer.step, len(updates)))
-        return session()
-
-    def counted_reset():
-        resets.append(len(updates))
-        return reset()
-
-    def counted_step(batch):
-        updates.append(1)
-        return step(batch)
-
-    monkeypatch.setattr(trainer, "feedback_session", counted_session)
-    monkeypatch.setattr(trainer, "agent_step", counted_step)
-    monkeypatch.setattr(trainer.agent, "reset_critic", counted_reset)
+    trainer, resets, updates, sessions = _counted_baseline(
+        tmp_path, monkeypatch, learning_steps=300, critic_reset=False, warmup_steps=100)
     trainer.train()
     # One reset before any update, as SDP's phase starts, and its 3 updates; then one update
     # per warm-up step, the first session after the 100 random and 100 warm-up steps, the
