@@ -278,12 +278,12 @@ def agent_update_phase(
     postproc=None,
     on_batch=None,
     update_fn: Callable[[TensorDictBase], TensorDictBase] | None = None,
+    name: str = "agent_update",
     desc: str = "SDP agent update",
 ) -> dict[str, Any]:
     r"""SDP phase 2: the agent learns briefly on the prefilled buffer before any feedback.
 
-    Call :func:`start_agent_update` first (relabel, critic reset; the trainer's baseline
-    warm-up does the same). For ``num_steps`` env
+    Call :func:`start_agent_update` first (relabel, critic reset). For ``num_steps`` env
     steps (by default the feedback frequency, as the paper's training details say), the
     phase acts, ``store``\ s each batch (the agent buffer and the query pool, as the fairness
     table says), and takes ``updates_per_step`` SAC updates per env step after each batch
@@ -309,11 +309,13 @@ def agent_update_phase(
         on_batch: called with each batch after the updates (evaluation, logging).
         update_fn: one gradient step on a sampled batch, returning the loss TensorDict;
             default ``agent.update`` (RUNE passes one that adds its exploration bonus).
-        desc: the progress bar's label (the trainer's baseline warm-up runs this phase too).
+        name: the phase's name in the metrics (the trainer's baseline warm-up runs this
+            phase as ``"warmup"``).
+        desc: the progress bar's label.
 
     Returns:
         Metrics: the last SAC update's losses under ``train/``,
-        ``train/agent_update_steps`` and ``time/agent_update``.
+        ``train/<name>_steps`` and ``time/<name>``.
     """
     _check_learned_reward(agent)
     update = agent.update if update_fn is None else update_fn
@@ -337,6 +339,6 @@ def agent_update_phase(
         metrics: dict[str, Any] = {}
         if last is not None:
             metrics.update({f"train/{k}": float(v) for k, v in last.items()})
-        metrics["train/agent_update_steps"] = done
-        metrics["time/agent_update"] = elapsed()
+        metrics[f"train/{name}_steps"] = done
+        metrics[f"time/{name}"] = elapsed()
         return metrics

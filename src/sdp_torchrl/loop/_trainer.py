@@ -500,10 +500,8 @@ class HumanInTheLoopTrainer:
                 store=lambda batch: self._store(batch, phase),
                 progress=self.progress, postproc=self._postproc,
                 frames_per_batch=self._block(steps),
-                on_batch=self._on_env_batch, update_fn=self.agent_step, desc=desc)
-            if phase != "agent_update":  # the metrics' names are the phase's own
-                metrics[f"train/{phase}_steps"] = metrics.pop("train/agent_update_steps")
-                metrics.pop("time/agent_update")
+                on_batch=self._on_env_batch, update_fn=self.agent_step, name=phase,
+                desc=desc)
             metrics[f"time/{phase}"] = elapsed()  # the relabel and the reset included
             self._end_phase()
         self.logger.log(metrics, self.step)
@@ -718,8 +716,8 @@ class HumanInTheLoopTrainer:
         sdp_reset_it = self.cfg.sdp.enabled and self.cfg.sdp.agent_update
         if self.cfg.schedule.critic_reset and not sdp_reset_it:
             # PEBBLE: first session at the end of exploration or of the warm-up (or of SDP's
-            # pre-training, when its agent update phase is ablated), then critic reset. (SDP's agent update
-            # phase reset the critic already.)
+            # pre-training, when its agent update phase is ablated), then critic reset.
+            # (SDP's agent update phase reset the critic already.)
             self.agent.reset_critic()
             for _ in range(self.cfg.schedule.reset_updates):
                 self.agent_step(self.buffer.sample())
