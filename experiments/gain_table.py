@@ -4,7 +4,7 @@
 
 Each cell is a study, ``experiments/studies/gain_cell_<x>.yaml``: cell A runs the reference
 loop's settings in the library, every other cell changes one thing of A (G one thing of F,
-itself A's PEBBLE without its critic reset). This script reads
+itself A's PEBBLE without its critic reset; H one thing of G). This script reads
 the cells' committed snapshots (``results/studies/gain_cell_<x>/runs/``), compares each
 cell's arms with the comparison the cell exists for, and writes
 ``results/studies/gain_cells.md`` (the table) and ``gain_cells.png`` (every cell's curves on
@@ -50,6 +50,7 @@ CELLS = (
     Cell("E", "reward inputs standardised by the random steps"),
     Cell("F", "PEBBLE without its critic reset after the first session"),
     Cell("G", "F's PEBBLE with SDP's agent update phase, on its untrained reward model"),
+    Cell("H", "G's PEBBLE with its random steps out of its query pool"),
 )
 # (first arm, second arm, what the comparison asks); an arm is (cell, sdp), "ref" the
 # reference loop's own runs.
@@ -74,6 +75,9 @@ COMPARISONS = (
     (("G", False), ("F", False), "G: the agent update phase helps PEBBLE (no critic reset)"),
     (("G", False), ("A", False), "G: PEBBLE with the agent update phase > PEBBLE"),
     (("A", True), ("G", False), "G: SDP + PEBBLE > PEBBLE with the agent update phase"),
+    (("H", False), ("G", False), "H: SDP's pool helps PEBBLE with the agent update phase"),
+    (("H", False), ("A", False), "H: PEBBLE with the phase and SDP's pool > PEBBLE"),
+    (("C1", True), ("H", False), "H: r_min labels during the phase add to SDP without pre-training"),
 )
 
 
