@@ -78,6 +78,7 @@ COMPARISONS = (
     (("H", False), ("G", False), "H: SDP's pool helps PEBBLE with the agent update phase"),
     (("H", False), ("A", False), "H: PEBBLE with the phase and SDP's pool > PEBBLE"),
     (("C1", True), ("H", False), "H: r_min labels during the phase add to H (C1 > H)"),
+    (("A", True), ("H", False), "H: SDP + PEBBLE > PEBBLE with the phase and SDP's pool"),
 )
 
 
