@@ -30,7 +30,8 @@ sac:
   updates_per_step: null
   log_std_bounds: null
   actor_scale: null
-  critic_loss: null
+  critic_loss: null        # l2 (paper) | smooth_l1 (TorchRL SACLoss's default)
+  activation: null         # relu (paper) | tanh (TorchRL MLP's default): actor and critics
 # Env steps of the run; null takes the preset's total_steps.
 total_steps: null
 # Uniform random actions before learning starts (PEBBLE's SAC: 5000).

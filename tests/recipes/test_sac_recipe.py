@@ -131,3 +131,16 @@ def test_a_cuda_run_resumes_on_the_cpu(sac, tmp_path):
     after = torch.load(tmp_path / "checkpoint" / "state.pt", weights_only=False)
     assert after["agent"]["num_updates"] == state["agent"]["num_updates"] + 200
     assert after["agent"]["loss"]["log_alpha"].device.type == "cpu"
+
+
+def test_the_oracle_takes_the_feedback_recipes_sac_network_and_loss_options():
+    """sac.activation and sac.critic_loss reach the SAC settings, as in recipes/pebble.py."""
+    from sdp_torchrl.agents import sac_preset
+    from sdp_torchrl.recipes._config import set_fields
+
+    cfg = compose_config("sac", [*TINY, "sac.activation=tanh", "sac.critic_loss=smooth_l1"])
+    sac_cfg = sac_preset(cfg.env_id, cfg.experiment, cfg.scale).override(**set_fields(cfg.sac))
+    assert (sac_cfg.activation, sac_cfg.critic_loss) == ("tanh", "smooth_l1")
+    default = compose_config("sac", TINY)
+    default_cfg = sac_preset(default.env_id, default.experiment, default.scale)
+    assert default_cfg.override(**set_fields(default.sac)).activation == default_cfg.activation == "relu"
