@@ -1,0 +1,95 @@
+"""Walker-walk on one page: the SAC oracle beside PEBBLE and SDP + PEBBLE.
+
+    python experiments/walker_figure.py [--results results/studies]
+
+One panel per setting, each reading two studies' committed snapshots: the cpu preset with
+the paper's ReLU networks (``sac_oracle_walker``, ``walker_preference``) and gain cell A's
+settings (``sac_oracle_walker_cell_a``, ``walker_cell_a``). Each seed is drawn thin, each
+arm's mean (over the evaluations every seed reached) thick, so the gap between the feedback
+arms and the oracle, the most the feedback could recover in the window, is read at a
+glance. Writes ``<results>/walker.png``; a panel whose studies have no finished run yet is
+left out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sdp_torchrl.analysis import load_runs
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results" / "studies"
+LEARNING_START = 50_000  # the random steps of every walker study
+# (panel title, oracle study, feedback study)
+PANELS = (
+    ("cpu preset, ReLU SAC (the paper's networks)", "sac_oracle_walker", "walker_preference"),
+    ("gain cell A's settings (tanh SAC, Huber TD loss, raw inputs)", "sac_oracle_walker_cell_a",
+     "walker_cell_a"),
+)
+ARMS = (("oracle", "SAC oracle (true reward)", "black"), ("base", "PEBBLE", "tab:orange"),
+        ("sdp", "SDP + PEBBLE", "tab:blue"))
+
+
+def panel_arms(results: Path, oracle: str, feedback: str) -> dict[str, list]:
+    """The finished runs of one panel by arm: ``oracle``, ``base`` (PEBBLE) and ``sdp``."""
+    arms: dict[str, list] = {"oracle": [], "base": [], "sdp": []}
+    for study in (oracle, feedback):
+        runs_dir = results / study / "runs"
+        for run in load_runs(runs_dir) if runs_dir.is_dir() else []:
+            arm = "oracle" if run.feedback == "oracle" else ("sdp" if run.sdp else "base")
+            arms[arm].append(run)
+    return arms
+
+
+def figure(results: Path = RESULTS) -> Path:
+    """Draw every panel with a finished run into ``<results>/walker.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [(title, panel_arms(results, oracle, feedback))
+              for title, oracle, feedback in PANELS]
+    panels = [(title, arms) for title, arms in panels if any(arms.values())]
+    if not panels:
+        sys.exit(f"No finished walker run under {results} yet: run the studies of PANELS.")
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 3.8), squeeze=False,
+                             sharey=True)
+    for ax, (title, arms) in zip(axes[0], panels, strict=True):
+        for key, label, color in ARMS:
+            runs = arms[key]
+            for run in runs:
+                ax.plot(run.steps / 1000, run.scores, color=color, alpha=0.25, lw=0.8)
+            if runs:
+                length = min(len(run.scores) for run in runs)
+                mean = np.mean([run.scores[:length] for run in runs], axis=0)
+                ax.plot(runs[0].steps[:length] / 1000, mean, color=color, lw=2,
+                        label=f"{label} (n={len(runs)})")
+        ax.axvline(LEARNING_START / 1000, color="grey", lw=0.5, ls=":")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("env steps (k); learning starts at the dotted line")
+        ax.legend(fontsize=8, loc="upper left")
+    axes[0][0].set_ylabel("true return (5 episodes)")
+    fig.suptitle("walker-walk, 100 preferences, cpu preset", fontsize=10)
+    fig.tight_layout()
+    out = results / "walker.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def main(argv: list[str] | None = None) -> Path:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--results", type=Path, default=RESULTS)
+    out = figure(parser.parse_args(argv).results)
+    print(out)
+    return out
+
+
+if __name__ == "__main__":
+    main()
