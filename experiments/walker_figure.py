@@ -1,4 +1,4 @@
-"""Walker-walk on one page: the SAC oracle beside PEBBLE and SDP + PEBBLE.
+"""Walker-walk on one page: the SAC oracle beside PEBBLE and SDP + PEBBLE, and their table.
 
     python experiments/walker_figure.py [--results results/studies]
 
@@ -7,7 +7,10 @@ the paper's ReLU networks (``sac_oracle_walker``, ``walker_preference``) and gai
 settings (``sac_oracle_walker_cell_a``, ``walker_cell_a``). Each seed is drawn thin, each
 arm's mean (over the evaluations every seed reached) thick, so the gap between the feedback
 arms and the oracle, the most the feedback could recover in the window, is read at a
-glance. Writes ``<results>/walker.png``; a panel whose studies have no finished run yet is
+glance. Writes ``<results>/walker.png`` and ``<results>/walker.md``: per setting, each
+arm's final return and its reward model's correlation with the true reward after the first
+and the last feedback session (``reward_model/true_corr``), mean ± 1.96·std(ddof=0)/√n, with
+one-sided Welch p (SDP + PEBBLE > PEBBLE). A panel whose studies have no finished run yet is
 left out.
 """
 
@@ -19,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sdp_torchrl.analysis import load_runs
+from sdp_torchrl.analysis import ci95, load_runs, welch_test
+from sdp_torchrl.training import read_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results" / "studies"
@@ -45,8 +49,41 @@ def panel_arms(results: Path, oracle: str, feedback: str) -> dict[str, list]:
     return arms
 
 
+def reward_correlations(run) -> tuple[float, float]:
+    """The run's reward-model correlation with the true reward after its first and its
+    last feedback session."""
+    _, values = read_metrics(run.run_dir)["reward_model/true_corr"]
+    return float(values[0]), float(values[-1])
+
+
+def _cell(values: list[float], digits: int) -> str:
+    if len(values) == 1:
+        return f"{values[0]:.{digits}f} (one seed)"
+    return f"{np.mean(values):.{digits}f} ± {ci95(values):.{digits}f}"
+
+
+def table(panels: list[tuple[str, dict[str, list]]]) -> list[str]:
+    """One row per setting and measure: PEBBLE, SDP + PEBBLE, n and the one-sided p."""
+    lines = ["| setting | measure | PEBBLE | SDP + PEBBLE | n | p (SDP + PEBBLE > PEBBLE) |",
+             "|---|---|---|---|---|---|"]
+    for title, arms in panels:
+        base, sdp = arms["base"], arms["sdp"]
+        if not base or not sdp:
+            continue
+        measures = (("final return", 1, lambda r: float(r.scores[-1])),
+                    ("reward correlation, first session", 2, lambda r: reward_correlations(r)[0]),
+                    ("reward correlation, last session", 2, lambda r: reward_correlations(r)[1]))
+        for name, digits, measure in measures:
+            b, t = [measure(r) for r in base], [measure(r) for r in sdp]
+            p = f"{welch_test(t, b):.3f}" if min(len(b), len(t)) > 1 else "-"
+            lines.append(f"| {title} | {name} | {_cell(b, digits)} | {_cell(t, digits)} | "
+                         f"{len(b)} / {len(t)} | {p} |")
+    return lines
+
+
 def figure(results: Path = RESULTS) -> Path:
-    """Draw every panel with a finished run into ``<results>/walker.png``."""
+    """Draw every panel with a finished run into ``<results>/walker.png``, and write the
+    table beside it."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,6 +94,14 @@ def figure(results: Path = RESULTS) -> Path:
     panels = [(title, arms) for title, arms in panels if any(arms.values())]
     if not panels:
         sys.exit(f"No finished walker run under {results} yet: run the studies of PANELS.")
+    (results / "walker.md").write_text("\n".join([
+        "# Walker-walk, 100 preferences, cpu preset", "",
+        "Written by `python experiments/walker_figure.py` from the walker studies' snapshots "
+        "(`sac_oracle_walker`, `walker_preference`, `sac_oracle_walker_cell_a`, "
+        "`walker_cell_a`). Mean ± 1.96·std(ddof=0)/√n; p: Welch's test, one-sided. Reward "
+        "correlation: the reward model's correlation with the true reward "
+        "(`reward_model/true_corr`) after the first and the last of the five feedback sessions.",
+        "", *table(panels), "", "![every walker run](walker.png)", ""]))
     fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 3.8), squeeze=False,
                              sharey=True)
     for ax, (title, arms) in zip(axes[0], panels, strict=True):
