@@ -52,7 +52,11 @@ def panel_arms(results: Path, oracle: str, feedback: str) -> dict[str, list]:
 def reward_correlations(run) -> tuple[float, float]:
     """The run's reward-model correlation with the true reward after its first and its
     last feedback session."""
-    _, values = read_metrics(run.run_dir)["reward_model/true_corr"]
+    metrics = read_metrics(run.run_dir)
+    if "reward_model/true_corr" not in metrics:
+        sys.exit(f"{run.run_dir}/metrics.csv has no reward_model/true_corr rows: the table "
+                 "needs feedback runs that logged their reward model's correlation.")
+    _, values = metrics["reward_model/true_corr"]
     return float(values[0]), float(values[-1])
 
 

@@ -67,3 +67,10 @@ def test_the_table_compares_finals_and_first_and_last_correlations_by_welch(tmp_
     p = stats.ttest_ind(firsts[True], firsts[False], equal_var=False, alternative="greater")
     assert first[3:5] == ["0.03 ± 0.03", "0.22 ± 0.03"] and first[6] == f"{p.pvalue:.3f}"
     assert last[3] == last[4] == "0.21 ± 0.01"  # the last session's, not the second's 0.3
+
+
+def test_a_feedback_run_without_reward_correlations_is_named(tmp_path):
+    _run(tmp_path / "walker_cell_a/runs/base/seed0", [20.0, 60.0], sdp=False, corr=())
+    _run(tmp_path / "walker_cell_a/runs/sdp/seed0", [20.0, 70.0], sdp=True)
+    with pytest.raises(SystemExit, match="base/seed0/metrics.csv has no reward_model/true_corr"):
+        walker_figure.figure(tmp_path)
