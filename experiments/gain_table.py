@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sdp_torchrl.analysis import ci95, learning_auc, load_runs, welch_test
+from sdp_torchrl.analysis import aligned_curves, ci95, learning_auc, load_runs, welch_test
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -173,8 +173,8 @@ def table(arms: dict[tuple[str, bool], Arm]) -> list[str]:
 
 def _mean_curve(arm: Arm) -> tuple[np.ndarray, np.ndarray]:
     """The arm's evaluation steps and mean score, over the steps every seed reached."""
-    length = min(len(s) for s in arm.scores)
-    return arm.steps[0][:length], np.mean([s[:length] for s in arm.scores], axis=0)
+    steps, curves = aligned_curves(arm.steps, arm.scores)
+    return steps, curves.mean(0)
 
 
 def figure(arms: dict[tuple[str, bool], Arm], path: Path) -> Path:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sdp_torchrl.analysis import ci95, load_runs, welch_test
+from sdp_torchrl.analysis import aligned_curves, ci95, load_runs, welch_test
 from sdp_torchrl.training import read_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,6 +34,9 @@ PANELS = (
     ("gain cell A's settings (tanh SAC, Huber TD loss, raw inputs)", "sac_oracle_walker_cell_a",
      "walker_cell_a"),
 )
+# the table's measures (name, digits), in the order of table()'s per-run rows
+MEASURES = (("final return", 1), ("reward correlation, first session", 2),
+            ("reward correlation, last session", 2))
 ARMS = (("oracle", "SAC oracle (true reward)", "black"), ("base", "PEBBLE", "tab:orange"),
         ("sdp", "SDP + PEBBLE", "tab:blue"))
 
@@ -74,11 +77,11 @@ def table(panels: list[tuple[str, dict[str, list]]]) -> list[str]:
         base, sdp = arms["base"], arms["sdp"]
         if not base or not sdp:
             continue
-        measures = (("final return", 1, lambda r: float(r.scores[-1])),
-                    ("reward correlation, first session", 2, lambda r: reward_correlations(r)[0]),
-                    ("reward correlation, last session", 2, lambda r: reward_correlations(r)[1]))
-        for name, digits, measure in measures:
-            b, t = [measure(r) for r in base], [measure(r) for r in sdp]
+        # per run: its final return, then its first and last reward correlation
+        b_rows = [(float(r.scores[-1]), *reward_correlations(r)) for r in base]
+        t_rows = [(float(r.scores[-1]), *reward_correlations(r)) for r in sdp]
+        for i, (name, digits) in enumerate(MEASURES):
+            b, t = [row[i] for row in b_rows], [row[i] for row in t_rows]
             p = f"{welch_test(t, b):.3f}" if min(len(b), len(t)) > 1 else "-"
             lines.append(f"| {title} | {name} | {_cell(b, digits)} | {_cell(t, digits)} | "
                          f"{len(b)} / {len(t)} | {p} |")
@@ -114,9 +117,8 @@ def figure(results: Path = RESULTS) -> Path:
             for run in runs:
                 ax.plot(run.steps / 1000, run.scores, color=color, alpha=0.25, lw=0.8)
             if runs:
-                length = min(len(run.scores) for run in runs)
-                mean = np.mean([run.scores[:length] for run in runs], axis=0)
-                ax.plot(runs[0].steps[:length] / 1000, mean, color=color, lw=2,
+                steps, curves = aligned_curves([r.steps for r in runs], [r.scores for r in runs])
+                ax.plot(steps / 1000, curves.mean(0), color=color, lw=2,
                         label=f"{label} (n={len(runs)})")
         ax.axvline(LEARNING_START / 1000, color="grey", lw=0.5, ls=":")
         ax.set_title(title, fontsize=9)

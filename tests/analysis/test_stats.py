@@ -3,6 +3,7 @@ import math
 import pytest
 
 from sdp_torchrl.analysis import (
+    aligned_curves,
     auc,
     ci95,
     ci95_curve,
@@ -28,6 +29,15 @@ def test_ci95_curve_is_ci95_at_every_step():
     # Two runs (rows): at step 2 the values are 10 and 30, std(ddof=0) 10 -> 1.96 * 10 / sqrt(2).
     half = ci95_curve([[0.0, 10.0, 1.0], [0.0, 30.0, 4.0]])
     assert half == pytest.approx([0.0, 1.96 * 10 / math.sqrt(2), ci95([1.0, 4.0])])
+
+
+def test_aligned_curves_cut_every_run_to_the_shortest():
+    # Three runs, the last one evaluation short: the mean is over the two steps all reached.
+    steps, curves = aligned_curves([[10, 20, 30], [10, 20, 30], [10, 20]],
+                                   [[1.0, 2.0, 9.0], [3.0, 4.0, 9.0], [5.0, 9.0]])
+    assert steps.tolist() == [10, 20]
+    assert curves.tolist() == [[1.0, 2.0], [3.0, 4.0], [5.0, 9.0]]
+    assert curves.mean(0).tolist() == [3.0, 5.0]
 
 
 def test_welch_is_one_sided_by_default():

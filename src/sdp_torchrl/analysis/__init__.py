@@ -47,6 +47,7 @@ from sdp_torchrl.analysis._plots import (
 )
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
+    aligned_curves,
     auc,
     ci95,
     ci95_curve,
@@ -75,6 +76,7 @@ __all__ = [
     "ParticipantRecord",
     "RunRecord",
     "StudyComparison",
+    "aligned_curves",
     "arm_bars",
     "arm_stats",
     "arm_title",

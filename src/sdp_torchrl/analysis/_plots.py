@@ -11,7 +11,7 @@ import numpy as np
 from sdp_torchrl.analysis._human import PEBBLE_ARM, SDP_ARM
 from sdp_torchrl.analysis._human_stats import StudyComparison
 from sdp_torchrl.analysis._runs import RunRecord
-from sdp_torchrl.analysis._stats import ci95_curve
+from sdp_torchrl.analysis._stats import aligned_curves, ci95_curve
 from sdp_torchrl.analysis._tables import Arm, Comparison, arm_stats, arm_title
 from sdp_torchrl.training import read_metrics
 
@@ -87,9 +87,7 @@ def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
         group = [r for r in runs if r.env_id == env_id and r.arm == arm]
         if not group:
             continue
-        length = min(len(r.scores) for r in group)
-        curves = np.stack([r.scores[:length] for r in group])
-        steps = group[0].steps[:length]
+        steps, curves = aligned_curves([r.steps for r in group], [r.scores for r in group])
         mean = curves.mean(0)
         half = ci95_curve(curves)
         ax.plot(steps, mean, label=f"{arm_title(arm)} (n={len(group)})")

@@ -72,6 +72,22 @@ def ci95(values: Sequence[float]) -> float:
     return float(1.96 * v.std(ddof=0) / math.sqrt(len(v)))
 
 
+def aligned_curves(steps: Sequence[Sequence[int]], scores: Sequence[Sequence[float]]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Runs' learning curves cut to the shortest run, so they can be averaged step by step.
+
+    ``steps`` and ``scores`` hold one sequence per run (runs of one arm evaluate at the same
+    steps). Returns the shortest run's steps and the curves stacked, one run per row.
+
+        >>> steps, curves = aligned_curves([[10, 20, 30], [10, 20]], [[1.0, 2.0, 3.0], [3.0, 4.0]])
+        >>> steps.tolist(), curves.mean(0).tolist()
+        ([10, 20], [2.0, 3.0])
+    """
+    length = min(len(s) for s in scores)
+    curves = np.stack([np.asarray(s[:length], dtype=float) for s in scores])
+    return np.asarray(steps[0][:length]), curves
+
+
 def ci95_curve(curves: np.ndarray) -> np.ndarray:
     """:func:`ci95` at every step of ``curves`` (one run per row), for a learning curve's band."""
     curves = np.asarray(curves, dtype=float)
