@@ -26,7 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-from sdp_torchrl.analysis import aligned_curves, ci95, learning_auc, load_runs, welch_test
+from sdp_torchrl.analysis import (
+    aligned_curves,
+    ci95,
+    learning_auc,
+    load_runs,
+    pyplot,
+    save_figure,
+    welch_test,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -180,11 +188,7 @@ def _mean_curve(arm: Arm) -> tuple[np.ndarray, np.ndarray]:
 def figure(arms: dict[tuple[str, bool], Arm], path: Path) -> Path:
     """Every cell's curves on one page: each seed thin, the arm's mean thick, and behind
     every other cell's, cell A's two means dashed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     cells = [c for c in ("ref", *(c.name for c in CELLS)) if any((c, s) in arms for s in (True, False))]
     cols = min(4, max(len(cells), 1))
     rows = -(-len(cells) // cols)
@@ -216,10 +220,7 @@ def figure(arms: dict[tuple[str, bool], Arm], path: Path) -> Path:
         ax.axis("off")
     axes[0][0].set_ylabel("true return (5 episodes)")
     fig.suptitle("What carries SDP's gain: cartpole-swingup, 48 preferences", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> Path:

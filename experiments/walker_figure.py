@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sdp_torchrl.analysis import aligned_curves, ci95, load_runs, welch_test
+from sdp_torchrl.analysis import aligned_curves, ci95, load_runs, pyplot, save_figure, welch_test
 from sdp_torchrl.training import read_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,11 +91,7 @@ def table(panels: list[tuple[str, dict[str, list]]]) -> list[str]:
 def figure(results: Path = RESULTS) -> Path:
     """Draw every panel with a finished run into ``<results>/walker.png``, and write the
     table beside it."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     panels = [(title, panel_arms(results, oracle, feedback))
               for title, oracle, feedback in PANELS]
     panels = [(title, arms) for title, arms in panels if any(arms.values())]
@@ -126,11 +122,7 @@ def figure(results: Path = RESULTS) -> Path:
         ax.legend(fontsize=8, loc="upper left")
     axes[0][0].set_ylabel("true return (5 episodes)")
     fig.suptitle("walker-walk, 100 preferences, cpu preset", fontsize=10)
-    fig.tight_layout()
-    out = results / "walker.png"
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save_figure(fig, results / "walker.png")
 
 
 def main(argv: list[str] | None = None) -> Path:

@@ -44,6 +44,8 @@ from sdp_torchrl.analysis._plots import (
     plot_curves,
     plot_paired,
     plot_runs_with_labels,
+    pyplot,
+    save_figure,
 )
 from sdp_torchrl.analysis._runs import RunRecord, load_runs, read_run
 from sdp_torchrl.analysis._stats import (
@@ -106,9 +108,11 @@ __all__ = [
     "plot_state_distributions",
     "plot_true_reward_distribution",
     "plot_weight_histograms",
+    "pyplot",
     "read_run",
     "score_at",
     "read_survey",
+    "save_figure",
     "to_latex",
     "to_markdown",
     "welch_from_ci_rows",

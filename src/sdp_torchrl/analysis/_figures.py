@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from sdp_torchrl.analysis._plots import _pyplot, _save
+from sdp_torchrl.analysis._plots import pyplot, save_figure
 
 
 @dataclass(frozen=True)
@@ -111,7 +111,7 @@ def plot_state_distributions(
     proj = centred @ comps
     pca_a, pca_b = proj[: len(a)], proj[len(a):]
 
-    plt = _pyplot()
+    plt = pyplot()
     rows, cols = _grid(len(features) + 1)
     fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3 * rows), squeeze=False)
     flat = axes.ravel()
@@ -131,7 +131,7 @@ def plot_state_distributions(
         extra.set_visible(False)
     if title:
         fig.suptitle(title)
-    return FigureData(_save(plt, fig, path), {
+    return FigureData(save_figure(fig, path), {
         "features": features, "edges": edges, "before_counts": counts_a,
         "after_counts": counts_b, "before_pca": pca_a, "after_pca": pca_b})
 
@@ -174,7 +174,7 @@ def plot_true_reward_distribution(
         raise ValueError("rewards holds no values.")
     lo, hi = min(r.min(), r_min), max(r.max(), r_min)
     counts, edges = np.histogram(r, bins=bins, range=(lo, hi) if hi > lo else None)
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 3.5))
     ax.stairs(counts, edges, fill=True, alpha=0.7, color="tab:purple")
     ax.axvline(r_min, color="black", linestyle="--", label=f"r_min = {r_min:g} (pseudo-label)")
@@ -182,7 +182,7 @@ def plot_true_reward_distribution(
     ax.set_ylabel("transitions")
     ax.set_title(title or f"true reward of {len(r)} transitions")
     ax.legend()
-    return FigureData(_save(plt, fig, path), {
+    return FigureData(save_figure(fig, path), {
         "counts": counts, "edges": edges, "mean": np.array(r.mean()),
         "mean_abs_gap": np.array(np.abs(r - r_min).mean())})
 
@@ -229,7 +229,7 @@ def plot_weight_histograms(
         layers.setdefault(layer or name, []).append(param.detach().cpu().numpy().reshape(-1))
     if not layers:
         raise ValueError("The model has no parameters to draw.")
-    plt = _pyplot()
+    plt = pyplot()
     rows, cols = _grid(len(layers))
     fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3 * rows), squeeze=False)
     values: dict[str, np.ndarray] = {}
@@ -245,5 +245,5 @@ def plot_weight_histograms(
         extra.set_visible(False)
     if title:
         fig.suptitle(title)
-    return FigureData(_save(plt, fig, path), values)
+    return FigureData(save_figure(fig, path), values)
 

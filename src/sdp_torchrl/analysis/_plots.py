@@ -16,7 +16,8 @@ from sdp_torchrl.analysis._tables import Arm, Comparison, arm_stats, arm_title
 from sdp_torchrl.training import read_metrics
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -25,12 +26,16 @@ def _pyplot():
     return plt
 
 
-def _save(plt, fig, path: str | Path, *, bottom: float = 0.0) -> Path:
-    fig.tight_layout(rect=(0, bottom, 1, 1))  # bottom: room kept for a note under the axes
+def save_figure(fig, path: str | Path, *, bottom: float = 0.0) -> Path:
+    """Lay ``fig`` out, write it to ``path`` (folders made) at the project's 110 dpi, close it.
+
+    ``bottom``: the fraction of the figure's height kept free under the axes for a note.
+    """
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -58,7 +63,7 @@ def plot_curve(run_dir: str | Path, title: str, key: str = "eval/score") -> Path
         >>> plot_curve(run_dir, "a run").name
         'curve.png'
     """
-    plt = _pyplot()
+    plt = pyplot()
     metrics = read_metrics(run_dir)
     fig, ax = plt.subplots(figsize=(6, 4))
     if key in metrics:
@@ -72,7 +77,7 @@ def plot_curve(run_dir: str | Path, title: str, key: str = "eval/score") -> Path
     ax.set_xlabel("env steps")
     ax.set_ylabel(key)
     ax.set_title(title)
-    return _save(plt, fig, Path(run_dir) / "curve.png")
+    return save_figure(fig, Path(run_dir) / "curve.png")
 
 
 def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
@@ -81,7 +86,7 @@ def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
 
     Each arm's curves are cut to its shortest run. Arms without runs are left out.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     for arm in arms:
         group = [r for r in runs if r.env_id == env_id and r.arm == arm]
@@ -97,13 +102,13 @@ def plot_curves(runs: Sequence[RunRecord], env_id: str, arms: Sequence[Arm],
     ax.set_ylabel("success rate (%)" if metaworld else "episode return (true reward)")
     ax.set_title(title or env_id)
     ax.legend()
-    return _save(plt, fig, path)
+    return save_figure(fig, path)
 
 
 def bar_chart(rows: Sequence[Comparison], path: str | Path, *, what: str = "final",
               title: str = "") -> Path:
     """Grouped bars, baseline against SDP arm, one group per row, with 95% error bars."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(max(4, 1.6 * len(rows)), 4))
     x = np.arange(len(rows))
     width = 0.38
@@ -116,7 +121,7 @@ def bar_chart(rows: Sequence[Comparison], path: str | Path, *, what: str = "fina
     ax.set_ylabel("final score" if what == "final" else "AUC")
     ax.set_title(title)
     ax.legend()
-    return _save(plt, fig, path)
+    return save_figure(fig, path)
 
 
 def arm_bars(runs: Sequence[RunRecord], arms: Sequence[Arm], path: str | Path, *,
@@ -137,7 +142,7 @@ def arm_bars(runs: Sequence[RunRecord], arms: Sequence[Arm], path: str | Path, *
     tasks = sorted({r.env_id for r in runs if r.arm in set(arms)})
     if not tasks:
         raise ValueError(f"No finished run of the arms {[arm_title(a) for a in arms]}.")
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(tasks), squeeze=False,
                              figsize=(max(5.0, 1.4 * len(arms)) * len(tasks), 4.5))
     for ax, env_id in zip(axes[0], tasks, strict=True):
@@ -150,7 +155,7 @@ def arm_bars(runs: Sequence[RunRecord], arms: Sequence[Arm], path: str | Path, *
         ax.set_ylabel("final score" if what == "final" else "AUC")
         ax.set_title(env_id)
     fig.suptitle(title)
-    return _save(plt, fig, path)
+    return save_figure(fig, path)
 
 
 def plot_paired(comparison: StudyComparison, path: str | Path, *, title: str = "") -> Path:
@@ -162,7 +167,7 @@ def plot_paired(comparison: StudyComparison, path: str | Path, *, title: str = "
         path: the image to write.
         title: the figure's title; default: the task and the number of participants.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(8, 4))
     for ax, what, values in ((axes[0], "final score", comparison.final),
                              (axes[1], f"AUC ({comparison.evaluations} evaluations)",
@@ -180,7 +185,7 @@ def plot_paired(comparison: StudyComparison, path: str | Path, *, title: str = "
         ax.set_xlim(-0.3, 1.4)
         ax.set_ylabel(what)
     fig.suptitle(title or f"{comparison.env_id} (n = {len(comparison.participants)})")
-    return _save(plt, fig, path)
+    return save_figure(fig, path)
 
 
 def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "",
@@ -197,7 +202,7 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "",
         title: the figure's title.
         note: a line under the figure (say, where the paper's bars are left out and why).
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(max(6.5, 2.6 * len(rows)), 5.0))
     width = 0.2
     bars = (("paper X", "tab:blue", 0.35), ("paper SDP + X", "tab:orange", 0.35),
@@ -221,7 +226,7 @@ def headline_bars(rows: Sequence[dict], path: str | Path, *, title: str = "",
     ax.set_title(title)
     if note:
         fig.text(0.01, 0.01, note, fontsize=7, wrap=True, va="bottom")
-    return _save(plt, fig, path, bottom=0.08 if note else 0.0)
+    return save_figure(fig, path, bottom=0.08 if note else 0.0)
 
 
 def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
@@ -239,7 +244,7 @@ def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
         reference: ``(legend name, env steps, scores)`` of a curve drawn grey behind the
             runs (the SAC oracle's, which sees the true reward); None: none.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
     labels_ax = ax.twinx()
     if reference is not None:
@@ -259,4 +264,4 @@ def plot_runs_with_labels(run_dirs: dict[str, str | Path], path: str | Path, *,
     labels_ax.set_ylim(bottom=0)
     ax.set_title(title)
     ax.legend(loc="upper left")
-    return _save(plt, fig, path)
+    return save_figure(fig, path)
